@@ -1,0 +1,64 @@
+# Everything runs from the project venv .venv/, created on first use from
+# pyproject.toml (the single place where dependency versions are pinned).
+#
+#   make venv    create/refresh .venv (no-op while pyproject.toml is unchanged)
+#   make test    run the test suite (ROS discovery limited to localhost)
+#   make demo    reference simulation + plot into bags/
+#   make report  figures/tables from the recorded runs
+#   make bench   benchmarks
+#   make clean   remove build products (keeps .venv; `make distclean` drops it too)
+
+SHELL := /bin/bash
+.SHELLFLAGS := -eo pipefail -c
+
+# Python 3.11 is required by the ROS 2 Jazzy wheels (cp311).
+PYTHON ?= $(shell command -v python3.11 2>/dev/null || command -v python3)
+VENV   := .venv
+VPY    := $(VENV)/bin/python
+STAMP  := $(VENV)/.installed.stamp
+
+# Every ROS process started from here stays on this machine.
+export ROS_AUTOMATIC_DISCOVERY_RANGE := LOCALHOST
+
+.PHONY: venv test demo report bench clean distclean
+
+venv: $(STAMP)
+
+# The stamp is newer than pyproject.toml once `pip install -e .[test]` has
+# succeeded; touching/editing pyproject.toml triggers a reinstall into the
+# same venv.  The packages' sources need no reinstall: the install is editable.
+$(STAMP): pyproject.toml
+	@if [ ! -x $(VPY) ]; then \
+	  echo "creating $(VENV) with $(PYTHON)"; \
+	  $(PYTHON) -m venv $(VENV); \
+	fi
+	@# The ROS wheels put ~70 package.xml files under .venv/share/: keep a
+	@# plain `colcon build` run from the repo root out of the venv.
+	@touch $(VENV)/COLCON_IGNORE
+	@# grep drops the machine pip config's "Location 'file:///opt/pypi...' is
+	@# ignored" noise (one line per package); pipefail keeps pip's exit status.
+	$(VPY) -m pip install --quiet -e '.[test]' 2>&1 \
+	  | { grep -v "^WARNING: Location 'file://" || true; }
+	$(VPY) -m pip check
+	@touch $@
+
+test: venv
+	$(VPY) -m pytest -q test
+
+demo: venv
+	@mkdir -p bags
+	$(VENV)/bin/teleop-sim --plot bags/demo_sim.png
+
+report: venv
+	$(VENV)/bin/teleop-report
+
+bench: venv
+	$(VPY) bench/run.py
+
+clean:
+	rm -rf build install log .pytest_cache .hypothesis
+	find . -path ./$(VENV) -prune -o -name __pycache__ -type d -prune -exec rm -rf {} +
+	find . -path ./$(VENV) -prune -o -name '*.egg-info' -type d -prune -exec rm -rf {} +
+
+distclean: clean
+	rm -rf $(VENV)

@@ -1,0 +1,23 @@
+<?xml version="1.0"?>
+<?xml-model href="http://download.ros.org/schema/package_format3.xsd" schematypens="http://www.w3.org/2001/XMLSchema"?>
+<package format="3">
+  <name>teleop_analysis</name>
+  <version>0.1.0</version>
+  <description>Offline analysis of recorded runs: bag export, report figures, stability checks.</description>
+  <maintainer email="maintainers@example.com">Teleop maintainers</maintainer>
+  <license>TODO: License declaration</license>
+
+  <exec_depend>teleop_bringup</exec_depend>
+  <exec_depend>python3-numpy</exec_depend>
+  <exec_depend>python3-matplotlib</exec_depend>
+  <!-- python3-mcap: no rosdep key; installed from PyPI by the top-level pyproject.toml -->
+  <exec_depend>python3-mcap</exec_depend>
+  <!-- python3-mcap-ros2-support: no rosdep key; installed from PyPI by the top-level pyproject.toml -->
+  <exec_depend>python3-mcap-ros2-support</exec_depend>
+
+  <test_depend>python3-pytest</test_depend>
+
+  <export>
+    <build_type>ament_python</build_type>
+  </export>
+</package>

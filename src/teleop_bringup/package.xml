@@ -1,0 +1,26 @@
+<?xml version="1.0"?>
+<?xml-model href="http://download.ros.org/schema/package_format3.xsd" schematypens="http://www.w3.org/2001/XMLSchema"?>
+<package format="3">
+  <name>teleop_bringup</name>
+  <version>0.1.0</version>
+  <description>Scenario configuration, reference simulator, launcher and MCAP recorder.</description>
+  <maintainer email="maintainers@example.com">Teleop maintainers</maintainer>
+  <license>TODO: License declaration</license>
+
+  <exec_depend>teleop_plants</exec_depend>
+  <exec_depend>teleop_channel</exec_depend>
+  <exec_depend>teleop_master</exec_depend>
+  <exec_depend>teleop_slave</exec_depend>
+  <exec_depend>rclpy</exec_depend>
+  <exec_depend>std_msgs</exec_depend>
+  <exec_depend>python3-numpy</exec_depend>
+  <exec_depend>python3-yaml</exec_depend>
+  <!-- python3-mcap: no rosdep key; installed from PyPI by the top-level pyproject.toml -->
+  <exec_depend>python3-mcap</exec_depend>
+
+  <test_depend>python3-pytest</test_depend>
+
+  <export>
+    <build_type>ament_python</build_type>
+  </export>
+</package>

@@ -1,0 +1,51 @@
+import glob
+import os
+import sys
+
+from setuptools import find_packages, setup
+
+package_name = 'teleop_bringup'
+_HERE = os.path.dirname(os.path.abspath(__file__))
+
+# The scenario files have ONE source: <repo>/config/*.yaml (paper.yaml), with
+# no copy and no symlink under src/.  For a colcon build they are installed as
+# install/teleop_bringup/share/teleop_bringup/config/<name>.yaml; the top-level
+# pyproject.toml ships the same files for pip installs.  colcon insists on
+# data_files sources relative to the package directory (it asserts on absolute
+# ones), hence '../../config/<name>.yaml'.
+_CONFIG_DIR = os.path.normpath(os.path.join(_HERE, '..', '..', 'config'))
+_CONFIG_FILES = [
+    os.path.relpath(path, _HERE)
+    for path in sorted(glob.glob(os.path.join(_CONFIG_DIR, '*.yaml')))
+]
+if not _CONFIG_FILES:
+    print('teleop_bringup/setup.py: warning: no %s/*.yaml, not installing any'
+          % _CONFIG_DIR, file=sys.stderr)
+
+# Per-package setup for `colcon build` (build_type ament_python).  A plain
+# `pip install -e .` of the repository uses the top-level pyproject.toml
+# instead; keep the entry points of both in sync (test/test_packaging.py checks
+# the colcon side).
+setup(
+    name=package_name,
+    version='0.1.0',
+    # colcon runs setup.py from the package directory (src/<pkg>/).
+    packages=find_packages(include=[package_name, package_name + '.*']),
+    data_files=[
+        ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
+        ('share/' + package_name, ['package.xml']),
+        ('share/' + package_name + '/config', _CONFIG_FILES),
+    ],
+    install_requires=['setuptools'],
+    zip_safe=True,
+    maintainer='Teleop maintainers',
+    maintainer_email='maintainers@example.com',
+    description='Scenario configuration, reference simulator, launcher and MCAP recorder.',
+    entry_points={
+        'console_scripts': [
+            'teleop-sim = teleop_bringup.sim_cli:main',
+            'teleop-launch = teleop_bringup.launch:main',
+            'teleop-recorder = teleop_bringup.recorder_node:main',
+        ],
+    },
+)
