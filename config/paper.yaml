@@ -1,0 +1,46 @@
+# The paper's scenario (Tabatabaei, Zaeri, Vahedi 2020): the single source of truth for every
+# parameter. Units: rad, rad/s, s, N·m, kg·m², N·m·s/rad, N·m/rad.
+# Values marked "assumed" are not given by the paper (README, "Assumptions").
+dt: 0.001            # s, sample time (assumed)
+duration: 50.0       # s, the paper's figures span 0-50 s
+controller: smc      # impedance | smc; the selection --controller overrides
+case: nominal        # one of `cases` below; the selection --case overrides
+
+scale:
+  kp: 1.0            # position scale factor, master to slave (assumed)
+  kf: 1.0            # force scale factor, slave to master (assumed)
+
+channel:
+  T1: 0.05           # s, master-to-slave delay (assumed)
+  T2: 0.05           # s, slave-to-master delay (assumed)
+
+master:
+  plant: {m: 0.2, c: 0.5}              # true robot (assumed)
+  nominal: {m_hat: 0.2, c_hat: 0.5}    # the controller's model
+  observer: {gain: 10.0, m_hat: null, c_hat: null}   # L_h (Table 1); model null = nominal
+  impedance: {m_bar: 0.1, c_bar: 0.5, k_bar: 0.2}    # Table 1
+  sliding: {k_g: 2.0, phi: 0.05}       # K_gm, φ_m (assumed)
+
+slave:
+  plant: {m: 0.025, c: 0.1}            # true robot (assumed)
+  nominal: {m_hat: 0.025, c_hat: 0.1}  # the controller's model; Table 2 scales it
+  observer: {gain: 10.0, m_hat: null, c_hat: null}   # L_e (Table 1); model null = nominal
+  impedance: {m_bar: 0.0125, c_bar: 0.7, k_bar: 20.0} # Table 1
+  sliding: {k_g: 2.0, phi: 0.05}       # K_gs, φ_s (assumed)
+
+operator: {k_h: 50.0, b_h: 5.0}        # hand spring-damper (assumed)
+wall: {x_w: 1.5, k_w: 1000.0, b_w: 1.0}   # hard wall at 1.5 rad (stiffness assumed)
+
+path:                # minimum-jerk rise and fall of x_d (assumed; meets the wall near 18 s)
+  t_rise: 10.0
+  rise_time: 12.0
+  level: 2.0
+  t_fall: 34.0
+  fall_time: 12.0
+
+# Table 2: scale factors on the slave's nominal model (m̂s, ĉs); the observer's model follows
+# it where it is null above.
+cases:
+  nominal: {m_hat_scale: 1.0, c_hat_scale: 1.0}
+  over: {m_hat_scale: 3.0, c_hat_scale: 3.0}
+  under: {m_hat_scale: 0.5, c_hat_scale: 0.5}

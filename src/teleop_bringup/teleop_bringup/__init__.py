@@ -1,0 +1,1 @@
+"""Bring-up: the scenario configuration, the reference simulator, the launcher, the recorder."""

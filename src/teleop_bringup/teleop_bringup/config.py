@@ -1,0 +1,390 @@
+"""The scenario: config/paper.yaml loaded into typed, validated objects.
+
+The file is the single source of truth; this module holds only its schema (which keys
+exist, what each must satisfy), never values. ``load_scenario`` reads a file, applies
+``--set section.key=value`` overrides, then the named selections ``case`` (Table 2: a scale
+on the slave's nominal model) and ``controller``; the result is a :class:`Scenario` whose
+``to_flat()`` / ``from_flat()`` carry it, resolved, as ROS parameters to the nodes.
+
+Every error is a :class:`ConfigError` whose message names the key and the bad value.
+"""
+from __future__ import annotations
+
+import math
+import os
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Callable, Mapping
+
+import yaml
+
+from teleop_channel.delay import delay_steps
+from teleop_master.laws import CONTROLLERS, ImpedanceParams, NominalModel, SlidingParams
+from teleop_master.station import MasterParams
+from teleop_plants.observer import MASTER_SIGN, SLAVE_SIGN, ObserverParams
+from teleop_plants.operator import OperatorParams
+from teleop_plants.path import PathParams
+from teleop_plants.plant import PlantParams
+from teleop_plants.wall import WallParams
+from teleop_slave.station import SlaveParams
+
+
+class ConfigError(ValueError):
+    """A configuration that must not run; the message is one line naming key and value."""
+
+
+# ---- schema -------------------------------------------------------------------------------
+Check = Callable[[str, Any], Any]
+
+
+def _number(key: str, value: Any) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise ConfigError(f"{key} = {value!r}: expected a number")
+    v = float(value)
+    if not math.isfinite(v):
+        raise ConfigError(f"{key} = {value!r}: must be finite (NaN and Inf are refused)")
+    return v
+
+
+def positive(key: str, value: Any) -> float:
+    v = _number(key, value)
+    if v <= 0.0:
+        raise ConfigError(f"{key} = {value!r}: must be > 0")
+    return v
+
+
+def nonnegative(key: str, value: Any) -> float:
+    v = _number(key, value)
+    if v < 0.0:
+        raise ConfigError(f"{key} = {value!r}: must be >= 0")
+    return v
+
+
+def finite(key: str, value: Any) -> float:
+    return _number(key, value)
+
+
+def optional_positive(key: str, value: Any) -> float | None:
+    return None if value is None else positive(key, value)
+
+
+def optional_nonnegative(key: str, value: Any) -> float | None:
+    return None if value is None else nonnegative(key, value)
+
+
+def one_of(*choices: str) -> Check:
+    def check(key: str, value: Any) -> str:
+        if value not in choices:
+            raise ConfigError(f"{key} = {value!r}: must be one of {', '.join(choices)}")
+        return value
+    return check
+
+
+def _plant():
+    return {"m": positive, "c": nonnegative}
+
+
+def _side():
+    return {
+        "plant": _plant(),
+        "nominal": {"m_hat": positive, "c_hat": nonnegative},
+        "observer": {"gain": positive, "m_hat": optional_positive, "c_hat": optional_nonnegative},
+        "impedance": {"m_bar": positive, "c_bar": nonnegative, "k_bar": nonnegative},
+        "sliding": {"k_g": nonnegative, "phi": positive},
+    }
+
+
+CASE_SCHEMA = {"m_hat_scale": positive, "c_hat_scale": positive}
+
+SCHEMA: dict[str, Any] = {
+    "dt": positive,
+    "duration": positive,
+    "controller": one_of(*CONTROLLERS),
+    "case": lambda key, value: value,      # checked against `cases` once those are known
+    "scale": {"kp": positive, "kf": nonnegative},
+    "channel": {"T1": positive, "T2": positive},
+    "master": _side(),
+    "slave": _side(),
+    "operator": {"k_h": nonnegative, "b_h": nonnegative},
+    "wall": {"x_w": finite, "k_w": nonnegative, "b_w": nonnegative},
+    "path": {"t_rise": nonnegative, "rise_time": positive, "level": finite,
+             "t_fall": nonnegative, "fall_time": positive},
+    "cases": "cases",                      # a mapping name -> CASE_SCHEMA
+}
+
+
+def _validate(schema: Mapping[str, Any], data: Any, prefix: str) -> dict[str, Any]:
+    where = prefix or "the scenario"
+    if not isinstance(data, Mapping):
+        raise ConfigError(f"{where} = {data!r}: expected a mapping of keys")
+    out: dict[str, Any] = {}
+    for key in data:
+        if key not in schema:
+            raise ConfigError(f"{prefix + '.' if prefix else ''}{key}: unknown key "
+                              f"(known: {', '.join(schema)})")
+    for key, rule in schema.items():
+        full = f"{prefix}.{key}" if prefix else key
+        if key not in data:
+            raise ConfigError(f"{full}: missing key")
+        value = data[key]
+        if rule == "cases":
+            if not isinstance(value, Mapping) or not value:
+                raise ConfigError(f"{full} = {value!r}: expected a non-empty mapping of cases")
+            out[key] = {str(name): _validate(CASE_SCHEMA, spec, f"{full}.{name}")
+                        for name, spec in value.items()}
+        elif isinstance(rule, Mapping):
+            out[key] = _validate(rule, value, full)
+        else:
+            out[key] = rule(full, value)
+    return out
+
+
+# ---- overrides ---------------------------------------------------------------------------
+def parse_set(item: str) -> tuple[str, Any]:
+    """``section.key=value`` with the value parsed as YAML (so 0.1, true, smc, null work)."""
+    if "=" not in item:
+        raise ConfigError(f"--set {item!r}: expected section.key=value")
+    key, text = item.split("=", 1)
+    key = key.strip()
+    try:
+        value = yaml.safe_load(text)
+    except yaml.YAMLError:
+        raise ConfigError(f"--set {key} = {text!r}: not a valid value") from None
+    if isinstance(value, str) and value.strip().lower() in ("nan", ".nan", "inf", "-inf"):
+        value = float(value.strip().lstrip("."))
+    return key, value
+
+
+def apply_override(data: dict[str, Any], key: str, value: Any) -> None:
+    node: Any = data
+    parts = key.split(".")
+    for i, part in enumerate(parts[:-1]):
+        if not isinstance(node, dict) or part not in node:
+            raise ConfigError(f"--set {key}: unknown key {'.'.join(parts[:i + 1])!r}")
+        node = node[part]
+    if not isinstance(node, dict) or parts[-1] not in node:
+        raise ConfigError(f"--set {key}: unknown key")
+    if isinstance(node[parts[-1]], dict):
+        raise ConfigError(f"--set {key}: is a section, set one of its keys")
+    node[parts[-1]] = value
+
+
+# ---- the typed scenario ------------------------------------------------------------------
+def _nested_get(data: Mapping[str, Any], key: str) -> Any:
+    for part in key.split("."):
+        data = data[part]
+    return data
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """A resolved, validated scenario: the selections applied, every model filled in."""
+
+    values: dict[str, Any] = field(repr=False)   # validated nested values, resolved
+
+    @property
+    def dt(self) -> float:
+        return self.values["dt"]
+
+    @property
+    def duration(self) -> float:
+        return self.values["duration"]
+
+    @property
+    def steps(self) -> int:
+        return int(round(self.duration / self.dt))
+
+    @property
+    def controller(self) -> str:
+        return self.values["controller"]
+
+    @property
+    def case(self) -> str:
+        return self.values["case"]
+
+    @property
+    def d1(self) -> int:
+        """Master-to-slave delay in samples."""
+        return delay_steps(self.values["channel"]["T1"], self.dt)
+
+    @property
+    def d2(self) -> int:
+        """Slave-to-master delay in samples."""
+        return delay_steps(self.values["channel"]["T2"], self.dt)
+
+    def _side(self, name: str, sign: float):
+        side = self.values[name]
+        nominal = NominalModel(**side["nominal"])
+        obs = side["observer"]
+        observer = ObserverParams(gain=obs["gain"], m_hat=obs["m_hat"], c_hat=obs["c_hat"],
+                                  sign=sign)
+        return (PlantParams(**side["plant"]), nominal, observer,
+                ImpedanceParams(**side["impedance"]), SlidingParams(**side["sliding"]))
+
+    @property
+    def operator(self) -> OperatorParams:
+        return OperatorParams(**self.values["operator"])
+
+    @property
+    def path(self) -> PathParams:
+        return PathParams(**self.values["path"])
+
+    @property
+    def wall(self) -> WallParams:
+        return WallParams(**self.values["wall"])
+
+    def master_params(self) -> MasterParams:
+        plant, nominal, observer, impedance, sliding = self._side("master", MASTER_SIGN)
+        return MasterParams(plant=plant, nominal=nominal, observer=observer,
+                            impedance=impedance, sliding=sliding, controller=self.controller,
+                            kf=self.values["scale"]["kf"], operator=self.operator,
+                            path=self.path, dt=self.dt)
+
+    def slave_params(self) -> SlaveParams:
+        plant, nominal, observer, impedance, sliding = self._side("slave", SLAVE_SIGN)
+        master_imp = ImpedanceParams(**self.values["master"]["impedance"])
+        return SlaveParams(plant=plant, nominal=nominal, observer=observer,
+                           impedance=impedance, master_impedance=master_imp, sliding=sliding,
+                           controller=self.controller, kp=self.values["scale"]["kp"],
+                           kf=self.values["scale"]["kf"], wall=self.wall, dt=self.dt)
+
+    # flat dotted keys <-> values: how the launcher hands a scenario to the nodes
+    def to_flat(self) -> dict[str, Any]:
+        flat: dict[str, Any] = {}
+
+        def walk(d: Mapping[str, Any], prefix: str) -> None:
+            for k, v in d.items():
+                if k == "cases" and not prefix:
+                    continue
+                key = f"{prefix}{k}"
+                if isinstance(v, Mapping):
+                    walk(v, key + ".")
+                else:
+                    flat[key] = v
+        walk(self.values, "")
+        return flat
+
+    @classmethod
+    def from_flat(cls, flat: Mapping[str, Any]) -> "Scenario":
+        """Rebuild a resolved scenario from ``to_flat()`` output (validated again)."""
+        nested: dict[str, Any] = {}
+        for key, value in flat.items():
+            node = nested
+            parts = key.split(".")
+            for part in parts[:-1]:
+                node = node.setdefault(part, {})
+            node[parts[-1]] = value
+        case = nested.get("case", "nominal")
+        nested["cases"] = {case: {"m_hat_scale": 1.0, "c_hat_scale": 1.0}}  # already applied
+        return cls(_finish(_validate(SCHEMA, nested, "")))
+
+
+def flat_keys() -> list[str]:
+    """Every dotted key a resolved scenario carries (the nodes' parameter names)."""
+    return list(Scenario(_example_values()).to_flat())
+
+
+def _example_values() -> dict[str, Any]:
+    def fill(schema):
+        return {k: (fill(v) if isinstance(v, Mapping) else 0.0)
+                for k, v in schema.items() if k != "cases"}
+    return fill(SCHEMA)
+
+
+def _finish(values: dict[str, Any]) -> dict[str, Any]:
+    """Cross-key checks: the case exists, delays are whole samples of at least one."""
+    if values["case"] not in values["cases"]:
+        raise ConfigError(f"case = {values['case']!r}: must be one of "
+                          f"{', '.join(values['cases'])}")
+    dt = values["dt"]
+    for name in ("T1", "T2"):
+        try:
+            delay_steps(values["channel"][name], dt)
+        except ValueError as err:
+            raise ConfigError(f"channel.{name} = {values['channel'][name]!r}: "
+                              f"{err}") from None
+    steps = values["duration"] / dt
+    if abs(steps - round(steps)) > 1e-6 * max(1.0, steps):
+        raise ConfigError(f"duration = {values['duration']!r}: not a whole number of samples "
+                          f"of dt = {dt!r}")
+    for side in ("master", "slave"):
+        obs = values[side]["observer"]
+        if obs["m_hat"] is None or obs["c_hat"] is None:
+            raise ConfigError(f"{side}.observer: model unresolved")
+    return values
+
+
+def _resolve(values: dict[str, Any]) -> dict[str, Any]:
+    """Apply the case (Table 2) to the slave's nominal model; fill observer models."""
+    case = values["case"]
+    if case not in values["cases"]:
+        raise ConfigError(f"case = {case!r}: must be one of {', '.join(values['cases'])}")
+    scale = values["cases"][case]
+    nominal = values["slave"]["nominal"]
+    nominal["m_hat"] *= scale["m_hat_scale"]
+    nominal["c_hat"] *= scale["c_hat_scale"]
+    for side in ("master", "slave"):
+        obs, nom = values[side]["observer"], values[side]["nominal"]
+        if obs["m_hat"] is None:
+            obs["m_hat"] = nom["m_hat"]
+        if obs["c_hat"] is None:
+            obs["c_hat"] = nom["c_hat"]
+    return values
+
+
+def default_config_path() -> Path:
+    """config/paper.yaml of the source tree, else the installed share/teleop_bringup copy."""
+    here = Path(__file__).resolve()
+    candidates = [here.parents[3] / "config" / "paper.yaml"] if len(here.parents) > 3 else []
+    try:
+        from ament_index_python.packages import get_package_share_directory
+        candidates.append(Path(get_package_share_directory("teleop_bringup")) / "config"
+                          / "paper.yaml")
+    except Exception:   # not a colcon install: no share/ entry for the package
+        pass
+    import sys
+    candidates.append(Path(sys.prefix) / "share" / "teleop_bringup" / "config" / "paper.yaml")
+    for c in candidates:
+        if c.is_file():
+            return c
+    raise ConfigError("no scenario file found: pass --config FILE")
+
+
+def read_yaml(path: str | os.PathLike) -> dict[str, Any]:
+    p = Path(path)
+    try:
+        text = p.read_text()
+    except OSError as err:
+        raise ConfigError(f"--config {str(p)!r}: cannot read ({err.strerror})") from None
+    try:
+        data = yaml.safe_load(text)
+    except yaml.YAMLError as err:
+        raise ConfigError(f"--config {str(p)!r}: not valid YAML ({str(err).splitlines()[0]})") \
+            from None
+    if not isinstance(data, dict):
+        raise ConfigError(f"--config {str(p)!r}: expected a mapping at the top level")
+    return data
+
+
+def load_scenario(path: str | os.PathLike | None = None, *, case: str | None = None,
+                  controller: str | None = None, duration: float | None = None,
+                  overrides: list[str] | tuple[str, ...] = ()) -> Scenario:
+    """Read, override, select and validate; raise ConfigError on anything that must not run."""
+    data = read_yaml(path if path is not None else default_config_path())
+    for item in overrides:
+        key, value = parse_set(item)
+        apply_override(data, key, value)
+    if case is not None:
+        data["case"] = case
+    if controller is not None:
+        data["controller"] = controller
+    if duration is not None:
+        data["duration"] = duration
+    values = _validate(SCHEMA, data, "")
+    return Scenario(_finish(_resolve(values)))
+
+
+def scenario_from_values(values: Mapping[str, Any]) -> Scenario:
+    """Validate an in-memory nested mapping as if it had been read from a file."""
+    import copy
+    return Scenario(_finish(_resolve(_validate(SCHEMA, copy.deepcopy(dict(values)), ""))))

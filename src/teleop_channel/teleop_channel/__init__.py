@@ -1,0 +1,1 @@
+"""The communication channel: message layouts, the delay line and the relay node."""

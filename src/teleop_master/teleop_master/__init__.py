@@ -1,0 +1,1 @@
+"""The master side: impedance and sliding-mode impedance laws, the master station, its node."""

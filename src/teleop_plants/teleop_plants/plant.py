@@ -1,0 +1,54 @@
+"""The 1-DOF mass-damper robot of eqs. (1)-(2), integrated with RK4 over one sample.
+
+Master (eq. 1): ``m_m x_m'' + c_m x_m' = tau_m + f_h``.
+Slave  (eq. 2): ``m_s x_s'' + c_s x_s' = tau_s - f_e``.
+
+Both are ``m x'' + c x' = tau + f_ext(t, x, x')`` with ``f_ext = +f_h`` on the master and
+``f_ext = -f_e`` on the slave. The external force is a function of time and state (the
+operator's spring-damper, the wall), so it is evaluated inside every RK4 stage: the torque
+is the only input held constant over the period (zero-order hold).
+Units: x in rad, v in rad/s, forces and torques in N·m, m in kg·m², c in N·m·s/rad.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Callable
+
+# f_ext(t, x, v) -> N·m, acting on the plant with the sign of eq. (1)/(2) already applied
+ExternalForce = Callable[[float, float, float], float]
+
+
+@dataclass(frozen=True)
+class PlantParams:
+    """True physical parameters of one robot: mass m (kg·m²) and viscosity c (N·m·s/rad)."""
+
+    m: float
+    c: float
+
+
+@dataclass(frozen=True)
+class PlantState:
+    """Position x (rad) and velocity v (rad/s)."""
+
+    x: float = 0.0
+    v: float = 0.0
+
+
+def plant_derivative(params: PlantParams, t: float, x: float, v: float, tau: float,
+                     f_ext: ExternalForce) -> tuple[float, float]:
+    """Right-hand side (x', v') of ``m v' = tau + f_ext(t, x, v) - c v``."""
+    return v, (tau + f_ext(t, x, v) - params.c * v) / params.m
+
+
+def rk4_step(params: PlantParams, state: PlantState, t: float, dt: float, tau: float,
+             f_ext: ExternalForce) -> PlantState:
+    """Advance the plant from t to t + dt with tau held (classic fourth-order Runge-Kutta)."""
+    x, v = state.x, state.v
+    h = 0.5 * dt
+    k1x, k1v = plant_derivative(params, t, x, v, tau, f_ext)
+    k2x, k2v = plant_derivative(params, t + h, x + h * k1x, v + h * k1v, tau, f_ext)
+    k3x, k3v = plant_derivative(params, t + h, x + h * k2x, v + h * k2v, tau, f_ext)
+    k4x, k4v = plant_derivative(params, t + dt, x + dt * k3x, v + dt * k3v, tau, f_ext)
+    s = dt / 6.0
+    return PlantState(x + s * (k1x + 2.0 * k2x + 2.0 * k3x + k4x),
+                      v + s * (k1v + 2.0 * k2v + 2.0 * k3v + k4v))

@@ -1,0 +1,1 @@
+"""The slave side: impedance and sliding-mode impedance laws, the slave station, its node."""

@@ -1,0 +1,91 @@
+"""The slave station: plant, wall, observer and controller stepped as one sampled system.
+
+Sampled-data contract (docs/sampled_data.md), at step k, t = k dt:
+ 1. sample x_s[k], v_s[k];
+ 2. take the newest delivered master sample (x_m^T, x_m^T', f̂_h^T, f̂_e^TT);
+ 3. estimate f̂_e[k] with the observer;
+ 4. a_m^T from the master's target dynamics, then s_s[k] and tau_s[k];
+ 5. emit the SlaveSample (x_s, v_s, f̂_e) and the telemetry;
+ 6. advance the observer and the sliding integral, and integrate the plant with tau_s[k]
+    held over [t, t + dt] (RK4, the wall's force evaluated in every stage).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from teleop_channel.layouts import MasterSample, SlaveSample, SlaveTelemetry
+from teleop_master.laws import (CONTROLLERS, ImpedanceParams, NominalModel, SlidingParams,
+                                sliding_term, target_acceleration)
+from teleop_plants.observer import ObserverParams, observer_estimate, observer_init, observer_update
+from teleop_plants.plant import PlantParams, PlantState, rk4_step
+from teleop_plants.wall import WallParams, wall_force
+
+from .laws import (slave_impedance_torque, slave_sliding_rate, slave_sliding_variable,
+                   tracking_error)
+
+
+@dataclass(frozen=True)
+class SlaveParams:
+    """Everything the slave station needs (one section of the scenario)."""
+
+    plant: PlantParams
+    nominal: NominalModel
+    observer: ObserverParams
+    impedance: ImpedanceParams
+    master_impedance: ImpedanceParams
+    sliding: SlidingParams
+    controller: str
+    kp: float
+    kf: float
+    wall: WallParams
+    dt: float
+
+    def __post_init__(self):
+        if self.controller not in CONTROLLERS:
+            raise ValueError(f"controller must be one of {CONTROLLERS}, got {self.controller!r}")
+
+
+class SlaveStation:
+    """Steps the slave side; ``step(k, remote)`` must be called for k = 0, 1, 2, ..."""
+
+    def __init__(self, params: SlaveParams, initial: PlantState = PlantState()):
+        self.p = params
+        self.state = initial
+        self.obs = observer_init(params.observer, initial.v)
+        self.v_tilde0 = initial.v    # the master is at rest before its first sample arrives
+        self.integral = 0.0
+        self.k = 0
+        self._smc = params.controller == "smc"
+
+    def _environment(self, t: float, x: float, v: float) -> float:
+        return -wall_force(self.p.wall, x, v)
+
+    def step(self, k: int, remote: MasterSample) -> tuple[SlaveSample, SlaveTelemetry]:
+        if k != self.k:
+            raise ValueError(f"slave stepped out of order: expected step {self.k}, got {k}")
+        p = self.p
+        t = k * p.dt
+        x, v = self.state.x, self.state.v
+        f_e_hat = observer_estimate(p.observer, self.obs, v)
+        x_tilde, v_tilde = tracking_error(p.kp, x, v, remote.x_m, remote.v_m)
+        a_m_T = target_acceleration(p.master_impedance, p.kf, remote.x_m, remote.v_m,
+                                    remote.f_h_hat, remote.f_e_hat_T)
+        s = slave_sliding_variable(p.impedance, v_tilde, self.v_tilde0, self.integral)
+        tau = slave_impedance_torque(p.nominal, p.impedance, p.kp, v, x_tilde, v_tilde, a_m_T,
+                                     f_e_hat)
+        switching = sliding_term(p.sliding, s) if self._smc else 0.0
+        tau -= switching
+
+        sample = SlaveSample(k=float(k), t=t, x_s=x, v_s=v, f_e_hat=f_e_hat)
+        telemetry = SlaveTelemetry(
+            k=float(k), t=t, x_s=x, v_s=v, f_e=wall_force(p.wall, x, v), f_e_hat=f_e_hat,
+            x_m_T=remote.x_m, v_m_T=remote.v_m, f_h_hat_T=remote.f_h_hat,
+            f_e_hat_TT=remote.f_e_hat_T, remote_k=remote.k, a_m_T=a_m_T, x_tilde=x_tilde,
+            tau_s=tau, s_s=s, switching=switching, lateness=0.0,
+            remote_delay=(k - remote.k) * p.dt if remote.k >= 0 else float("nan"))
+
+        self.obs = observer_update(p.observer, self.obs, p.dt, v, tau)
+        self.integral += p.dt * slave_sliding_rate(p.impedance, x_tilde, v_tilde, f_e_hat)
+        self.state = rk4_step(p.plant, self.state, t, p.dt, tau, self._environment)
+        self.k = k + 1
+        return sample, telemetry
