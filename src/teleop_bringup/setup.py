@@ -12,7 +12,11 @@ _HERE = os.path.dirname(os.path.abspath(__file__))
 # install/teleop_bringup/share/teleop_bringup/config/<name>.yaml; the top-level
 # pyproject.toml ships the same files for pip installs.  colcon insists on
 # data_files sources relative to the package directory (it asserts on absolute
-# ones), hence '../../config/<name>.yaml'.
+# ones), hence '../../config/<name>.yaml'.  Under `colcon build
+# --symlink-install` colcon mirrors data_files sources into the build base, so
+# the installed link goes through <build-base>/../../config/<name>.yaml: that
+# is the repo's own config/ for the default layout (build/ at the repo root);
+# with a build base elsewhere colcon creates that extra link itself.
 _CONFIG_DIR = os.path.normpath(os.path.join(_HERE, '..', '..', 'config'))
 _CONFIG_FILES = [
     os.path.relpath(path, _HERE)
