@@ -6,7 +6,7 @@ import math
 import numpy as np
 import pytest
 
-from teleop_bringup.config import load_scenario
+from teleop_scenario.config import load_scenario
 from teleop_bringup.sim import run_reference
 from teleop_channel.delay import DelayLine, Inbox
 from teleop_channel.layouts import MasterSample, SlaveSample, rest_master_sample, rest_slave_sample

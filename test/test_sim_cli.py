@@ -64,7 +64,7 @@ def test_invalid_configuration_is_refused(argv, message, capsys):
 ])
 def test_invalid_file_is_refused(text, message, tmp_path, capsys):
     import yaml
-    from teleop_bringup.config import default_config_path
+    from teleop_scenario.config import default_config_path
     data = yaml.safe_load(default_config_path().read_text())
     patch = yaml.safe_load(text)
     for key, value in patch.items():

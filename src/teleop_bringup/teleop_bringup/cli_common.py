@@ -4,7 +4,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from .config import ConfigError, Scenario, load_scenario
+from teleop_scenario.config import ConfigError, Scenario, load_scenario
 
 
 def add_scenario_arguments(parser: argparse.ArgumentParser) -> None:

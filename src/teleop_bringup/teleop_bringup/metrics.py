@@ -18,7 +18,7 @@ from typing import Mapping
 
 import numpy as np
 
-from .config import Scenario
+from teleop_scenario.config import Scenario
 
 REACHING_TIME = 1.0   # s; the sliding variables start at 0, so this only skips start-up
 

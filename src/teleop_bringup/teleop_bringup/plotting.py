@@ -5,7 +5,7 @@ from typing import Mapping
 
 import numpy as np
 
-from .config import Scenario
+from teleop_scenario.config import Scenario
 
 
 def contact_intervals(t: np.ndarray, f_e: np.ndarray) -> list[tuple[float, float]]:

@@ -18,7 +18,7 @@ from teleop_channel.layouts import rest_master_sample, rest_slave_sample
 from teleop_master.station import MasterStation
 from teleop_slave.station import SlaveStation
 
-from .config import Scenario
+from teleop_scenario.config import Scenario
 from .trajectory import Trajectory
 
 # a state this large (rad, rad/s) is taken as divergence: the wall sits at 1.5 rad

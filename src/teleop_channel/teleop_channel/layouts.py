@@ -23,6 +23,7 @@ class MasterSample(NamedTuple):
     v_m: float
     f_h_hat: float
     f_e_hat_T: float
+    stamp: float = 0.0   # sender's wall clock at publish (s), real-time mode only
 
 
 class SlaveSample(NamedTuple):
@@ -34,6 +35,7 @@ class SlaveSample(NamedTuple):
     x_s: float
     v_s: float
     f_e_hat: float
+    stamp: float = 0.0   # sender's wall clock at publish (s), real-time mode only
 
 
 class MasterTelemetry(NamedTuple):

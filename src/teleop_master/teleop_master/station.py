@@ -93,3 +93,14 @@ class MasterStation:
         self.state = rk4_step(p.plant, self.state, t, p.dt, tau, self._operator)
         self.k = k + 1
         return sample, telemetry
+
+
+def master_params(scenario) -> MasterParams:
+    """The master's section of a :class:`teleop_scenario.config.Scenario`."""
+    return MasterParams(plant=scenario.plant("master"),
+                        nominal=NominalModel(**scenario.section("master", "nominal")),
+                        observer=scenario.observer("master"),
+                        impedance=ImpedanceParams(**scenario.section("master", "impedance")),
+                        sliding=SlidingParams(**scenario.section("master", "sliding")),
+                        controller=scenario.controller, kf=scenario.kf,
+                        operator=scenario.operator, path=scenario.path, dt=scenario.dt)

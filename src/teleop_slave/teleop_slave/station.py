@@ -89,3 +89,15 @@ class SlaveStation:
         self.state = rk4_step(p.plant, self.state, t, p.dt, tau, self._environment)
         self.k = k + 1
         return sample, telemetry
+
+
+def slave_params(scenario) -> SlaveParams:
+    """The slave's section of a :class:`teleop_scenario.config.Scenario`."""
+    return SlaveParams(plant=scenario.plant("slave"),
+                       nominal=NominalModel(**scenario.section("slave", "nominal")),
+                       observer=scenario.observer("slave"),
+                       impedance=ImpedanceParams(**scenario.section("slave", "impedance")),
+                       master_impedance=ImpedanceParams(**scenario.section("master", "impedance")),
+                       sliding=SlidingParams(**scenario.section("slave", "sliding")),
+                       controller=scenario.controller, kp=scenario.kp, kf=scenario.kf,
+                       wall=scenario.wall, dt=scenario.dt)

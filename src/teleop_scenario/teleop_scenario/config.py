@@ -19,14 +19,13 @@ from typing import Any, Callable, Mapping
 import yaml
 
 from teleop_channel.delay import delay_steps
-from teleop_master.laws import CONTROLLERS, ImpedanceParams, NominalModel, SlidingParams
-from teleop_master.station import MasterParams
 from teleop_plants.observer import MASTER_SIGN, SLAVE_SIGN, ObserverParams
 from teleop_plants.operator import OperatorParams
 from teleop_plants.path import PathParams
 from teleop_plants.plant import PlantParams
 from teleop_plants.wall import WallParams
-from teleop_slave.station import SlaveParams
+
+CONTROLLERS = ("impedance", "smc")
 
 
 class ConfigError(ValueError):
@@ -212,14 +211,25 @@ class Scenario:
         """Slave-to-master delay in samples."""
         return delay_steps(self.values["channel"]["T2"], self.dt)
 
-    def _side(self, name: str, sign: float):
-        side = self.values[name]
-        nominal = NominalModel(**side["nominal"])
-        obs = side["observer"]
-        observer = ObserverParams(gain=obs["gain"], m_hat=obs["m_hat"], c_hat=obs["c_hat"],
-                                  sign=sign)
-        return (PlantParams(**side["plant"]), nominal, observer,
-                ImpedanceParams(**side["impedance"]), SlidingParams(**side["sliding"]))
+    def plant(self, side: str) -> PlantParams:
+        return PlantParams(**self.values[side]["plant"])
+
+    def observer(self, side: str) -> ObserverParams:
+        obs = self.values[side]["observer"]
+        return ObserverParams(gain=obs["gain"], m_hat=obs["m_hat"], c_hat=obs["c_hat"],
+                              sign=MASTER_SIGN if side == "master" else SLAVE_SIGN)
+
+    def section(self, side: str, name: str) -> dict[str, float]:
+        """One sub-section of a side, e.g. section("slave", "impedance")."""
+        return dict(self.values[side][name])
+
+    @property
+    def kp(self) -> float:
+        return self.values["scale"]["kp"]
+
+    @property
+    def kf(self) -> float:
+        return self.values["scale"]["kf"]
 
     @property
     def operator(self) -> OperatorParams:
@@ -233,20 +243,15 @@ class Scenario:
     def wall(self) -> WallParams:
         return WallParams(**self.values["wall"])
 
-    def master_params(self) -> MasterParams:
-        plant, nominal, observer, impedance, sliding = self._side("master", MASTER_SIGN)
-        return MasterParams(plant=plant, nominal=nominal, observer=observer,
-                            impedance=impedance, sliding=sliding, controller=self.controller,
-                            kf=self.values["scale"]["kf"], operator=self.operator,
-                            path=self.path, dt=self.dt)
+    def master_params(self):
+        """The master station's parameters (convenience; see teleop_master.station)."""
+        from teleop_master.station import master_params
+        return master_params(self)
 
-    def slave_params(self) -> SlaveParams:
-        plant, nominal, observer, impedance, sliding = self._side("slave", SLAVE_SIGN)
-        master_imp = ImpedanceParams(**self.values["master"]["impedance"])
-        return SlaveParams(plant=plant, nominal=nominal, observer=observer,
-                           impedance=impedance, master_impedance=master_imp, sliding=sliding,
-                           controller=self.controller, kp=self.values["scale"]["kp"],
-                           kf=self.values["scale"]["kf"], wall=self.wall, dt=self.dt)
+    def slave_params(self):
+        """The slave station's parameters (convenience; see teleop_slave.station)."""
+        from teleop_slave.station import slave_params
+        return slave_params(self)
 
     # flat dotted keys <-> values: how the launcher hands a scenario to the nodes
     def to_flat(self) -> dict[str, Any]:
@@ -333,7 +338,8 @@ def _resolve(values: dict[str, Any]) -> dict[str, Any]:
 
 
 def default_config_path() -> Path:
-    """config/paper.yaml of the source tree, else the installed share/teleop_bringup copy."""
+    """config/paper.yaml of the source tree, else the installed copy that the teleop_bringup
+    package ships in its share/ folder (colcon) or under sys.prefix/share (pip)."""
     here = Path(__file__).resolve()
     candidates = [here.parents[3] / "config" / "paper.yaml"] if len(here.parents) > 3 else []
     try:

@@ -1,0 +1,163 @@
+"""teleop-channel: the delay-injecting relay between master and slave.
+
+lock-step mode: each sample is forwarded at once, stamped by :class:`DelayLine` with the
+step it is delivered at (k + D1 towards the slave, k + D2 towards the master); the channel
+opens with one tick per direction covering steps 0 .. D - 1.
+real-time mode: each sample is released T after it was sent (:class:`ReleaseQueue`) by a
+thread that sleeps until the next release time.
+"""
+from __future__ import annotations
+
+import sys
+import threading
+import time
+
+from rclpy.node import Node
+
+from teleop_scenario.ros_params import declare_scenario
+
+from . import codec, layouts, topics
+from .delay import DelayLine
+from .node_tools import EXIT_OK, gate_open, run_node, wait_acked, write_summary
+from .release import ReleaseQueue
+from .station_node import MODES, codec_msg_type, sleep_until
+
+
+class Direction:
+    """One direction of the channel: its topics, layouts, delay and counters."""
+
+    def __init__(self, node: Node, name: str, in_topic: str, out_topic: str,
+                 in_layout: layouts.Layout, out_layout: layouts.Layout, rest, delay: float,
+                 steps: int, qos):
+        self.name, self.in_topic, self.out_topic = name, in_topic, out_topic
+        self.in_layout, self.out_layout, self.rest = in_layout, out_layout, rest
+        self.line = DelayLine(steps)
+        self.queue = ReleaseQueue(delay)
+        self.pub = node.create_publisher(codec_msg_type(), out_topic, qos)
+        self.sub = None
+        self.received = 0      # samples
+        self.forwarded = 0     # samples
+        self.sent = 0          # messages
+        self.rejected = 0
+        self.last_k = -1
+
+
+class RelayNode(Node):
+    def __init__(self, **kwargs):
+        super().__init__("teleop_channel", **kwargs)
+        sc = self.scenario = declare_scenario(self)
+        self.mode = self.declare_parameter("mode", "lockstep").value
+        if self.mode not in MODES:
+            from teleop_scenario.config import ConfigError
+            raise ConfigError(f"mode = {self.mode!r}: must be one of {', '.join(MODES)}")
+        p = {key: self.declare_parameter(key, value).value for key, value in {
+            "master_in_topic": topics.MASTER_TO_CHANNEL, "slave_out_topic": topics.CHANNEL_TO_SLAVE,
+            "slave_in_topic": topics.SLAVE_TO_CHANNEL, "master_out_topic": topics.CHANNEL_TO_MASTER,
+        }.items()}
+        self.recorders = self.declare_parameter("recorders", 0).value
+        self.summary_path = self.declare_parameter("summary_path", "").value
+        self.steps = sc.steps
+        qos = topics.teleop_qos()
+        values = sc.values["channel"]
+        self.dirs = [
+            Direction(self, "master_to_slave", p["master_in_topic"], p["slave_out_topic"],
+                      layouts.MASTER_SAMPLE, layouts.MASTER_DELIVERY,
+                      layouts.rest_master_sample(), values["T1"], sc.d1, qos),
+            Direction(self, "slave_to_master", p["slave_in_topic"], p["master_out_topic"],
+                      layouts.SLAVE_SAMPLE, layouts.SLAVE_DELIVERY,
+                      layouts.rest_slave_sample(), values["T2"], sc.d2, qos),
+        ]
+        for d in self.dirs:
+            d.sub = self.create_subscription(codec_msg_type(), d.in_topic,
+                                             lambda msg, d=d: self._on_sample(d, msg), qos)
+        self.done = False
+        self.exit_code = EXIT_OK
+        self._open = False
+        self._finished = False
+        self._cv = threading.Condition()
+        self._thread: threading.Thread | None = None
+        self._gate_timer = self.create_timer(0.01, self._check_gate)
+
+    def _check_gate(self) -> None:
+        if self._open or not gate_open([(d.pub, 1 + self.recorders) for d in self.dirs],
+                                       [d.sub for d in self.dirs]):
+            return
+        self._open = True
+        self._gate_timer.cancel()
+        if self.mode == "lockstep":
+            for d in self.dirs:
+                d.pub.publish(codec.encode(d.out_layout, [d.line.opening(d.rest)]))
+                d.sent += 1
+        else:
+            self._thread = threading.Thread(target=self._release_loop, daemon=True)
+            self._thread.start()
+
+    def _on_sample(self, d: Direction, msg) -> None:
+        try:
+            samples = codec.decode(d.in_layout, msg)
+        except codec.DecodeError as err:
+            d.rejected += 1
+            self.get_logger().warning(f"{d.in_topic}: dropped a message: {err}",
+                                      throttle_duration_sec=1.0)
+            return
+        d.received += len(samples)
+        if samples:
+            d.last_k = max(d.last_k, int(samples[-1].k))
+        if self.mode == "lockstep":
+            d.pub.publish(codec.encode(d.out_layout, [d.line.send(s) for s in samples]))
+            d.sent += 1
+            d.forwarded += len(samples)
+        else:
+            now = time.time()
+            with self._cv:
+                for s in samples:
+                    d.queue.push(s, now)
+                self._cv.notify()
+        if all(x.last_k >= self.steps - 1 for x in self.dirs) and self.mode == "lockstep":
+            self.done = True
+
+    def _release_loop(self) -> None:
+        while not self.done:
+            with self._cv:
+                nexts = [t for t in (d.queue.next_release() for d in self.dirs) if t is not None]
+                if not nexts:
+                    if all(x.last_k >= self.steps - 1 for x in self.dirs):
+                        self.done = True
+                        return
+                    self._cv.wait(timeout=0.05)
+                    continue
+            wait = min(nexts) - time.time()
+            if wait > 0:
+                sleep_until(time.monotonic() + wait)
+            now = time.time()
+            for d in self.dirs:
+                with self._cv:
+                    due = d.queue.pop_due(now)
+                if due:
+                    d.pub.publish(codec.encode(
+                        d.out_layout, [layouts.Delivery(-1, True, s) for s in due]))
+                    d.sent += 1
+                    d.forwarded += len(due)
+
+    def finish(self) -> None:
+        if self._finished:
+            return
+        self._finished = True
+        if self._thread is not None:
+            self._thread.join(timeout=5.0)
+        wait_acked([d.pub for d in self.dirs])
+        write_summary(self.summary_path, self.summary())
+
+    def summary(self) -> dict:
+        return {"node": self.get_name(), "mode": self.mode,
+                "sent": {d.out_topic: d.sent for d in self.dirs},
+                "forwarded": {d.name: d.forwarded for d in self.dirs},
+                "rejected": sum(d.rejected for d in self.dirs), "exit_code": self.exit_code}
+
+
+def main(args: list[str] | None = None) -> int:
+    return run_node(RelayNode, args)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

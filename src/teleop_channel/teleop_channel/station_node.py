@@ -1,0 +1,215 @@
+"""A plant station as a ROS 2 node: the part the master and slave nodes share.
+
+The node only moves data: it decodes deliveries into an :class:`Inbox`, calls the station's
+``step(k, remote)`` (the pure control code), and encodes samples and telemetry.
+
+lock-step mode (default): event driven, no timers in the loop. Whenever deliveries arrive
+the node computes every step its inbox covers (the channel delay gives a lookahead of D
+steps) and publishes the samples as one batch; the result depends on the data only, never
+on scheduling, so it reproduces the reference simulator bit for bit.
+
+real-time mode: a thread steps at 1/dt against absolute deadlines on the monotonic clock
+(deadline_k = t0 + k dt, so sleeps never accumulate drift), holds the newest delivered
+sample, publishes each sample at once and telemetry in batches; telemetry records each
+step's lateness and the measured delay of the held sample.
+"""
+from __future__ import annotations
+
+import threading
+import time
+from typing import Any, Callable
+
+from rclpy.node import Node
+
+from teleop_scenario.ros_params import declare_scenario
+
+from . import codec
+from .delay import Inbox
+from .layouts import Layout
+from .node_tools import EXIT_OK, EXIT_STALLED, gate_open, progress_line, wait_acked, write_summary
+from .topics import teleop_qos
+
+MODES = ("lockstep", "realtime")
+
+
+class StationNode(Node):
+    """Wraps a station (``step(k, remote) -> (sample, telemetry)``) between three topics."""
+
+    def __init__(self, name: str, *, make_station: Callable[[Any], Any], sample_layout: Layout,
+                 delivery_layout: Layout, telemetry_layout: Layout, rest_sample: Any,
+                 default_topics: dict[str, str], **kwargs):
+        super().__init__(name, **kwargs)
+        self.scenario = declare_scenario(self)
+        self.mode = self.declare_parameter("mode", "lockstep").value
+        if self.mode not in MODES:
+            from teleop_scenario.config import ConfigError
+            raise ConfigError(f"mode = {self.mode!r}: must be one of {', '.join(MODES)}")
+        topics = {key: self.declare_parameter(key, value).value
+                  for key, value in default_topics.items()}
+        # recorders each publisher waits for (besides the peer), so none misses the start
+        self.recorders = self.declare_parameter("recorders", 0).value
+        self.max_batch = self.declare_parameter("max_batch", 0).value  # 0: no cap (lookahead)
+        self.telemetry_batch = self.declare_parameter("telemetry_batch", 50).value
+        self.summary_path = self.declare_parameter("summary_path", "").value
+        self.stall_timeout = self.declare_parameter("stall_timeout", 30.0).value
+        self.progress_every = self.declare_parameter("progress_every", 0).value
+        self.steps = self.scenario.steps
+
+        self.station = make_station(self.scenario)
+        self.sample_layout, self.delivery_layout = sample_layout, delivery_layout
+        self.telemetry_layout = telemetry_layout
+        self.inbox = Inbox(rest_sample)
+        qos = teleop_qos()
+        self.topics = topics
+        self.pub_out = self.create_publisher(codec_msg_type(), topics["out_topic"], qos)
+        self.pub_tel = self.create_publisher(codec_msg_type(), topics["telemetry_topic"], qos)
+        self.sub_in = self.create_subscription(codec_msg_type(), topics["in_topic"],
+                                               self._on_delivery, qos)
+        self.sent = {topics["out_topic"]: 0, topics["telemetry_topic"]: 0}
+        self.rejected = 0
+        self.k = 0
+        self.done = False
+        self.exit_code = EXIT_OK
+        self._open = False
+        self._finished = False
+        self._last_progress = time.monotonic()
+        self._lock = threading.Lock()
+        self._remote_delay = float("nan")
+        self._thread: threading.Thread | None = None
+        self._gate_timer = self.create_timer(0.01, self._check_gate)
+        self._stall_timer = self.create_timer(1.0, self._check_stall)
+
+    # -- start and stop ------------------------------------------------------------------
+    def _check_gate(self) -> None:
+        if self._open or not gate_open(((self.pub_out, 1 + self.recorders),
+                                        (self.pub_tel, self.recorders)), (self.sub_in,)):
+            return
+        self._open = True
+        self._gate_timer.cancel()
+        self._last_progress = time.monotonic()
+        if self.mode == "lockstep":
+            self._advance()
+        else:
+            self._thread = threading.Thread(target=self._realtime_loop, daemon=True)
+            self._thread.start()
+
+    def _check_stall(self) -> None:
+        if self.done or time.monotonic() - self._last_progress < self.stall_timeout:
+            return
+        what = ("waiting for subscribers/publishers to match" if not self._open else
+                f"no remote data to compute step {self.k} (the peer or the channel stalled)")
+        self.get_logger().error(f"stalled for {self.stall_timeout:g} s: {what}; stopping")
+        self.exit_code = EXIT_STALLED
+        self.done = True
+
+    def finish(self) -> None:
+        """Wait until subscribers acknowledged everything, then write the summary (once)."""
+        if self._finished:
+            return
+        self._finished = True
+        if self._thread is not None:
+            self._thread.join(timeout=5.0)
+        wait_acked((self.pub_out, self.pub_tel))
+        write_summary(self.summary_path, self.summary())
+
+    def summary(self) -> dict:
+        return {"node": self.get_name(), "mode": self.mode, "steps": self.k,
+                "sent": dict(self.sent), "rejected": self.rejected,
+                "stale": self.inbox.stale, "exit_code": self.exit_code}
+
+    # -- data in ------------------------------------------------------------------------
+    def _on_delivery(self, msg) -> None:
+        try:
+            deliveries = codec.decode(self.delivery_layout, msg)
+        except codec.DecodeError as err:
+            self.rejected += 1
+            self.get_logger().warning(f"{self.topics['in_topic']}: dropped a message: {err}",
+                                      throttle_duration_sec=1.0)
+            return
+        if self.mode == "lockstep":
+            self.inbox.extend(deliveries)
+            self._advance()
+        else:
+            now = time.time()
+            with self._lock:
+                for d in deliveries:
+                    before = self.inbox.held
+                    self.inbox.offer(d.sample)
+                    if self.inbox.held is not before:
+                        self._remote_delay = now - d.sample.stamp
+
+    # -- lock-step ----------------------------------------------------------------------
+    def _advance(self) -> None:
+        if not self._open or self.done:
+            return
+        samples, telemetry = [], []
+        cap = self.max_batch if self.max_batch > 0 else self.steps
+        inbox, station = self.inbox, self.station
+        while self.k < self.steps and inbox.ready(self.k):
+            sample, tel = station.step(self.k, inbox.take(self.k))
+            samples.append(sample)
+            telemetry.append(tel)
+            self.k += 1
+            if len(samples) >= cap:
+                self._publish(samples, telemetry)
+                samples, telemetry = [], []
+        if samples:
+            self._publish(samples, telemetry)
+        if self.k >= self.steps:
+            self.done = True
+
+    def _publish(self, samples, telemetry) -> None:
+        self.pub_out.publish(codec.encode(self.sample_layout, samples))
+        self.pub_tel.publish(codec.encode(self.telemetry_layout, telemetry))
+        self.sent[self.topics["out_topic"]] += 1
+        self.sent[self.topics["telemetry_topic"]] += 1
+        self._last_progress = time.monotonic()
+        self._report_progress(len(samples))
+
+    def _report_progress(self, n: int) -> None:
+        every = self.progress_every
+        if every > 0 and (self.k // every != (self.k - n) // every or self.k >= self.steps):
+            progress_line(self.k, self.steps)
+
+    # -- real-time ----------------------------------------------------------------------
+    def _realtime_loop(self) -> None:
+        dt = self.scenario.dt
+        t0 = time.monotonic() + 0.05
+        telemetry = []
+        out_topic, tel_topic = self.topics["out_topic"], self.topics["telemetry_topic"]
+        for k in range(self.steps):
+            deadline = t0 + k * dt
+            sleep_until(deadline)
+            lateness = time.monotonic() - deadline
+            with self._lock:
+                remote, delay = self.inbox.held, self._remote_delay
+            sample, tel = self.station.step(k, remote)
+            sample = sample._replace(stamp=time.time())
+            self.pub_out.publish(codec.encode(self.sample_layout, [sample]))
+            self.sent[out_topic] += 1
+            telemetry.append(tel._replace(lateness=lateness, remote_delay=delay))
+            self.k = k + 1
+            self._last_progress = time.monotonic()
+            if len(telemetry) >= self.telemetry_batch or self.k == self.steps:
+                self.pub_tel.publish(codec.encode(self.telemetry_layout, telemetry))
+                self.sent[tel_topic] += 1
+                self._report_progress(len(telemetry))
+                telemetry = []
+            if self.done:
+                return
+        self.done = True
+
+
+def sleep_until(deadline: float, spin: float = 3e-4) -> None:
+    """Sleep until ``deadline`` (monotonic s): coarse sleep, then a short busy wait."""
+    while True:
+        left = deadline - time.monotonic()
+        if left <= 0.0:
+            return
+        if left > spin:
+            time.sleep(left - spin)
+
+
+def codec_msg_type():
+    from std_msgs.msg import Float64MultiArray
+    return Float64MultiArray

@@ -1,0 +1,1 @@
+"""The scenario: config/paper.yaml loaded into typed, validated objects (no ROS)."""

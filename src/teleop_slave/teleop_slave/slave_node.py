@@ -1,0 +1,32 @@
+"""teleop-slave: the slave robot (plant, wall, observer, controller) as a ROS 2 node."""
+from __future__ import annotations
+
+import sys
+
+from teleop_channel import layouts, topics
+from teleop_channel.node_tools import run_node
+from teleop_channel.station_node import StationNode
+
+from .station import SlaveStation
+
+DEFAULT_TOPICS = {"out_topic": topics.SLAVE_TO_CHANNEL, "in_topic": topics.CHANNEL_TO_SLAVE,
+                  "telemetry_topic": topics.SLAVE_TELEMETRY}
+
+
+class SlaveNode(StationNode):
+    def __init__(self, **kwargs):
+        super().__init__("teleop_slave",
+                         make_station=lambda sc: SlaveStation(sc.slave_params()),
+                         sample_layout=layouts.SLAVE_SAMPLE,
+                         delivery_layout=layouts.MASTER_DELIVERY,
+                         telemetry_layout=layouts.SLAVE_TELEMETRY,
+                         rest_sample=layouts.rest_master_sample(),
+                         default_topics=DEFAULT_TOPICS, **kwargs)
+
+
+def main(args: list[str] | None = None) -> int:
+    return run_node(SlaveNode, args)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
