@@ -19,11 +19,12 @@ from helpers import WaitTimeout, wait_for
 REPO = Path(__file__).resolve().parents[1]
 SRC = REPO / 'src'
 
-PACKAGES = ['teleop_plants', 'teleop_channel', 'teleop_master', 'teleop_slave',
-            'teleop_bringup', 'teleop_analysis']
+PACKAGES = ['teleop_plants', 'teleop_scenario', 'teleop_channel', 'teleop_master',
+            'teleop_slave', 'teleop_bringup', 'teleop_analysis']
 
 ENTRY_POINTS = {
     'teleop_plants': {},
+    'teleop_scenario': {},
     'teleop_channel': {'teleop-channel': 'teleop_channel.relay_node:main'},
     'teleop_master': {'teleop-master': 'teleop_master.master_node:main'},
     'teleop_slave': {'teleop-slave': 'teleop_slave.slave_node:main'},
@@ -43,10 +44,11 @@ ENTRY_POINTS = {
 # the build by them).
 SIBLING_DEPENDS = {
     'teleop_plants': set(),
-    'teleop_channel': set(),
-    'teleop_master': {'teleop_plants', 'teleop_channel'},
-    'teleop_slave': {'teleop_plants', 'teleop_channel'},
-    'teleop_bringup': {'teleop_plants', 'teleop_channel', 'teleop_master',
+    'teleop_scenario': {'teleop_plants'},
+    'teleop_channel': {'teleop_scenario'},
+    'teleop_master': {'teleop_plants', 'teleop_scenario', 'teleop_channel'},
+    'teleop_slave': {'teleop_plants', 'teleop_scenario', 'teleop_channel', 'teleop_master'},
+    'teleop_bringup': {'teleop_plants', 'teleop_scenario', 'teleop_channel', 'teleop_master',
                        'teleop_slave'},
     'teleop_analysis': {'teleop_bringup'},
 }

@@ -5,7 +5,7 @@
   <version>0.1.0</version>
   <description>Offline analysis of recorded runs: bag export, report figures, stability checks.</description>
   <maintainer email="maintainers@example.com">Teleop maintainers</maintainer>
-  <license>TODO: License declaration</license>
+  <license>Apache-2.0</license>
 
   <exec_depend>teleop_bringup</exec_depend>
   <exec_depend>python3-numpy</exec_depend>

@@ -5,8 +5,9 @@
   <version>0.1.0</version>
   <description>Delayed, lossy communication channel model and its ROS 2 relay node.</description>
   <maintainer email="maintainers@example.com">Teleop maintainers</maintainer>
-  <license>TODO: License declaration</license>
+  <license>Apache-2.0</license>
 
+  <exec_depend>teleop_scenario</exec_depend>
   <exec_depend>rclpy</exec_depend>
   <exec_depend>std_msgs</exec_depend>
   <exec_depend>python3-numpy</exec_depend>

@@ -5,8 +5,9 @@
   <version>0.1.0</version>
   <description>Master-side (operator) teleoperation node.</description>
   <maintainer email="maintainers@example.com">Teleop maintainers</maintainer>
-  <license>TODO: License declaration</license>
+  <license>Apache-2.0</license>
 
+  <exec_depend>teleop_scenario</exec_depend>
   <exec_depend>teleop_plants</exec_depend>
   <exec_depend>teleop_channel</exec_depend>
   <exec_depend>rclpy</exec_depend>

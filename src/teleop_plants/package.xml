@@ -5,7 +5,7 @@
   <version>0.1.0</version>
   <description>ROS-free numpy models of the 1-DOF master/slave plants and their environment.</description>
   <maintainer email="maintainers@example.com">Teleop maintainers</maintainer>
-  <license>TODO: License declaration</license>
+  <license>Apache-2.0</license>
 
   <exec_depend>python3-numpy</exec_depend>
 

@@ -20,18 +20,6 @@ from typing import Iterable
 from .layouts import Delivery, Sample
 
 
-def delay_steps(delay: float, dt: float) -> int:
-    """T / dt as a whole number of samples; ValueError if it is not whole or is below one."""
-    d = delay / dt
-    n = round(d)
-    if d < 1.0 - 1e-9:
-        raise ValueError(f"shorter than one sample (dt = {dt!r} s): a sampled channel "
-                         f"delivers one sample late at best")
-    if abs(d - n) > 1e-9 * max(1.0, abs(d)):
-        raise ValueError(f"not a whole number of samples (dt = {dt!r} s, T/dt = {d:.6g})")
-    return int(n)
-
-
 class DelayLine:
     """Stamps samples with their delivery step: sample k is delivered at step k + D."""
 

@@ -40,7 +40,7 @@ def run_node(make_node: Callable[[], Any], args: list[str] | None = None) -> int
 
     rclpy.init(args=args)
     node = None
-    signal.signal(signal.SIGTERM, lambda *_: (_ for _ in ()).throw(KeyboardInterrupt()))
+    signal.signal(signal.SIGTERM, _raise_interrupt)
     try:
         try:
             node = make_node()
@@ -55,12 +55,20 @@ def run_node(make_node: Callable[[], Any], args: list[str] | None = None) -> int
         return node.exit_code
     except (KeyboardInterrupt, ExternalShutdownException):
         if node is not None:
-            node.finish()
+            try:
+                node.finish()
+            except Exception:   # the context may already be shut down: nothing to wait for
+                pass
         return 130
     finally:
         if node is not None:
             node.destroy_node()
         rclpy.try_shutdown()
+
+
+def _raise_interrupt(signum, frame):
+    """SIGTERM ends a node the way Ctrl-C does."""
+    raise KeyboardInterrupt
 
 
 def wait_acked(publishers: Iterable[Any], timeout: float = 5.0) -> bool:

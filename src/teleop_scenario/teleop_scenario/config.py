@@ -18,7 +18,6 @@ from typing import Any, Callable, Mapping
 
 import yaml
 
-from teleop_channel.delay import delay_steps
 from teleop_plants.observer import MASTER_SIGN, SLAVE_SIGN, ObserverParams
 from teleop_plants.operator import OperatorParams
 from teleop_plants.path import PathParams
@@ -26,6 +25,18 @@ from teleop_plants.plant import PlantParams
 from teleop_plants.wall import WallParams
 
 CONTROLLERS = ("impedance", "smc")
+
+
+def delay_steps(delay: float, dt: float) -> int:
+    """T / dt as a whole number of samples; ValueError if it is not whole or is below one."""
+    d = delay / dt
+    n = round(d)
+    if d < 1.0 - 1e-9:
+        raise ValueError(f"shorter than one sample (dt = {dt!r} s): a sampled channel "
+                         f"delivers one sample late at best")
+    if abs(d - n) > 1e-9 * max(1.0, abs(d)):
+        raise ValueError(f"not a whole number of samples (dt = {dt!r} s, T/dt = {d:.6g})")
+    return int(n)
 
 
 class ConfigError(ValueError):

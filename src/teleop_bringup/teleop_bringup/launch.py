@@ -1,0 +1,309 @@
+"""teleop-launch: start the master, slave and channel nodes and the recorder as processes.
+
+Each node is a separate process with its own rclpy context; the resolved scenario reaches
+them as a generated ROS params file. The launcher keeps ROS on this machine
+(ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST unless set) and on a domain of its own (unless
+ROS_DOMAIN_ID is set), shows progress, stops everything cleanly at the end, on Ctrl-C or when
+a node dies, checks that the recorder received every message that was published, and prints
+the bag path, the messages per topic and the run's metrics.
+"""
+from __future__ import annotations
+
+import argparse
+import ctypes
+import json
+import os
+import signal
+import subprocess
+import sys
+import tempfile
+import threading
+import time
+from collections import deque
+from dataclasses import dataclass, field
+from datetime import datetime
+from pathlib import Path
+
+import yaml
+
+from teleop_channel import topics
+
+from .cli_common import add_scenario_arguments, scenario_from_args
+
+PROG = "teleop-launch"
+MODES = ("lockstep", "realtime")
+NODES = {   # process name -> (module, ROS node name)
+    "recorder": ("teleop_bringup.recorder_node", "teleop_recorder"),
+    "master": ("teleop_master.master_node", "teleop_master"),
+    "slave": ("teleop_slave.slave_node", "teleop_slave"),
+    "channel": ("teleop_channel.relay_node", "teleop_channel"),
+}
+EXIT_OK, EXIT_FAILED, EXIT_CONFIG, EXIT_INTERRUPTED = 0, 1, 2, 130
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(
+        prog=PROG, description="Run the distributed teleoperation system (master, slave and "
+        "channel nodes, MCAP recorder) as separate processes and record the run.")
+    add_scenario_arguments(p)
+    p.add_argument("--mode", choices=MODES, default="lockstep",
+                   help="lockstep: deterministic, as fast as possible, bit-exact against "
+                        "teleop-sim (default); realtime: 1/dt against the wall clock")
+    p.add_argument("--bag", metavar="PATH",
+                   help="bag file (default: bags/<case>_<controller>_<mode>_<time>.mcap)")
+    p.add_argument("--timeout", type=float, metavar="S",
+                   help="give up after S wall seconds (default: generous for the mode)")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    return p
+
+
+def default_bag_path(case: str, controller: str, mode: str) -> Path:
+    stamp = datetime.now().strftime("%Y%m%d-%H%M%S")
+    return Path("bags") / f"{case}_{controller}_{mode}_{stamp}.mcap"
+
+
+def ros_environment(env: dict[str, str]) -> dict[str, str]:
+    """The children's environment: loopback discovery and a domain id unless the user chose."""
+    env = dict(env)
+    env.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    env.setdefault("ROS_DOMAIN_ID", str(1 + os.getpid() % 100))
+    env["PYTHONUNBUFFERED"] = "1"
+    return env
+
+
+def write_params(path: Path, scenario, mode: str, bag: Path, run_dir: Path) -> None:
+    values = {k: v for k, v in scenario.values.items() if k != "cases"}
+    common = dict(values, mode=mode, recorders=1)
+    params = {
+        "teleop_master": {"ros__parameters": dict(
+            common, summary_path=str(run_dir / "master.json"),
+            progress_every=max(1, scenario.steps // 200))},
+        "teleop_slave": {"ros__parameters": dict(common, summary_path=str(run_dir / "slave.json"))},
+        "teleop_channel": {"ros__parameters": dict(common,
+                                                   summary_path=str(run_dir / "channel.json"))},
+        "teleop_recorder": {"ros__parameters": {
+            "bag_path": str(bag), "topics": list(topics.ALL_TOPICS),
+            "summary_path": str(run_dir / "recorder.json")}},
+    }
+    path.write_text(yaml.dump(params, Dumper=_NoAliasDumper, sort_keys=False))
+
+
+class _NoAliasDumper(yaml.SafeDumper):
+    """rcl's params parser refuses YAML anchors/aliases: write shared sections out in full."""
+
+    def ignore_aliases(self, data):
+        return True
+
+
+def _die_with_parent() -> None:
+    """Child pre-exec: get SIGTERM if the launcher dies (no orphans, even on SIGKILL)."""
+    try:
+        ctypes.CDLL("libc.so.6", use_errno=True).prctl(1, signal.SIGTERM)   # PR_SET_PDEATHSIG
+    except OSError:
+        pass
+
+
+@dataclass
+class Child:
+    name: str
+    proc: subprocess.Popen
+    tail: deque = field(default_factory=lambda: deque(maxlen=40))
+    progress: tuple[int, int] | None = None
+
+    def describe_exit(self) -> str:
+        rc = self.proc.returncode
+        if rc is not None and rc < 0:
+            return f"killed by {signal.Signals(-rc).name}"
+        return f"exit status {rc}"
+
+
+def _pump(child: Child, echo) -> None:
+    """Read a child's output: progress lines update the bar, warnings and errors are shown."""
+    assert child.proc.stdout is not None
+    for raw in child.proc.stdout:
+        line = raw.rstrip("\n")
+        if line.startswith("PROGRESS "):
+            _, k, n = line.split()
+            child.progress = (int(k), int(n))
+            continue
+        child.tail.append(line)
+        if "[WARN]" in line or "[ERROR]" in line or line.startswith("error:"):
+            echo(f"[{child.name}] {line}")
+
+
+class Launcher:
+    def __init__(self, scenario, mode: str, bag: Path, timeout: float, quiet: bool):
+        self.scenario, self.mode, self.bag = scenario, mode, bag
+        self.timeout, self.quiet = timeout, quiet
+        self.children: dict[str, Child] = {}
+        self._bar_shown = False
+        self._interrupted = False
+
+    # -- output ---------------------------------------------------------------------------
+    def echo(self, text: str) -> None:
+        if self._bar_shown:
+            sys.stderr.write("\n")
+            self._bar_shown = False
+        print(text, file=sys.stderr, flush=True)
+
+    def show_progress(self) -> None:
+        if self.quiet:
+            return
+        master = self.children.get("master")
+        if master is None or master.progress is None:
+            return
+        k, n = master.progress
+        dt = self.scenario.dt
+        frac = k / n if n else 1.0
+        bar = "#" * int(30 * frac) + "-" * (30 - int(30 * frac))
+        if sys.stderr.isatty():
+            sys.stderr.write(f"\r[{bar}] {k * dt:6.2f} / {n * dt:.2f} s simulated")
+            sys.stderr.flush()
+            self._bar_shown = True
+
+    # -- processes ------------------------------------------------------------------------
+    def start(self, name: str, params: Path, env: dict[str, str]) -> None:
+        module, _ = NODES[name]
+        proc = subprocess.Popen(
+            [sys.executable, "-m", module, "--ros-args", "--params-file", str(params)],
+            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
+            text=True, env=env, start_new_session=True, preexec_fn=_die_with_parent)
+        child = Child(name, proc)
+        threading.Thread(target=_pump, args=(child, self.echo), daemon=True).start()
+        self.children[name] = child
+
+    def stop(self, names, sig=signal.SIGINT, grace: float = 10.0) -> None:
+        """Signal the named children, wait up to ``grace`` s, then SIGKILL what is left."""
+        live = [self.children[n] for n in names if n in self.children]
+        for c in live:
+            if c.proc.poll() is None:
+                c.proc.send_signal(sig)
+        deadline = time.monotonic() + grace
+        for c in live:
+            try:
+                c.proc.wait(timeout=max(0.0, deadline - time.monotonic()))
+            except subprocess.TimeoutExpired:
+                c.proc.kill()
+                c.proc.wait()
+
+    def run(self) -> int:
+        env = ros_environment(os.environ)
+        self.bag.parent.mkdir(parents=True, exist_ok=True)
+        with tempfile.TemporaryDirectory(prefix="teleop-launch-") as tmp:
+            run_dir = Path(tmp)
+            params = run_dir / "params.yaml"
+            write_params(params, self.scenario, self.mode, self.bag, run_dir)
+            self.echo(f"{PROG}: {self.scenario.case} case, {self.scenario.controller} "
+                      f"controller, {self.mode} mode, {self.scenario.duration:g} s; "
+                      f"ROS_DOMAIN_ID={env['ROS_DOMAIN_ID']}")
+            previous = signal.signal(signal.SIGINT, self._on_interrupt)
+            prev_term = signal.signal(signal.SIGTERM, self._on_interrupt)
+            try:
+                status = self._supervise(params, env)
+            finally:
+                self.stop(["master", "slave", "channel"], grace=5.0)
+                self.stop(["recorder"], grace=15.0)
+                signal.signal(signal.SIGINT, previous)
+                signal.signal(signal.SIGTERM, prev_term)
+            if status != EXIT_OK:
+                return status
+            return self._report(run_dir)
+
+    def _on_interrupt(self, signum, frame) -> None:
+        self._interrupted = True
+
+    def _supervise(self, params: Path, env: dict[str, str]) -> int:
+        for name in ("recorder", "master", "slave", "channel"):
+            self.start(name, params, env)
+        nodes = ["master", "slave", "channel"]
+        deadline = time.monotonic() + self.timeout
+        while True:
+            time.sleep(0.05)
+            self.show_progress()
+            if self._interrupted:
+                self.echo(f"{PROG}: interrupted; stopping the nodes and finishing the bag")
+                self.stop(nodes)
+                self.stop(["recorder"], grace=15.0)
+                self.echo(f"{PROG}: partial bag: {self.bag}")
+                return EXIT_INTERRUPTED
+            for name, c in self.children.items():
+                rc = c.proc.poll()
+                if rc is not None and (rc != 0 or name == "recorder"):
+                    self.echo(f"{PROG}: node '{name}' ({NODES[name][1]}) died: "
+                              f"{c.describe_exit()}")
+                    for line in list(c.tail)[-10:]:
+                        self.echo(f"  [{name}] {line}")
+                    self.stop([n for n in nodes if n != name])
+                    if name != "recorder":
+                        self.stop(["recorder"], grace=15.0)
+                        self.echo(f"{PROG}: bag so far: {self.bag}")
+                    return EXIT_FAILED
+            if all(self.children[n].proc.poll() == 0 for n in nodes):
+                break
+            if time.monotonic() > deadline:
+                stuck = [n for n in nodes if self.children[n].proc.poll() is None]
+                self.echo(f"{PROG}: timed out after {self.timeout:g} s; still running: "
+                          f"{', '.join(stuck)}")
+                return EXIT_FAILED
+        self.show_progress()
+        # every publisher is done and acknowledged: let the recorder drain and finish
+        self.stop(["recorder"], grace=30.0)
+        rec = self.children["recorder"]
+        if rec.proc.returncode != 0:
+            self.echo(f"{PROG}: the recorder failed: {rec.describe_exit()}")
+            return EXIT_FAILED
+        return EXIT_OK
+
+    def _report(self, run_dir: Path) -> int:
+        from .bag_reader import read_trajectory
+        from .metrics import compute_metrics
+        summaries = {n: json.loads((run_dir / f"{n}.json").read_text())
+                     for n in ("master", "slave", "channel", "recorder")}
+        sent: dict[str, int] = {}
+        for n in ("master", "slave", "channel"):
+            sent.update(summaries[n]["sent"])
+        received = summaries["recorder"]["received"]
+        print(f"bag: {self.bag}")
+        print(f"{'topic':34s} {'published':>10s} {'recorded':>10s}")
+        lost = 0
+        for topic in topics.ALL_TOPICS:
+            s, r = sent.get(topic, 0), received.get(topic, 0)
+            lost += max(0, s - r)
+            print(f"{topic:34s} {s:10d} {r:10d}" + ("  LOST" if r != s else ""))
+        traj = read_trajectory(self.bag)
+        print(compute_metrics(traj.table(), self.scenario).summary())
+        if self.mode == "realtime":
+            print(realtime_summary(traj, self.scenario))
+        print(f"export: teleop-bag export {self.bag} --csv run.csv")
+        if lost:
+            print(f"{PROG}: error: the recorder lost {lost} message(s)", file=sys.stderr)
+            return EXIT_FAILED
+        return EXIT_OK
+
+
+def realtime_summary(traj, scenario) -> str:
+    """Step lateness and delivered-delay error of a real-time run, in ms."""
+    import numpy as np
+    late = np.concatenate([traj.master["lateness"], traj.slave["lateness"]]) * 1e3
+    err_m = traj.master["remote_delay"] - scenario.values["channel"]["T2"]
+    err_s = traj.slave["remote_delay"] - scenario.values["channel"]["T1"]
+    err = np.concatenate([err_m, err_s]) * 1e3
+    err = err[np.isfinite(err)]
+    p = lambda x, q: float(np.percentile(x, q)) if x.size else float("nan")
+    return (f"real-time: step lateness p50 {p(late, 50):.3f} ms, p99 {p(late, 99):.3f} ms, "
+            f"max {float(late.max()):.3f} ms | delivered delay - requested: p50 "
+            f"{p(err, 50):.3f} ms, p99 {p(err, 99):.3f} ms")
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    scenario = scenario_from_args(PROG, args)
+    bag = Path(args.bag) if args.bag else default_bag_path(scenario.case, scenario.controller,
+                                                           args.mode)
+    timeout = args.timeout or (120.0 + (2.0 if args.mode == "realtime" else 1.0)
+                               * scenario.duration)
+    return Launcher(scenario, args.mode, bag, timeout, args.quiet).run()
+
+
+if __name__ == "__main__":
+    sys.exit(main())
