@@ -39,6 +39,20 @@ NODES = {   # process name -> (module, ROS node name)
     "channel": ("teleop_channel.relay_node", "teleop_channel"),
 }
 EXIT_OK, EXIT_FAILED, EXIT_CONFIG, EXIT_INTERRUPTED = 0, 1, 2, 130
+NODE_EXIT_DIVERGED = 4      # a station node's status when its state diverged
+
+
+@dataclass
+class LaunchResult:
+    """What a run produced, for callers such as teleop-report."""
+
+    status: int
+    bag: Path
+    sent: dict = field(default_factory=dict)
+    received: dict = field(default_factory=dict)
+    metrics: object = None
+    diverged_at: float | None = None
+    wall_time: float = 0.0
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -109,6 +123,7 @@ class Child:
     proc: subprocess.Popen
     tail: deque = field(default_factory=lambda: deque(maxlen=40))
     progress: tuple[int, int] | None = None
+    diverged_at: float | None = None
 
     def describe_exit(self) -> str:
         rc = self.proc.returncode
@@ -126,6 +141,9 @@ def _pump(child: Child, echo) -> None:
             _, k, n = line.split()
             child.progress = (int(k), int(n))
             continue
+        if line.startswith("DIVERGED "):
+            child.diverged_at = float(line.split()[1])
+            continue
         child.tail.append(line)
         if "[WARN]" in line or "[ERROR]" in line or line.startswith("error:"):
             echo(f"[{child.name}] {line}")
@@ -138,6 +156,8 @@ class Launcher:
         self.children: dict[str, Child] = {}
         self._bar_shown = False
         self._interrupted = False
+        self.diverged_at: float | None = None
+        self.result = LaunchResult(EXIT_FAILED, bag)
 
     # -- output ---------------------------------------------------------------------------
     def echo(self, text: str) -> None:
@@ -187,6 +207,14 @@ class Launcher:
                 c.proc.wait()
 
     def run(self) -> int:
+        start = time.monotonic()
+        status = self._run()
+        self.result.status = status
+        self.result.diverged_at = self.diverged_at
+        self.result.wall_time = time.monotonic() - start
+        return status
+
+    def _run(self) -> int:
         env = ros_environment(os.environ)
         self.bag.parent.mkdir(parents=True, exist_ok=True)
         with tempfile.TemporaryDirectory(prefix="teleop-launch-") as tmp:
@@ -205,7 +233,7 @@ class Launcher:
                 self.stop(["recorder"], grace=15.0)
                 signal.signal(signal.SIGINT, previous)
                 signal.signal(signal.SIGTERM, prev_term)
-            if status != EXIT_OK:
+            if status != EXIT_OK and self.diverged_at is None:
                 return status
             return self._report(run_dir)
 
@@ -228,6 +256,15 @@ class Launcher:
                 return EXIT_INTERRUPTED
             for name, c in self.children.items():
                 rc = c.proc.poll()
+                if rc == NODE_EXIT_DIVERGED and name != "recorder":
+                    time.sleep(0.2)   # the other side may have diverged too: take the first
+                    self.diverged_at = min(x.diverged_at for x in self.children.values()
+                                           if x.diverged_at is not None)
+                    self.echo(f"{PROG}: the run diverged at t = {self.diverged_at:.3f} s; "
+                              f"stopping and finishing the bag")
+                    self.stop([n for n in nodes if n != name])
+                    self.stop(["recorder"], grace=15.0)
+                    return EXIT_FAILED
                 if rc is not None and (rc != 0 or name == "recorder"):
                     self.echo(f"{PROG}: node '{name}' ({NODES[name][1]}) died: "
                               f"{c.describe_exit()}")
@@ -257,12 +294,17 @@ class Launcher:
     def _report(self, run_dir: Path) -> int:
         from .bag_reader import read_trajectory
         from .metrics import compute_metrics
-        summaries = {n: json.loads((run_dir / f"{n}.json").read_text())
-                     for n in ("master", "slave", "channel", "recorder")}
+        summaries = {}
+        for n in ("master", "slave", "channel", "recorder"):
+            path = run_dir / f"{n}.json"
+            summaries[n] = json.loads(path.read_text()) if path.exists() else {"sent": {}}
+        summaries["recorder"].setdefault("received", {})
         sent: dict[str, int] = {}
         for n in ("master", "slave", "channel"):
             sent.update(summaries[n]["sent"])
         received = summaries["recorder"]["received"]
+        self.result.sent, self.result.received = sent, received
+        diverged = self.diverged_at is not None
         print(f"bag: {self.bag}")
         print(f"{'topic':34s} {'published':>10s} {'recorded':>10s}")
         lost = 0
@@ -271,10 +313,15 @@ class Launcher:
             lost += max(0, s - r)
             print(f"{topic:34s} {s:10d} {r:10d}" + ("  LOST" if r != s else ""))
         traj = read_trajectory(self.bag)
-        print(compute_metrics(traj.table(), self.scenario).summary())
+        metrics = compute_metrics(traj.table(), self.scenario, diverged=diverged)
+        self.result.metrics = metrics
+        print(metrics.summary())
         if self.mode == "realtime":
             print(realtime_summary(traj, self.scenario))
         print(f"export: teleop-bag export {self.bag} --csv run.csv")
+        if diverged:
+            print(f"{PROG}: the run diverged at t = {self.diverged_at:.3f} s", file=sys.stderr)
+            return EXIT_FAILED
         if lost:
             print(f"{PROG}: error: the recorder lost {lost} message(s)", file=sys.stderr)
             return EXIT_FAILED
@@ -300,6 +347,10 @@ def main(argv: list[str] | None = None) -> int:
     scenario = scenario_from_args(PROG, args)
     bag = Path(args.bag) if args.bag else default_bag_path(scenario.case, scenario.controller,
                                                            args.mode)
+    if bag.exists():
+        print(f"{PROG}: error: --bag {str(bag)!r} exists; the recorder never overwrites a bag",
+              file=sys.stderr)
+        return EXIT_CONFIG
     timeout = args.timeout or (120.0 + (2.0 if args.mode == "realtime" else 1.0)
                                * scenario.duration)
     return Launcher(scenario, args.mode, bag, timeout, args.quiet).run()

@@ -9,20 +9,18 @@ step old.)
 """
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from typing import Callable
 
 from teleop_channel.delay import DelayLine, Inbox
 from teleop_channel.layouts import rest_master_sample, rest_slave_sample
 from teleop_master.station import MasterStation
+from teleop_plants.plant import diverging
 from teleop_slave.station import SlaveStation
 
 from teleop_scenario.config import Scenario
 from .trajectory import Trajectory
 
-# a state this large (rad, rad/s) is taken as divergence: the wall sits at 1.5 rad
-DIVERGENCE_LIMIT = 1e3
 
 
 @dataclass
@@ -30,10 +28,6 @@ class RunResult:
     trajectory: Trajectory
     diverged: bool
     diverged_at: float | None     # s
-
-
-def diverging(*values: float) -> bool:
-    return any(not math.isfinite(v) or abs(v) > DIVERGENCE_LIMIT for v in values)
 
 
 def run_reference(scenario: Scenario, steps: int | None = None,

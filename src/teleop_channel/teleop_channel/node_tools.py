@@ -7,7 +7,7 @@ import sys
 import time
 from typing import Any, Callable, Iterable
 
-EXIT_OK, EXIT_CONFIG, EXIT_STALLED = 0, 2, 3
+EXIT_OK, EXIT_CONFIG, EXIT_STALLED, EXIT_DIVERGED = 0, 2, 3, 4
 
 
 def gate_open(publishers: Iterable[tuple[Any, int]], subscriptions: Iterable[Any]) -> bool:

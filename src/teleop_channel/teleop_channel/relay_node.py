@@ -145,7 +145,10 @@ class RelayNode(Node):
         self._finished = True
         if self._thread is not None:
             self._thread.join(timeout=5.0)
-        wait_acked([d.pub for d in self.dirs])
+        try:
+            wait_acked([d.pub for d in self.dirs])
+        except Exception:   # interrupted: the context may be gone, nothing to wait for
+            pass
         write_summary(self.summary_path, self.summary())
 
     def summary(self) -> dict:

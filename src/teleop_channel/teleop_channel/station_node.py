@@ -21,12 +21,13 @@ from typing import Any, Callable
 
 from rclpy.node import Node
 
+from teleop_plants.plant import diverging
 from teleop_scenario.ros_params import declare_scenario
 
 from . import codec
 from .delay import Inbox
 from .layouts import Layout
-from .node_tools import EXIT_OK, EXIT_STALLED, gate_open, progress_line, wait_acked, write_summary
+from .node_tools import EXIT_DIVERGED, EXIT_OK, EXIT_STALLED, gate_open, progress_line, wait_acked, write_summary
 from .topics import teleop_qos
 
 MODES = ("lockstep", "realtime")
@@ -37,7 +38,8 @@ class StationNode(Node):
 
     def __init__(self, name: str, *, make_station: Callable[[Any], Any], sample_layout: Layout,
                  delivery_layout: Layout, telemetry_layout: Layout, rest_sample: Any,
-                 default_topics: dict[str, str], **kwargs):
+                 default_topics: dict[str, str], watched: tuple[str, ...], **kwargs):
+        """``watched``: telemetry fields whose divergence stops the run (exit status 4)."""
         super().__init__(name, **kwargs)
         self.scenario = declare_scenario(self)
         self.mode = self.declare_parameter("mode", "lockstep").value
@@ -56,6 +58,7 @@ class StationNode(Node):
         self.steps = self.scenario.steps
 
         self.station = make_station(self.scenario)
+        self._watched = watched
         self.sample_layout, self.delivery_layout = sample_layout, delivery_layout
         self.telemetry_layout = telemetry_layout
         self.inbox = Inbox(rest_sample)
@@ -109,7 +112,10 @@ class StationNode(Node):
         self._finished = True
         if self._thread is not None:
             self._thread.join(timeout=5.0)
-        wait_acked((self.pub_out, self.pub_tel))
+        try:
+            wait_acked((self.pub_out, self.pub_tel))
+        except Exception:   # interrupted: the context may be gone, nothing to wait for
+            pass
         write_summary(self.summary_path, self.summary())
 
     def summary(self) -> dict:
@@ -150,6 +156,8 @@ class StationNode(Node):
             samples.append(sample)
             telemetry.append(tel)
             self.k += 1
+            if self._diverged(tel):
+                break
             if len(samples) >= cap:
                 self._publish(samples, telemetry)
                 samples, telemetry = [], []
@@ -157,6 +165,16 @@ class StationNode(Node):
             self._publish(samples, telemetry)
         if self.k >= self.steps:
             self.done = True
+
+    def _diverged(self, tel) -> bool:
+        if not diverging(*(getattr(tel, f) for f in self._watched)):
+            return False
+        self.get_logger().error(f"diverged at t = {tel.t:.3f} s (|state| or |torque| > 1e3 or "
+                                f"not finite); stopping")
+        print(f"DIVERGED {tel.t!r}", flush=True)
+        self.exit_code = EXIT_DIVERGED
+        self.done = True
+        return True
 
     def _publish(self, samples, telemetry) -> None:
         self.pub_out.publish(codec.encode(self.sample_layout, samples))
@@ -188,6 +206,10 @@ class StationNode(Node):
             self.pub_out.publish(codec.encode(self.sample_layout, [sample]))
             self.sent[out_topic] += 1
             telemetry.append(tel._replace(lateness=lateness, remote_delay=delay))
+            if self._diverged(tel):
+                self.pub_tel.publish(codec.encode(self.telemetry_layout, telemetry))
+                self.sent[tel_topic] += 1
+                return
             self.k = k + 1
             self._last_progress = time.monotonic()
             if len(telemetry) >= self.telemetry_batch or self.k == self.steps:

@@ -11,6 +11,7 @@ Units: x in rad, v in rad/s, forces and torques in N·m, m in kg·m², c in N·m
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Callable
 
@@ -52,3 +53,12 @@ def rk4_step(params: PlantParams, state: PlantState, t: float, dt: float, tau: f
     s = dt / 6.0
     return PlantState(x + s * (k1x + 2.0 * k2x + 2.0 * k3x + k4x),
                       v + s * (k1v + 2.0 * k2v + 2.0 * k3v + k4v))
+
+
+# a state or torque this large (rad, rad/s, N·m) is taken as divergence: the wall is at 1.5 rad
+DIVERGENCE_LIMIT = 1e3
+
+
+def diverging(*values: float) -> bool:
+    """True if any value is not finite or exceeds DIVERGENCE_LIMIT in magnitude."""
+    return any(not math.isfinite(v) or abs(v) > DIVERGENCE_LIMIT for v in values)
