@@ -1,0 +1,600 @@
+"""ROS-free MCAP writer that produces files the way rosbag2 (Jazzy) does.
+
+No rclpy here: the module only needs the ``mcap`` package (and, optionally,
+``ament_index_python`` and PyYAML).  What "the way rosbag2 does" means, as
+checked against ``rosbag2_storage_mcap/src/mcap_storage.cpp`` and
+``rosbag2_cpp/.../local_message_definition_source.cpp``:
+
+* header profile ``ros2``;
+* one schema per message type: name ``pkg/msg/Type``, encoding ``ros2msg``,
+  data = the .msg file text, then for every dependency (depth first, sorted,
+  each type once) ``"\\n" + "=" * 80 + "\\nMSG: pkg/Type\\n"`` + its .msg text;
+* one channel per topic: message encoding ``cdr``, metadata
+  ``offered_qos_profiles`` (the YAML list of the publishers' QoS, rosbag2
+  metadata version 9 strings such as ``reliable``) and ``topic_type_hash``
+  (``RIHS01_<sha256>``);
+* a metadata record named ``rosbag2`` with ``serialized_metadata`` (the bag
+  metadata YAML) written at the end, as rosbag2's ``update_metadata`` does.
+
+Messages go into bounded chunks (``chunk_size`` bytes of uncompressed records);
+the file object is flushed to the OS after every chunk, so a SIGKILL loses at
+most the chunk in progress: the data section stays a valid sequence of
+complete records that a recovery tool can scan (``mcap recover``).
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import json
+import os
+import re
+import sys
+import threading
+from pathlib import Path
+from typing import Any, Dict, List, Mapping, Optional, Sequence, Tuple, Union
+
+from mcap.writer import CompressionType, Writer
+
+__all__ = [
+    'DEFAULT_CHUNK_SIZE',
+    'MessageDefinitionNotFoundError',
+    'PROFILE',
+    'Ros2McapWriter',
+    'message_definition',
+    'package_share_directory',
+    'qos_profiles_yaml',
+    'type_hash',
+]
+
+PROFILE = 'ros2'
+SCHEMA_ENCODING = 'ros2msg'
+MESSAGE_ENCODING = 'cdr'
+DEFAULT_CHUNK_SIZE = 512 * 1024
+# rosbag2 metadata format version written by Jazzy.
+ROSBAG2_METADATA_VERSION = 9
+LIBRARY = 'teleop_bringup.mcap_writer'
+
+_SEPARATOR = '=' * 80 + '\n'
+
+# Same regex as rosbag2's LocalMessageDefinitionSource: the first word of a
+# line (optionally followed by an array suffix) is a field type.  Python's
+# ``^`` without MULTILINE matches only at the start, like std::regex's.
+_MSG_FIELD_TYPE_RE = re.compile(r'(?:^|\n)\s*([a-zA-Z0-9_/]+)(?:\[[^\]]*\])?\s+')
+_PRIMITIVE_TYPES = frozenset({
+    'bool', 'byte', 'char', 'float32', 'float64', 'int8', 'uint8', 'int16',
+    'uint16', 'int32', 'uint32', 'int64', 'uint64', 'string', 'wstring',
+})
+_ROS_NAME = r'[a-zA-Z][a-zA-Z0-9_]*'
+_TYPE_NAME_RE = re.compile(r'^(%s)/(?:(%s)/)?(%s)$' % (_ROS_NAME, _ROS_NAME, _ROS_NAME))
+
+# RMW_DURATION_INFINITE as rosbag2 writes it.
+_INFINITE = {'sec': 9223372036, 'nsec': 854775807}
+
+
+class MessageDefinitionNotFoundError(LookupError):
+    """A message type's .msg (or type description) file could not be found."""
+
+
+# --------------------------------------------------------------------------
+# Finding interface files
+# --------------------------------------------------------------------------
+
+def _split_type_name(type_name: str) -> Tuple[str, str, str]:
+    match = _TYPE_NAME_RE.match(type_name)
+    if not match:
+        raise ValueError(
+            'invalid ROS message type name %r (expected pkg/msg/Type or pkg/Type)' % type_name)
+    package, namespace, name = match.group(1), match.group(2) or 'msg', match.group(3)
+    return package, namespace, name
+
+
+def _prefix_candidates(package: str) -> List[Path]:
+    """Install prefixes that may hold ``share/<package>`` without AMENT_PREFIX_PATH.
+
+    The ROS 2 PyPI wheels install the ament index and ``share/<pkg>`` under the
+    interpreter prefix but do not set AMENT_PREFIX_PATH; so look at
+    ``sys.prefix`` and at the parents of the package's Python module.
+    """
+    out: List[Path] = []
+    for prefix in (sys.prefix, sys.base_prefix, sys.exec_prefix):
+        out.append(Path(prefix))
+    try:
+        spec = importlib.util.find_spec(package)
+    except (ImportError, ValueError):
+        spec = None
+    if spec is not None:
+        locations = list(spec.submodule_search_locations or [])
+        if spec.origin and spec.origin not in ('built-in', 'frozen'):
+            locations.append(os.path.dirname(spec.origin))
+        for loc in locations:
+            out.extend(Path(loc).resolve().parents)
+    seen = set()
+    unique = []
+    for p in out:
+        if p not in seen:
+            seen.add(p)
+            unique.append(p)
+    return unique
+
+
+def package_share_directory(package: str) -> Path:
+    """Return ``share/<package>``: via ament_index_python, else next to the install.
+
+    Raises MessageDefinitionNotFoundError (with the places looked at) if none.
+    """
+    tried: List[str] = []
+    try:
+        from ament_index_python.packages import (  # noqa: PLC0415 (optional dependency)
+            PackageNotFoundError, get_package_share_directory)
+    except ImportError:
+        tried.append('ament_index_python (not installed)')
+    else:
+        try:
+            return Path(get_package_share_directory(package))
+        except PackageNotFoundError:
+            tried.append('ament index on AMENT_PREFIX_PATH=%r (package not found)'
+                         % os.environ.get('AMENT_PREFIX_PATH', ''))
+        except (OSError, ValueError) as exc:  # AMENT_PREFIX_PATH unset
+            tried.append('ament index (%s)' % exc)
+    for prefix in _prefix_candidates(package):
+        marker = prefix / 'share' / 'ament_index' / 'resource_index' / 'packages' / package
+        share = prefix / 'share' / package
+        if marker.is_file() and share.is_dir():
+            return share
+        tried.append(str(marker))
+    raise MessageDefinitionNotFoundError(
+        'ROS package %r not found; looked in: %s' % (package, '; '.join(tried)))
+
+
+def _interface_file(type_name: str, extension: str) -> Path:
+    package, namespace, name = _split_type_name(type_name)
+    share = package_share_directory(package)
+    path = share / namespace / (name + extension)
+    if not path.is_file():
+        raise MessageDefinitionNotFoundError(
+            'no %s file for %r: %s does not exist' % (extension, type_name, path))
+    return path
+
+
+def _msg_dependencies(text: str, package: str) -> List[str]:
+    deps = set()
+    for match in _MSG_FIELD_TYPE_RE.finditer(text):
+        field_type = match.group(1)
+        if field_type in _PRIMITIVE_TYPES:
+            continue
+        deps.add(field_type if '/' in field_type else package + '/' + field_type)
+    return sorted(deps)  # std::set order, as rosbag2
+
+
+def message_definition(type_name: str) -> str:
+    """Concatenated ``ros2msg`` definition of ``type_name`` as rosbag2 stores it.
+
+    ``type_name`` is ``pkg/msg/Type`` (or ``pkg/Type``).  The .msg files are
+    found through the ament index (see package_share_directory).  Raises
+    MessageDefinitionNotFoundError if the type or one of its dependencies has
+    no .msg file.
+    """
+    seen: set = set()
+    cache: Dict[str, str] = {}
+
+    def load(name: str) -> str:
+        if name not in cache:
+            try:
+                cache[name] = _interface_file(name, '.msg').read_text(encoding='utf-8')
+            except MessageDefinitionNotFoundError as exc:
+                if name == type_name:
+                    raise
+                raise MessageDefinitionNotFoundError(
+                    '%s (dependency of %r)' % (exc, type_name)) from None
+        return cache[name]
+
+    def append(name: str, depth: int) -> str:
+        if depth <= 0:
+            raise MessageDefinitionNotFoundError(
+                'max recursion depth reached resolving the definition of %r' % type_name)
+        text = load(name)
+        package = _split_type_name(name)[0]
+        result = text
+        for dep in _msg_dependencies(text, package):
+            if dep in seen:
+                continue
+            seen.add(dep)
+            result += '\n' + _SEPARATOR + 'MSG: ' + dep + '\n' + append(dep, depth - 1)
+        return result
+
+    _split_type_name(type_name)  # validate early, ValueError on nonsense
+    return append(type_name, 50)
+
+
+def type_hash(type_name: str) -> str:
+    """``RIHS01_...`` type hash of ``type_name`` from the installed type description JSON.
+
+    rosidl installs ``share/<pkg>/msg/<Type>.json`` next to the .msg; its
+    ``type_hashes`` list holds the hash that publishers advertise.  Raises
+    MessageDefinitionNotFoundError if the file or the entry is missing.
+    """
+    package, namespace, name = _split_type_name(type_name)
+    full_name = '%s/%s/%s' % (package, namespace, name)
+    path = _interface_file(type_name, '.json')
+    try:
+        doc = json.loads(path.read_text(encoding='utf-8'))
+    except (OSError, ValueError) as exc:
+        raise MessageDefinitionNotFoundError('cannot read %s: %s' % (path, exc)) from None
+    for entry in doc.get('type_hashes', ()):
+        if entry.get('type_name') == full_name and entry.get('hash_string'):
+            return str(entry['hash_string'])
+    raise MessageDefinitionNotFoundError('no type hash for %r in %s' % (full_name, path))
+
+
+_type_hash = type_hash  # add_topic's argument shadows the name
+
+
+# --------------------------------------------------------------------------
+# QoS YAML (rosbag2_storage::serialize_rclcpp_qos_vector, metadata v9)
+# --------------------------------------------------------------------------
+
+QosDict = Mapping[str, Any]
+
+
+def _time_dict(value: Any) -> Dict[str, int]:
+    if value is None:
+        return dict(_INFINITE)
+    if isinstance(value, Mapping):
+        return {'sec': int(value['sec']), 'nsec': int(value['nsec'])}
+    ns = int(value)  # nanoseconds
+    return {'sec': ns // 1_000_000_000, 'nsec': ns % 1_000_000_000}
+
+
+def _normalise_qos(profile: QosDict) -> Dict[str, Any]:
+    return {
+        'history': str(profile.get('history', 'unknown')),
+        'depth': int(profile.get('depth', 0)),
+        'reliability': str(profile.get('reliability', 'reliable')),
+        'durability': str(profile.get('durability', 'volatile')),
+        'deadline': _time_dict(profile.get('deadline')),
+        'lifespan': _time_dict(profile.get('lifespan')),
+        'liveliness': str(profile.get('liveliness', 'automatic')),
+        'liveliness_lease_duration': _time_dict(profile.get('liveliness_lease_duration')),
+        'avoid_ros_namespace_conventions': bool(
+            profile.get('avoid_ros_namespace_conventions', False)),
+    }
+
+
+def qos_profiles_yaml(profiles: Sequence[QosDict]) -> str:
+    """Serialize QoS profiles like rosbag2 (yaml-cpp block style, no final newline).
+
+    Each profile is a mapping with the rosbag2 keys: history, depth,
+    reliability, durability, liveliness as rmw strings (``keep_all``,
+    ``reliable``, ``volatile``, ``automatic``, ``unknown``...), deadline,
+    lifespan, liveliness_lease_duration as ``{'sec', 'nsec'}`` or integer
+    nanoseconds (None = infinite), avoid_ros_namespace_conventions as bool.
+    """
+    if not profiles:
+        return '[]'
+    lines: List[str] = []
+    for profile in profiles:
+        p = _normalise_qos(profile)
+        first = True
+        for key, value in p.items():
+            lead = '- ' if first else '  '
+            first = False
+            if isinstance(value, dict):
+                lines.append('%s%s:' % (lead, key))
+                lines.append('    sec: %d' % value['sec'])
+                lines.append('    nsec: %d' % value['nsec'])
+            elif isinstance(value, bool):
+                lines.append('%s%s: %s' % (lead, key, 'true' if value else 'false'))
+            else:
+                lines.append('%s%s: %s' % (lead, key, value))
+    return '\n'.join(lines)
+
+
+_qos_yaml = qos_profiles_yaml  # add_topic's argument shadows the name
+
+
+def _parse_qos_yaml(text: str) -> Any:
+    """Best effort: the structured form of a QoS YAML string (for the metadata record)."""
+    try:
+        import yaml  # noqa: PLC0415 (optional dependency)
+    except ImportError:
+        return text
+    try:
+        return yaml.safe_load(text) or []
+    except yaml.YAMLError:
+        return text
+
+
+def _dump_yaml(doc: Any) -> str:
+    try:
+        import yaml  # noqa: PLC0415 (optional dependency)
+    except ImportError:
+        return json.dumps(doc, indent=2)  # JSON is valid YAML
+    return yaml.safe_dump(doc, default_flow_style=False, sort_keys=False)
+
+
+# --------------------------------------------------------------------------
+# The writer
+# --------------------------------------------------------------------------
+
+class _FlushingStream:
+    """File wrapper that hands every write to the OS at once.
+
+    mcap.Writer only writes to its stream at record boundaries outside chunks
+    (header, each finished chunk + its message indexes, metadata, summary), so
+    flushing after each write() means flushing after each chunk.
+    """
+
+    def __init__(self, raw, fsync: bool):
+        self._raw = raw
+        self._fsync = fsync
+        self.bytes_written = 0
+
+    def write(self, data) -> int:
+        n = self._raw.write(data)
+        self._raw.flush()
+        if self._fsync:
+            os.fsync(self._raw.fileno())
+        self.bytes_written += len(data)
+        return n
+
+    def tell(self) -> int:
+        return self._raw.tell()
+
+    def flush(self) -> None:
+        self._raw.flush()
+
+    def close(self) -> None:
+        self._raw.close()
+
+
+_COMPRESSION = {
+    None: CompressionType.NONE,
+    '': CompressionType.NONE,
+    'none': CompressionType.NONE,
+    'zstd': CompressionType.ZSTD,
+    'lz4': CompressionType.LZ4,
+}
+
+
+class Ros2McapWriter:
+    """Write a rosbag2-compatible MCAP file from serialized (CDR) messages.
+
+    ``with Ros2McapWriter(path) as w: w.add_topic(...); w.write(...)``.
+    ``finish()`` (idempotent, also called on leaving the ``with`` block)
+    writes the summary and closes the file.
+
+    :param path: the ``.mcap`` file to create; an existing file is refused
+        unless ``overwrite=True``.  Parent directories are created.
+    :param chunk_size: chunk bound in bytes of uncompressed records.
+    :param compression: ``'zstd'`` (default), ``'lz4'`` or None.
+    :param fsync: also fsync after each chunk (power-loss safety; slower).
+    :param ros_distro: stored in the rosbag2 metadata record
+        (default: $ROS_DISTRO, else ``jazzy``).
+    """
+
+    def __init__(
+        self,
+        path: Union[str, 'os.PathLike[str]'],
+        *,
+        chunk_size: int = DEFAULT_CHUNK_SIZE,
+        compression: Optional[str] = 'zstd',
+        overwrite: bool = False,
+        fsync: bool = False,
+        ros_distro: Optional[str] = None,
+    ):
+        if int(chunk_size) <= 0:
+            raise ValueError('chunk_size must be > 0, got %r' % (chunk_size,))
+        key = compression.lower() if isinstance(compression, str) else compression
+        if key not in _COMPRESSION:
+            raise ValueError("compression must be 'zstd', 'lz4' or None, got %r" % (compression,))
+        self._path = Path(path)
+        self._path.parent.mkdir(parents=True, exist_ok=True)
+        raw = open(self._path, 'wb' if overwrite else 'xb')  # noqa: SIM115 (closed in finish)
+        self._stream = _FlushingStream(raw, fsync)
+        self._lock = threading.Lock()
+        self._ros_distro = ros_distro or os.environ.get('ROS_DISTRO') or 'jazzy'
+        try:
+            self._writer = Writer(
+                self._stream,
+                chunk_size=int(chunk_size),
+                compression=_COMPRESSION[key],
+            )
+            self._writer.start(profile=PROFILE, library=LIBRARY)
+        except BaseException:
+            raw.close()
+            self._path.unlink()
+            raise
+        self._schemas: Dict[str, int] = {}             # type name -> schema id
+        self._channels: Dict[str, int] = {}            # topic -> channel id
+        self._topic_info: Dict[str, Dict[str, Any]] = {}
+        self._sequence: Dict[str, int] = {}
+        self._counts: Dict[str, int] = {}
+        self._min_log_time: Optional[int] = None
+        self._max_log_time: Optional[int] = None
+        self._finished = False
+
+    # ----------------------------------------------------------- properties
+    @property
+    def path(self) -> Path:
+        return self._path
+
+    @property
+    def finished(self) -> bool:
+        return self._finished
+
+    @property
+    def message_counts(self) -> Dict[str, int]:
+        """Messages written per topic (topics added with add_topic)."""
+        with self._lock:
+            return dict(self._counts)
+
+    @property
+    def message_count(self) -> int:
+        with self._lock:
+            return sum(self._counts.values())
+
+    def has_topic(self, topic: str) -> bool:
+        return topic in self._channels
+
+    # -------------------------------------------------------------- writing
+    def add_topic(
+        self,
+        topic: str,
+        type_name: str,
+        qos_profiles_yaml: Union[str, Sequence[QosDict], None] = None,
+        type_hash: Optional[str] = None,
+        *,
+        definition: Optional[str] = None,
+    ) -> int:
+        """Register ``topic`` (once) with its type; return the channel id.
+
+        :param qos_profiles_yaml: the offered QoS profiles, as the YAML string
+            rosbag2 writes, or as a list of mappings (see qos_profiles_yaml());
+            None = ``[]`` (unknown).
+        :param type_hash: ``RIHS01_...``; None = looked up with type_hash()
+            (empty string if it cannot be found).
+        :param definition: the schema text; None = message_definition(type_name).
+        """
+        with self._lock:
+            self._check_open()
+            if topic in self._channels:
+                if self._topic_info[topic]['type'] != type_name:
+                    raise ValueError('topic %r already added with type %r, not %r'
+                                     % (topic, self._topic_info[topic]['type'], type_name))
+                return self._channels[topic]
+            if qos_profiles_yaml is None:
+                qos_text = '[]'
+            elif isinstance(qos_profiles_yaml, str):
+                qos_text = qos_profiles_yaml
+            else:
+                qos_text = _qos_yaml(qos_profiles_yaml)
+            if type_hash is None:
+                try:
+                    type_hash = _type_hash(type_name)
+                except (MessageDefinitionNotFoundError, ValueError):
+                    type_hash = ''
+            schema_id = self._schemas.get(type_name)
+            if schema_id is None:
+                text = definition if definition is not None else message_definition(type_name)
+                schema_id = self._writer.register_schema(
+                    name=type_name, encoding=SCHEMA_ENCODING, data=text.encode('utf-8'))
+                self._schemas[type_name] = schema_id
+            channel_id = self._writer.register_channel(
+                topic=topic,
+                message_encoding=MESSAGE_ENCODING,
+                schema_id=schema_id,
+                metadata={'offered_qos_profiles': qos_text, 'topic_type_hash': type_hash},
+            )
+            self._channels[topic] = channel_id
+            self._topic_info[topic] = {'type': type_name, 'qos': qos_text, 'hash': type_hash}
+            self._sequence[topic] = 0
+            self._counts[topic] = 0
+            return channel_id
+
+    def write(
+        self,
+        topic: str,
+        cdr_bytes: bytes,
+        log_time_ns: int,
+        publish_time_ns: Optional[int] = None,
+    ) -> None:
+        """Append one serialized message (log_time = receive time, publish_time = source time).
+
+        publish_time_ns None means "unknown": the log time is used.
+        """
+        with self._lock:
+            self._check_open()
+            channel_id = self._channels.get(topic)
+            if channel_id is None:
+                raise KeyError('topic %r was not added (add_topic first)' % topic)
+            seq = self._sequence[topic] = (self._sequence[topic] + 1) & 0xFFFFFFFF
+            log_time_ns = int(log_time_ns)
+            self._writer.add_message(
+                channel_id=channel_id,
+                log_time=log_time_ns,
+                data=bytes(cdr_bytes),
+                publish_time=log_time_ns if publish_time_ns is None else int(publish_time_ns),
+                sequence=seq,
+            )
+            self._counts[topic] += 1
+            if self._min_log_time is None or log_time_ns < self._min_log_time:
+                self._min_log_time = log_time_ns
+            if self._max_log_time is None or log_time_ns > self._max_log_time:
+                self._max_log_time = log_time_ns
+
+    def flush(self) -> None:
+        """Close the chunk in progress (if it holds messages) and hand it to the OS."""
+        with self._lock:
+            self._check_open()
+            self._writer.flush()
+
+    def finish(self) -> None:
+        """Write the rosbag2 metadata record and the summary, close the file. Idempotent."""
+        with self._lock:
+            if self._finished:
+                return
+            self._finished = True
+            try:
+                try:
+                    self._writer.add_metadata('rosbag2', {
+                        'serialized_metadata': _dump_yaml(self._bag_metadata()),
+                    })
+                finally:
+                    self._writer.finish()
+            finally:
+                self._stream.close()
+
+    def _bag_metadata(self) -> Dict[str, Any]:
+        start = self._min_log_time or 0
+        duration = (self._max_log_time - start) if self._max_log_time is not None else 0
+        count = sum(self._counts.values())
+        name = self._path.name
+        return {
+            'version': ROSBAG2_METADATA_VERSION,
+            'storage_identifier': 'mcap',
+            'duration': {'nanoseconds': duration},
+            'starting_time': {'nanoseconds_since_epoch': start},
+            'message_count': count,
+            'topics_with_message_count': [
+                {
+                    'topic_metadata': {
+                        'name': topic,
+                        'type': info['type'],
+                        'serialization_format': MESSAGE_ENCODING,
+                        'offered_qos_profiles': _parse_qos_yaml(info['qos']),
+                        'type_description_hash': info['hash'],
+                    },
+                    'message_count': self._counts[topic],
+                }
+                for topic, info in self._topic_info.items()
+            ],
+            'compression_format': '',
+            'compression_mode': '',
+            'relative_file_paths': [name],
+            'files': [{
+                'path': name,
+                'starting_time': {'nanoseconds_since_epoch': start},
+                'duration': {'nanoseconds': duration},
+                'message_count': count,
+            }],
+            'custom_data': {},
+            'ros_distro': self._ros_distro,
+        }
+
+    def _check_open(self) -> None:
+        if self._finished:
+            raise RuntimeError('MCAP writer for %s is already finished' % self._path)
+
+    # ------------------------------------------------------ context manager
+    def __enter__(self) -> 'Ros2McapWriter':
+        return self
+
+    def __exit__(self, exc_type, exc, tb) -> None:
+        self.finish()
+
+    def __del__(self):  # pragma: no cover - best effort if never finished
+        try:
+            if not self._finished:
+                self.finish()
+        except Exception:
+            pass
