@@ -3,7 +3,7 @@
 #
 #   make venv    create/refresh .venv (no-op while pyproject.toml is unchanged)
 #   make test    run the test suite (ROS discovery limited to localhost)
-#   make demo    reference simulation + plot into bags/
+#   make demo    the paper scenario on the ROS 2 nodes, recorded into bags/
 #   make report  figures/tables from the recorded runs
 #   make bench   benchmarks
 #   make clean   remove build products (keeps .venv; `make distclean` drops it too)
@@ -45,9 +45,16 @@ $(STAMP): pyproject.toml
 test: venv
 	$(VPY) -m pytest -q test
 
+# The paper scenario on the distributed system (lock-step, smc, nominal), recorded to bags/.
+DEMO_BAG = bags/demo_nominal_smc_lockstep_$(shell date +%Y%m%d-%H%M%S).mcap
 demo: venv
 	@mkdir -p bags
-	$(VENV)/bin/teleop-sim --plot bags/demo_sim.png
+	$(VENV)/bin/teleop-launch --case nominal --controller smc --mode lockstep --bag $(DEMO_BAG)
+	@echo
+	@echo "recorded $(DEMO_BAG); inspect it with:"
+	@echo "  $(VENV)/bin/teleop-bag info $(DEMO_BAG)"
+	@echo "  $(VENV)/bin/teleop-bag export $(DEMO_BAG) --csv bags/demo.csv"
+	@echo "  $(VENV)/bin/teleop-bag plot $(DEMO_BAG) --out bags/demo.png"
 
 report: venv
 	$(VENV)/bin/teleop-report

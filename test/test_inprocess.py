@@ -11,7 +11,8 @@ from teleop_bringup.trajectory import columns_equal
 from teleop_scenario.config import load_scenario
 
 
-@pytest.mark.parametrize("case,controller", [("nominal", "smc"), ("over", "impedance")])
+@pytest.mark.parametrize("case", ["nominal", "over", "under"])
+@pytest.mark.parametrize("controller", ["impedance", "smc"])
 def test_lockstep_in_process_is_bit_exact(case, controller, tmp_path):
     sc = load_scenario(case=case, controller=controller, duration=1.0,
                        overrides=["channel.T1=0.004", "channel.T2=0.007"])

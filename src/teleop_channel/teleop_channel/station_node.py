@@ -222,7 +222,7 @@ class StationNode(Node):
         self.done = True
 
 
-def sleep_until(deadline: float, spin: float = 3e-4) -> None:
+def sleep_until(deadline: float, spin: float = 0.0) -> None:
     """Sleep until ``deadline`` (monotonic s): coarse sleep, then a short busy wait."""
     while True:
         left = deadline - time.monotonic()

@@ -1,0 +1,143 @@
+"""teleop-launch end to end: separate processes, lossless bag, bit-exact CSV, failures."""
+from __future__ import annotations
+
+import os
+import re
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from helpers import wait_for
+from teleop_bringup.bag_reader import message_counts, read_trajectory
+
+PY = sys.executable
+
+
+def launch(*args, **kw):
+    return subprocess.Popen([PY, "-m", "teleop_bringup.launch", "--quiet", *args],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            start_new_session=True, **kw)
+
+
+def children_of(pid: int) -> list[int]:
+    out = []
+    for task in Path(f"/proc/{pid}/task").glob("*"):
+        try:
+            out += [int(x) for x in (task / "children").read_text().split()]
+        except OSError:
+            pass
+    return out
+
+
+def alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    try:   # a zombie is dead for our purposes
+        return Path(f"/proc/{pid}/stat").read_text().split()[2] != "Z"
+    except OSError:
+        return False
+
+
+def published_table(stdout: str) -> dict[str, tuple[int, int]]:
+    rows = re.findall(r"^(/teleop/\S+)\s+(\d+)\s+(\d+)", stdout, re.M)
+    return {t: (int(a), int(b)) for t, a, b in rows}
+
+
+@pytest.mark.slow
+def test_launch_end_to_end_is_lossless_and_bit_exact(tmp_path):
+    bag = tmp_path / "run.mcap"
+    args = ["--duration", "2", "--case", "under", "--controller", "smc",
+            "--set", "channel.T1=0.02"]
+    proc = launch(*args, "--bag", str(bag))
+    out, err = proc.communicate(timeout=120)
+    assert proc.returncode == 0, err
+    assert bag.exists()
+    table = published_table(out)
+    assert len(table) == 6
+    counts = message_counts(bag)
+    for topic, (published, recorded) in table.items():
+        assert published == recorded == counts[topic] > 0, topic
+    assert "tracking RMS" in out
+    # exported CSV against teleop-sim's for the same arguments: the same bytes
+    sim_csv, bag_csv = tmp_path / "sim.csv", tmp_path / "bag.csv"
+    subprocess.run([PY, "-m", "teleop_bringup.sim_cli", *args, "--csv", str(sim_csv)],
+                   check=True, capture_output=True)
+    subprocess.run([PY, "-m", "teleop_analysis.bag_cli", "export", str(bag), "--csv",
+                    str(bag_csv)], check=True, capture_output=True)
+    assert bag_csv.read_text() == sim_csv.read_text()
+
+
+@pytest.mark.slow
+def test_killed_node_stops_the_run_and_leaves_no_process(tmp_path):
+    bag = tmp_path / "run.mcap"
+    proc = launch("--mode", "realtime", "--duration", "20", "--bag", str(bag))
+    try:
+        kids = wait_for(lambda: len(children_of(proc.pid)) == 4 and children_of(proc.pid),
+                        timeout=30)
+        cmdlines = {pid: Path(f"/proc/{pid}/cmdline").read_bytes() for pid in kids}
+        slave = next(pid for pid, c in cmdlines.items() if b"teleop_slave.slave_node" in c)
+        wait_for(lambda: bag.exists() and bag.stat().st_size > 10000, timeout=30)
+        os.kill(slave, signal.SIGKILL)
+        out, err = proc.communicate(timeout=60)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode != 0
+    assert "node 'slave'" in err and "SIGKILL" in err
+    wait_for(lambda: not any(alive(p) for p in kids), timeout=10)
+    rows = read_trajectory(bag)          # the bag is finished and readable
+    assert len(rows) > 0
+
+
+@pytest.mark.slow
+def test_ctrl_c_finishes_the_bag_and_stops_every_child(tmp_path):
+    bag = tmp_path / "run.mcap"
+    proc = launch("--mode", "realtime", "--duration", "20", "--bag", str(bag))
+    try:
+        kids = wait_for(lambda: len(children_of(proc.pid)) == 4 and children_of(proc.pid),
+                        timeout=30)
+        wait_for(lambda: bag.exists() and bag.stat().st_size > 10000, timeout=30)
+        proc.send_signal(signal.SIGINT)
+        out, err = proc.communicate(timeout=60)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 130
+    assert "interrupted" in err
+    wait_for(lambda: not any(alive(p) for p in kids), timeout=10)
+    assert message_counts(bag)           # finished: the summary's statistics are there
+
+
+@pytest.mark.slow
+def test_realtime_mode_sanity(tmp_path):
+    bag = tmp_path / "rt.mcap"
+    proc = launch("--mode", "realtime", "--duration", "3", "--bag", str(bag))
+    out, err = proc.communicate(timeout=120)
+    assert proc.returncode == 0, err
+    traj = read_trajectory(bag)
+    assert len(traj) == 3000
+    for side in (traj.master, traj.slave):
+        np.testing.assert_array_equal(side["k"], np.arange(3000))
+        late = side["lateness"]
+        assert np.all(late >= 0.0)
+        assert np.median(late) < 2e-3
+        delay = side["remote_delay"][np.isfinite(side["remote_delay"])]
+        assert delay.size > 2000
+        # a sample is never delivered early, and typically close to T = 50 ms
+        assert np.min(delay) >= 0.05 - 1e-3
+        assert np.median(delay) < 0.05 + 0.05
+    assert "real-time: step lateness" in out
+
+
+def test_launch_refuses_bad_configuration(tmp_path):
+    proc = launch("--set", "channel.T2=0", "--bag", str(tmp_path / "x.mcap"))
+    out, err = proc.communicate(timeout=30)
+    assert proc.returncode == 2
+    assert err.strip() == "teleop-launch: error: channel.T2 = 0: must be > 0"
