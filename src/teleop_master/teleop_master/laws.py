@@ -44,7 +44,7 @@ class NominalModel:
 
 @dataclass(frozen=True)
 class SlidingParams:
-    """Discontinuous gain K_g (N·m) and boundary-layer thickness φ (units of s)."""
+    """Discontinuous gain K_g (N·m) and boundary-layer thickness φ (rad/s, the units of s)."""
 
     k_g: float
     phi: float
