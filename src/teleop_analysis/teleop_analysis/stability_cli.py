@@ -37,11 +37,8 @@ PROG = "teleop-stability"
 
 
 def _config():
-    """The scenario loader module (teleop_scenario.config; teleop_bringup.config before)."""
-    try:
-        from teleop_scenario import config
-    except ImportError:                      # pragma: no cover - older tree layout
-        from teleop_bringup import config   # type: ignore[no-redef]
+    """The scenario loader module."""
+    from teleop_scenario import config
     return config
 
 
