@@ -13,6 +13,30 @@ scale:
 channel:
   T1: 0.05           # s, master-to-slave delay (assumed)
   T2: 0.05           # s, slave-to-master delay (assumed)
+  # What the relay does to each direction on top of the delay (teleop_channel.impairments;
+  # docs/faults.md). Seeded: a lock-step run with impairments is reproducible bit for bit.
+  # All off here: the paper's perfect channel.
+  impairments:
+    seed: 0                # RNG seed; each direction draws from its own streams
+    jitter_steps: 0        # J: each sample 0..J extra samples late (uniform)
+    reorder: false         # false: a late sample also delays the ones after it
+    loss:
+      model: none          # none | bernoulli | gilbert_elliott
+      p: 0.0               # bernoulli: P(a sample is lost)
+      p_good_to_bad: 0.0   # gilbert_elliott: P(good -> bad) per sample
+      p_bad_to_good: 1.0   #                  P(bad -> good) per sample
+      loss_good: 0.0       #                  P(loss) in the good state
+      loss_bad: 1.0        #                  P(loss) in the bad state
+    duplicate_p: 0.0       # P(a delivered sample is delivered a second time)
+    duplicate_max_lag: 1   # the copy arrives 1..this many samples after the original
+
+# Link-loss watchdog: a side that gets no new remote sample for `timeout` enters its safe
+# state (master: no force feedback; slave: holds its position), and leaves it when samples
+# come back (docs/faults.md). Real-time mode always; lock-step runs only if in_lockstep
+# (then on simulated time k dt, so the run stays deterministic).
+watchdog:
+  timeout: 0.1         # s
+  in_lockstep: false
 
 master:
   plant: {m: 0.2, c: 0.5}              # true robot (assumed)

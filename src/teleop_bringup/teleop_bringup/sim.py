@@ -1,19 +1,26 @@
 """The single-process reference simulator.
 
-It wires the same :class:`MasterStation`, :class:`SlaveStation`, :class:`DelayLine` and
+It wires the same :class:`MasterStation`, :class:`SlaveStation`, channel lines and
 :class:`Inbox` that the distributed nodes use, in the same order, so a lock-step run of the
 nodes must reproduce it bit for bit. Per step k: the master takes the slave sample delivered
 by k and steps; its sample goes into the T1 line; then the slave does the same with the T2
 line. (The order inside a step is immaterial: each side only sees samples at least one
 step old.)
+
+The lines are :class:`~teleop_channel.impairments.ImpairedLine` (directions 0 and 1, the
+scenario's ``channel.impairments``), which is exactly a DelayLine while every impairment is
+off, so there is one code path. With ``watchdog.in_lockstep`` each side also runs the
+link-loss watchdog on the step clock and steps in its safe state while it fires.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Callable
 
-from teleop_channel.delay import DelayLine, Inbox
+from teleop_channel.delay import Inbox
+from teleop_channel.impairments import ImpairedLine
 from teleop_channel.layouts import rest_master_sample, rest_slave_sample
+from teleop_channel.watchdog import Watchdog
 from teleop_master.station import MasterStation
 from teleop_plants.plant import diverging
 from teleop_slave.station import SlaveStation
@@ -28,6 +35,11 @@ class RunResult:
     trajectory: Trajectory
     diverged: bool
     diverged_at: float | None     # s
+    # what the channel and the receivers did: per direction the ImpairmentCounts and the
+    # receiver's stale count; per side the watchdog's entries, safe steps and transitions
+    faults: dict = field(default_factory=dict)
+    safe_master: list = field(default_factory=list, repr=False)   # per step: safe state
+    safe_slave: list = field(default_factory=list, repr=False)
 
 
 def run_reference(scenario: Scenario, steps: int | None = None,
@@ -35,22 +47,44 @@ def run_reference(scenario: Scenario, steps: int | None = None,
     """Run the scenario for ``steps`` samples (default: its duration)."""
     n = scenario.steps if steps is None else steps
     master, slave = MasterStation(scenario.master_params()), SlaveStation(scenario.slave_params())
-    to_slave, to_master = DelayLine(scenario.d1), DelayLine(scenario.d2)
-    slave_inbox, master_inbox = Inbox(rest_master_sample()), Inbox(rest_slave_sample())
-    slave_inbox.add(to_slave.opening(rest_master_sample()))
-    master_inbox.add(to_master.opening(rest_slave_sample()))
-    m_rows, s_rows = [], []
+    params = scenario.impairments
+    rest_m, rest_s = rest_master_sample(), rest_slave_sample()
+    to_slave = ImpairedLine(scenario.d1, params, 0, rest_m)
+    to_master = ImpairedLine(scenario.d2, params, 1, rest_s)
+    slave_inbox, master_inbox = Inbox(rest_m), Inbox(rest_s)
+    slave_inbox.extend(to_slave.opening(rest_m))
+    master_inbox.extend(to_master.opening(rest_s))
+    watch = scenario.watchdog_in_lockstep
+    wd_m = Watchdog.for_lockstep(scenario.watchdog_timeout, scenario.dt, scenario.d2)
+    wd_s = Watchdog.for_lockstep(scenario.watchdog_timeout, scenario.dt, scenario.d1)
+    m_rows, s_rows, safe_m, safe_s = [], [], [], []
     diverged_at = None
     for k in range(n):
-        m_sample, m_tel = master.step(k, master_inbox.take(k))
-        slave_inbox.add(to_slave.send(m_sample))
-        s_sample, s_tel = slave.step(k, slave_inbox.take(k))
-        master_inbox.add(to_master.send(s_sample))
+        remote = master_inbox.take(k)
+        m_safe = wd_m.observe(k, remote.k) if watch else False
+        m_sample, m_tel = master.step(k, remote, m_safe)
+        slave_inbox.extend(to_slave.send(m_sample))
+        remote = slave_inbox.take(k)
+        s_safe = wd_s.observe(k, remote.k) if watch else False
+        s_sample, s_tel = slave.step(k, remote, s_safe)
+        master_inbox.extend(to_master.send(s_sample))
         m_rows.append(m_tel)
         s_rows.append(s_tel)
+        safe_m.append(m_safe)
+        safe_s.append(s_safe)
         if diverging(m_tel.x_m, m_tel.v_m, s_tel.x_s, s_tel.v_s, m_tel.tau_m, s_tel.tau_s):
             diverged_at = m_tel.t
             break
         if progress is not None and k % 1000 == 0:
             progress(k, n)
-    return RunResult(Trajectory.from_rows(m_rows, s_rows), diverged_at is not None, diverged_at)
+    faults = {
+        "master_to_slave": dict(to_slave.counts.as_dict(), rx_stale=slave_inbox.stale),
+        "slave_to_master": dict(to_master.counts.as_dict(), rx_stale=master_inbox.stale),
+    }
+    if watch:
+        for side, wd in (("master", wd_m), ("slave", wd_s)):
+            faults[f"{side}_watchdog"] = {
+                "entries": wd.entries, "safe_steps": wd.safe_steps,
+                "transitions": [(int(t.time), t.safe) for t in wd.transitions]}
+    return RunResult(Trajectory.from_rows(m_rows, s_rows), diverged_at is not None, diverged_at,
+                     faults, safe_m, safe_s)

@@ -2,13 +2,29 @@
 
 A message holds ``n`` rows of one layout: ``layout.dim[0]`` is labelled with the layout's
 name (size n, stride n * width) and ``layout.dim[1]`` with its comma-separated field names
-(size width, stride width), so any MCAP/ROS tool shows what each number is. Decoding checks
-both labels and the length and raises :class:`DecodeError` with the reason; it works on any
-object shaped like the message (an rclpy message or one decoded from a bag).
+(size width, stride width), so any MCAP/ROS tool shows what each number is. Decoding works
+on any object shaped like the message (an rclpy message or one decoded from a bag) and
+raises :class:`DecodeError`, whose message is the reason, for anything that does not fit;
+it never raises anything else, whatever the input. It checks:
+
+* the structure: two dimensions with string labels and integer sizes and strides, the
+  layout's name and field names, ``len(data) == n * width``, numbers only;
+* the values: no NaN or Inf (unless ``check_finite=False``, as for bags, whose telemetry
+  holds NaN where nothing was measured yet);
+* the step indices, always: every k and deliver_k an integer in [-1, 2**53) (exact as
+  float64); a row's k >= 0 except the rest sample (k = -1) of a tick; ``valid`` 0 or 1;
+  a valid delivery is delivered at least one step after its sample (deliver_k >= k + 1),
+  or is a real-time one (deliver_k = -1); a tick (valid = 0) has a delivery step >= 0; one
+  message holds lock-step or real-time rows, not both, and lock-step rows in nondecreasing
+  deliver_k order (the order an Inbox needs).
+
+What depends on the run (the channel delay, the peer's progress, what arrived before) is
+checked by :mod:`guard`.
 """
 from __future__ import annotations
 
 import math
+import operator
 from array import array
 from typing import Any, Iterable, Sequence
 
@@ -45,29 +61,136 @@ def encode(layout: Layout, rows: Sequence[Any]):
     return msg
 
 
-def layout_of(msg: Any) -> tuple[str, tuple[str, ...]]:
-    """(layout name, field names) as written in a message's labels."""
-    dims = msg.layout.dim
+_MAX_INDEX = float(2 ** 53)       # step indices are exact in float64 below this
+_TEXT = (str, bytes, bytearray, memoryview)
+
+
+def _int(value: Any, what: str) -> int:
+    if isinstance(value, bool) or not isinstance(value, int):
+        try:
+            value = operator.index(value)      # numpy integers
+        except Exception:
+            raise DecodeError(f"{what} = {value!r:.40}: not an integer") from None
+    return int(value)
+
+
+def _dims(msg: Any) -> tuple[Any, Any]:
+    try:
+        dims = list(msg.layout.dim)
+    except Exception as err:
+        raise DecodeError(f"no layout dimensions ({type(err).__name__})") from None
     if len(dims) != 2:
         raise DecodeError(f"expected 2 layout dimensions, got {len(dims)}")
-    return dims[0].label, tuple(dims[1].label.split(","))
+    return dims[0], dims[1]
+
+
+def _attr(obj: Any, name: str, what: str) -> Any:
+    try:
+        return getattr(obj, name)
+    except Exception as err:
+        raise DecodeError(f"{what} has no {name} ({type(err).__name__})") from None
+
+
+def _label(dim: Any, which: str) -> str:
+    label = _attr(dim, "label", which)
+    if not isinstance(label, str):
+        raise DecodeError(f"{which} label {label!r:.40}: not a string")
+    return label
+
+
+def layout_of(msg: Any) -> tuple[str, tuple[str, ...]]:
+    """(layout name, field names) as written in a message's labels; DecodeError if none."""
+    d0, d1 = _dims(msg)
+    return _label(d0, "dim[0]"), tuple(_label(d1, "dim[1]").split(","))
+
+
+def _data(msg: Any) -> Sequence[float]:
+    data = _attr(msg, "data", "the message")
+    if isinstance(data, array) and data.typecode == "d":
+        return data
+    if isinstance(data, _TEXT) or data is None:
+        raise DecodeError(f"data is {type(data).__name__}, not a sequence of numbers")
+    try:
+        return array("d", data)
+    except OverflowError:
+        raise DecodeError("a value too large for float64 in the data") from None
+    except Exception:
+        raise DecodeError("data is not a sequence of numbers") from None
 
 
 def decode(layout: Layout, msg: Any, *, check_finite: bool = True) -> list[Any]:
     """The rows of ``msg``; DecodeError if its labels, sizes or values do not fit ``layout``."""
-    name, fields = layout_of(msg)
+    d0, d1 = _dims(msg)
+    name, field_text = _label(d0, "dim[0]"), _label(d1, "dim[1]")
     if name != layout.name:
-        raise DecodeError(f"layout {name!r}, expected {layout.name!r}")
-    if fields != layout.fields:
-        raise DecodeError(f"fields {','.join(fields)!r} do not match {layout.name}")
-    data = msg.data
+        raise DecodeError(f"layout {name!r:.60}, expected {layout.name!r}")
+    if tuple(field_text.split(",")) != layout.fields:
+        raise DecodeError(f"fields {field_text!r:.60} do not match {layout.name}")
     width = layout.width
-    n = msg.layout.dim[0].size
-    if len(data) != n * width or msg.layout.dim[1].size != width:
+    n = _int(_attr(d0, "size", "dim[0]"), "dim[0].size")
+    if n < 0:
+        raise DecodeError(f"dim[0].size = {n}: negative")
+    if _int(_attr(d1, "size", "dim[1]"), "dim[1].size") != width:
+        raise DecodeError(f"dim[1].size is not the width {width} of {layout.name}")
+    if (_int(_attr(d0, "stride", "dim[0]"), "dim[0].stride") != n * width
+            or _int(_attr(d1, "stride", "dim[1]"), "dim[1].stride") != width):
+        raise DecodeError(f"strides do not fit {n} rows of {width} fields")
+    data = _data(msg)
+    if len(data) != n * width:
         raise DecodeError(f"{len(data)} values for {n} rows of {width} fields")
     if check_finite and not all(map(math.isfinite, data)):
         raise DecodeError("NaN or Inf in the data")
+    if layout.delivered:
+        _check_deliveries(data, width)
+    else:
+        _check_indices(data[0::width], "k", lowest=0.0)
     return rows_from_flat(layout, data, n)
+
+
+def _check_indices(values: Sequence[float], what: str, lowest: float) -> None:
+    if not all(map(float.is_integer, values)):
+        raise DecodeError(f"{what}: not an integer step index (or NaN/Inf)")
+    if values and (min(values) < lowest or max(values) >= _MAX_INDEX):
+        raise DecodeError(f"{what}: step index out of range [{lowest:g}, 2**53)")
+
+
+def _deliveries_fine(deliver, valid, ks) -> bool:
+    """The rules of _check_deliveries on the common shapes, fast; False: look closer."""
+    n = len(deliver)
+    if min(valid) == 1.0:                       # no tick
+        if min(ks) < 0.0:
+            return False
+        if deliver[0] == -1.0:                  # real-time
+            return deliver.count(-1.0) == n
+        return (min(map(operator.sub, deliver, ks)) >= 1.0
+                and all(map(operator.le, deliver, deliver[1:])))
+    return False
+
+
+def _check_deliveries(data: Sequence[float], width: int) -> None:
+    deliver, valid, ks = data[0::width], data[1::width], data[2::width]
+    if not all(v == 0.0 or v == 1.0 for v in valid):
+        raise DecodeError("valid: not 0 or 1")
+    _check_indices(deliver, "deliver_k", lowest=-1.0)
+    _check_indices(ks, "k", lowest=-1.0)
+    if not deliver or _deliveries_fine(deliver, valid, ks):
+        return
+    realtime = deliver[0] == -1.0
+    last = -1.0
+    for dk, v, k in zip(deliver, valid, ks):
+        if (dk == -1.0) != realtime:
+            raise DecodeError("rows of lock-step (deliver_k >= 0) and real-time "
+                              "(deliver_k = -1) deliveries in one message")
+        if v == 1.0:
+            if k < 0.0:
+                raise DecodeError(f"a valid delivery of sample k = {k:g}")
+            if not realtime and dk < k + 1.0:
+                raise DecodeError(f"sample {k:g} delivered at step {dk:g}: not after it")
+        elif realtime:
+            raise DecodeError("a tick (valid = 0) without a delivery step")
+        if dk < last:
+            raise DecodeError(f"deliver_k {dk:g} after {last:g}: out of order")
+        last = dk
 
 
 def rows_from_flat(layout: Layout, data: Sequence[float], n: int) -> list[Any]:
@@ -76,7 +199,7 @@ def rows_from_flat(layout: Layout, data: Sequence[float], n: int) -> list[Any]:
     if layout.delivered:
         for i in range(n):
             base = i * width
-            out.append(Delivery(int(data[base]), data[base + 1] != 0.0,
+            out.append(Delivery(int(data[base]), data[base + 1] == 1.0,
                                 row(*data[base + 2:base + width])))
     else:
         for i in range(n):

@@ -8,6 +8,14 @@ Sampled-data contract (docs/sampled_data.md), at step k, t = k dt:
  5. emit the MasterSample (x_m, v_m, f̂_h and the echo of f̂_e^T) and the telemetry;
  6. advance the observer and the sliding integral, and integrate the plant with tau_m[k]
     held over [t, t + dt] (RK4, the operator's force evaluated in every stage).
+
+Safe state (``step(k, remote, safe=True)``, set by the link-loss watchdog, docs/faults.md):
+the master removes force feedback. The slave's force estimate is taken as zero,
+f̂_e^T := 0, in the impedance law, in the sliding integral and in the echo sent back
+(f̂_e^T of the MasterSample is 0), so the operator feels only the master's own target
+impedance (free motion of eq. 17). Everything else runs unchanged; the slave's state is
+still reported in telemetry (x_s_T, v_s_T), f_e_hat_T there is the 0 the law used. Force
+feedback returns, as a step, at the first step that is not safe.
 """
 from __future__ import annotations
 
@@ -65,13 +73,15 @@ class MasterStation:
             return self._hand(t, x, v)
         return operator_force(self.p.operator, self.p.path, t, x, v)
 
-    def step(self, k: int, remote: SlaveSample) -> tuple[MasterSample, MasterTelemetry]:
+    def step(self, k: int, remote: SlaveSample,
+             safe: bool = False) -> tuple[MasterSample, MasterTelemetry]:
+        """Step k with the held slave sample; ``safe``: the safe state (module doc)."""
         if k != self.k:
             raise ValueError(f"master stepped out of order: expected step {self.k}, got {k}")
         p = self.p
         t = k * p.dt
         x, v = self.state.x, self.state.v
-        f_e_hat_T = remote.f_e_hat
+        f_e_hat_T = 0.0 if safe else remote.f_e_hat
         f_h_hat = observer_estimate(p.observer, self.obs, v)
         s = master_sliding_variable(p.impedance, v, self.v0, self.integral)
         tau = master_impedance_torque(p.nominal, p.impedance, p.kf, x, v, f_h_hat, f_e_hat_T)

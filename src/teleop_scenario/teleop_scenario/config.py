@@ -82,6 +82,38 @@ def optional_nonnegative(key: str, value: Any) -> float | None:
     return None if value is None else nonnegative(key, value)
 
 
+def probability(key: str, value: Any) -> float:
+    v = _number(key, value)
+    if not 0.0 <= v <= 1.0:
+        raise ConfigError(f"{key} = {value!r}: must be a probability in [0, 1]")
+    return v
+
+
+def _integer(key: str, value: Any, minimum: int) -> int:
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise ConfigError(f"{key} = {value!r}: expected an integer")
+    if isinstance(value, float) and not (math.isfinite(value) and value.is_integer()):
+        raise ConfigError(f"{key} = {value!r}: expected an integer")
+    v = int(value)
+    if v < minimum:
+        raise ConfigError(f"{key} = {value!r}: must be >= {minimum}")
+    if v >= 2 ** 63:   # a ROS integer parameter is int64
+        raise ConfigError(f"{key} = {value!r}: must be < 2**63")
+    return v
+
+
+def integer_at_least(minimum: int) -> Check:
+    def check(key: str, value: Any) -> int:
+        return _integer(key, value, minimum)
+    return check
+
+
+def boolean(key: str, value: Any) -> bool:
+    if not isinstance(value, bool):
+        raise ConfigError(f"{key} = {value!r}: expected true or false")
+    return value
+
+
 def one_of(*choices: str) -> Check:
     def check(key: str, value: Any) -> str:
         if value not in choices:
@@ -106,13 +138,34 @@ def _side():
 
 CASE_SCHEMA = {"m_hat_scale": positive, "c_hat_scale": positive}
 
+LOSS_MODELS = ("none", "bernoulli", "gilbert_elliott")
+
+# channel.impairments: what the relay does to each direction (teleop_channel.impairments);
+# every probability in [0, 1], counts in whole samples. All zero / none: a perfect channel.
+IMPAIRMENTS_SCHEMA = {
+    "seed": integer_at_least(0),            # with the direction index: the RNG streams
+    "jitter_steps": integer_at_least(0),    # J: 0..J extra samples of delay, uniform
+    "reorder": boolean,                     # false: deliveries kept in sample order
+    "loss": {
+        "model": one_of(*LOSS_MODELS),
+        "p": probability,                   # bernoulli: P(loss) per sample
+        "p_good_to_bad": probability,       # gilbert_elliott: state transitions per sample
+        "p_bad_to_good": probability,
+        "loss_good": probability,           # ... and P(loss) in each state
+        "loss_bad": probability,
+    },
+    "duplicate_p": probability,             # P(a delivered sample is delivered twice)
+    "duplicate_max_lag": integer_at_least(1),   # the copy comes 1..this many samples later
+}
+
 SCHEMA: dict[str, Any] = {
     "dt": positive,
     "duration": positive,
     "controller": one_of(*CONTROLLERS),
     "case": lambda key, value: value,      # checked against `cases` once those are known
     "scale": {"kp": positive, "kf": nonnegative},
-    "channel": {"T1": positive, "T2": positive},
+    "channel": {"T1": positive, "T2": positive, "impairments": IMPAIRMENTS_SCHEMA},
+    "watchdog": {"timeout": positive, "in_lockstep": boolean},
     "master": _side(),
     "slave": _side(),
     "operator": {"k_h": nonnegative, "b_h": nonnegative},
@@ -233,6 +286,26 @@ class Scenario:
     def section(self, side: str, name: str) -> dict[str, float]:
         """One sub-section of a side, e.g. section("slave", "impedance")."""
         return dict(self.values[side][name])
+
+    @property
+    def impairments(self):
+        """The channel impairments (:class:`teleop_channel.impairments.ImpairmentParams`)."""
+        from teleop_channel.impairments import ImpairmentParams
+        return ImpairmentParams.from_mapping(self.values["channel"]["impairments"])
+
+    @property
+    def impairment_seed(self) -> int:
+        return self.values["channel"]["impairments"]["seed"]
+
+    @property
+    def watchdog_timeout(self) -> float:
+        """Seconds without a new remote sample after which a side enters its safe state."""
+        return self.values["watchdog"]["timeout"]
+
+    @property
+    def watchdog_in_lockstep(self) -> bool:
+        """Whether lock-step runs apply the watchdog too, on simulated time (k dt)."""
+        return self.values["watchdog"]["in_lockstep"]
 
     @property
     def kp(self) -> float:

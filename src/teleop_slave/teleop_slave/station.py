@@ -8,6 +8,17 @@ Sampled-data contract (docs/sampled_data.md), at step k, t = k dt:
  5. emit the SlaveSample (x_s, v_s, f̂_e) and the telemetry;
  6. advance the observer and the sliding integral, and integrate the plant with tau_s[k]
     held over [t, t + dt] (RK4, the wall's force evaluated in every stage).
+
+Safe state (``step(k, remote, safe=True)``, set by the link-loss watchdog, docs/faults.md):
+the slave holds its position. At the first safe step it keeps x_hold = x_s[k]; while safe
+it drops every master-driven term, a_m^T := 0, f̂_h^T := 0, f̂_e^TT := 0, tracks the
+reference x_hold at rest (x̃ = x_s - x_hold, x̃' = x_s'), applies no switching term and
+freezes the sliding integral, and keeps its target impedance to the environment
+(m̄s x̃'' + c̄s x̃' + k̄s x̃ = -f_e, with the observer's f̂_e): it stops where it was, and a
+wall it pushes against sees a spring k̄s about x_hold. Telemetry shows what the law used:
+x_m_T = x_hold / kp, v_m_T = 0, f_h_hat_T = f_e_hat_TT = a_m_T = 0, switching = 0
+(remote_k still names the held sample). At the first step that is not safe the master's
+data drive it again (from wherever the master is then) and the integral resumes.
 """
 from __future__ import annotations
 
@@ -56,36 +67,50 @@ class SlaveStation:
         self.integral = 0.0
         self.k = 0
         self._smc = params.controller == "smc"
+        self.hold: float | None = None    # x_hold while in the safe state
 
     def _environment(self, t: float, x: float, v: float) -> float:
         return -wall_force(self.p.wall, x, v)
 
-    def step(self, k: int, remote: MasterSample) -> tuple[SlaveSample, SlaveTelemetry]:
+    def step(self, k: int, remote: MasterSample,
+             safe: bool = False) -> tuple[SlaveSample, SlaveTelemetry]:
+        """Step k with the held master sample; ``safe``: the safe state (module doc)."""
         if k != self.k:
             raise ValueError(f"slave stepped out of order: expected step {self.k}, got {k}")
         p = self.p
         t = k * p.dt
         x, v = self.state.x, self.state.v
         f_e_hat = observer_estimate(p.observer, self.obs, v)
-        x_tilde, v_tilde = tracking_error(p.kp, x, v, remote.x_m, remote.v_m)
-        a_m_T = target_acceleration(p.master_impedance, p.kf, remote.x_m, remote.v_m,
-                                    remote.f_h_hat, remote.f_e_hat_T)
+        if safe:
+            if self.hold is None:
+                self.hold = x
+            x_m_T, v_m_T, f_h_hat_T, f_e_hat_TT = self.hold / p.kp, 0.0, 0.0, 0.0
+            x_tilde, v_tilde = x - self.hold, v
+            a_m_T = 0.0
+        else:
+            self.hold = None
+            x_m_T, v_m_T = remote.x_m, remote.v_m
+            f_h_hat_T, f_e_hat_TT = remote.f_h_hat, remote.f_e_hat_T
+            x_tilde, v_tilde = tracking_error(p.kp, x, v, x_m_T, v_m_T)
+            a_m_T = target_acceleration(p.master_impedance, p.kf, x_m_T, v_m_T, f_h_hat_T,
+                                        f_e_hat_TT)
         s = slave_sliding_variable(p.impedance, v_tilde, self.v_tilde0, self.integral)
         tau = slave_impedance_torque(p.nominal, p.impedance, p.kp, v, x_tilde, v_tilde, a_m_T,
                                      f_e_hat)
-        switching = sliding_term(p.sliding, s) if self._smc else 0.0
+        switching = sliding_term(p.sliding, s) if self._smc and not safe else 0.0
         tau -= switching
 
         sample = SlaveSample(k=float(k), t=t, x_s=x, v_s=v, f_e_hat=f_e_hat)
         telemetry = SlaveTelemetry(
             k=float(k), t=t, x_s=x, v_s=v, f_e=wall_force(p.wall, x, v), f_e_hat=f_e_hat,
-            x_m_T=remote.x_m, v_m_T=remote.v_m, f_h_hat_T=remote.f_h_hat,
-            f_e_hat_TT=remote.f_e_hat_T, remote_k=remote.k, a_m_T=a_m_T, x_tilde=x_tilde,
+            x_m_T=x_m_T, v_m_T=v_m_T, f_h_hat_T=f_h_hat_T,
+            f_e_hat_TT=f_e_hat_TT, remote_k=remote.k, a_m_T=a_m_T, x_tilde=x_tilde,
             tau_s=tau, s_s=s, switching=switching, lateness=0.0,
             remote_delay=(k - remote.k) * p.dt if remote.k >= 0 else float("nan"))
 
         self.obs = observer_update(p.observer, self.obs, p.dt, v, tau)
-        self.integral += p.dt * slave_sliding_rate(p.impedance, x_tilde, v_tilde, f_e_hat)
+        if not safe:
+            self.integral += p.dt * slave_sliding_rate(p.impedance, x_tilde, v_tilde, f_e_hat)
         self.state = rk4_step(p.plant, self.state, t, p.dt, tau, self._environment)
         self.k = k + 1
         return sample, telemetry
