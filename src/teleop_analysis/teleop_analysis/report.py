@@ -884,7 +884,9 @@ def write_report(out: Path, argv: list[str], base, matrix, sweep, claims, figure
         "touches the wall; the std is the contact-force oscillation, N·m;",
         "- *f_h / f_e RMS error*: RMS of f − f̂ over the run, N·m (in brackets: relative "
         "to the RMS of f);",
-        "- *peak |s|*: max |s| of each side after the reaching phase (t > 1 s), rad/s;",
+        "- *peak |s|*: max |s| of each side after the reaching phase (t > 1 s), rad/s (the "
+        "stations compute s under both controllers; only the sliding-mode controller acts "
+        "on it, so for the impedance rows it is for comparison only);",
         "- *x_s dev. from nominal*: RMS of x_s(case) − x_s(nominal case) for the same "
         "controller, rad;",
         "- *diverged*: the nodes' divergence criterion (|state| > 1e3 or not finite) "
