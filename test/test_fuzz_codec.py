@@ -7,7 +7,7 @@ from array import array
 from types import SimpleNamespace
 
 import pytest
-from hypothesis import HealthCheck, assume, example, given, settings
+from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 from std_msgs.msg import Float64MultiArray
 

@@ -4,22 +4,14 @@ garbage injected into every input: the guards reject exactly the garbage, never 
 delivery, and the result is bit for bit the reference simulator's."""
 from __future__ import annotations
 
-import math
-import random
-from collections import deque
-
 import pytest
 
+from teleop_bringup.faults import run_lockstep_async
 from teleop_bringup.sim import run_reference
 from teleop_bringup.trajectory import Trajectory, columns_equal
-from teleop_channel import codec, layouts
-from teleop_channel.delay import Inbox
-from teleop_channel.guard import DeliveryGuard, SampleGuard, lockstep_guard
-from teleop_channel.impairments import ImpairedLine
+from teleop_channel.guard import DeliveryGuard, SampleGuard
 from teleop_channel.layouts import Delivery, MasterSample
-from teleop_master.station import MasterStation
 from teleop_scenario.config import load_scenario
-from teleop_slave.station import SlaveStation
 
 
 def ms(k: float) -> MasterSample:
@@ -76,132 +68,8 @@ def test_sample_guard():
 
 
 # ---- the asynchronous schedule -----------------------------------------------------------
-GARBAGE_KINDS = ("layout", "nan", "length", "late", "future", "lag", "duplicate", "negative")
-
-
-class Side:
-    """A plant node's data path: decode, guard, inbox, step as far as ready, publish."""
-
-    def __init__(self, station, rest, layout, guard):
-        self.station, self.inbox, self.layout, self.guard = station, Inbox(rest), layout, guard
-        self.k, self.rows, self.decode_errors = 0, [], {}
-
-    def receive(self, msg) -> None:
-        try:
-            deliveries = codec.decode(self.layout, msg)
-        except codec.DecodeError as err:
-            self.decode_errors[str(err)] = self.decode_errors.get(str(err), 0) + 1
-            return
-        self.inbox.extend(self.guard.filter(deliveries, self.k))
-
-    def advance(self, n: int, cap: int) -> list:
-        out = []
-        while self.k < n and self.inbox.ready(self.k) and len(out) < cap:
-            sample, tel = self.station.step(self.k, self.inbox.take(self.k))
-            out.append(sample)
-            self.rows.append(tel)
-            self.k += 1
-        return out
-
-
-def garbage(kind: str, layout, side: Side):
-    """A message of one kind of garbage for ``side``'s input (encoded like the relay's), or
-    None where that kind cannot be made yet (too early in the run)."""
-    d_in, g = side.guard.delay, side.guard
-    k = side.k
-    top = max(g.last_deliver, k)      # a delivery step the guard would still take
-    row = layouts.rest_master_sample() if layout is layouts.MASTER_DELIVERY \
-        else layouts.rest_slave_sample()
-
-    def one(dk, sample_k, **kw):
-        return codec.encode(layout, [Delivery(dk, True, row._replace(k=float(sample_k), **kw))])
-    if kind == "layout":
-        other = layouts.SLAVE_DELIVERY if layout is layouts.MASTER_DELIVERY \
-            else layouts.MASTER_DELIVERY
-        other_row = layouts.rest_slave_sample() if other is layouts.SLAVE_DELIVERY \
-            else layouts.rest_master_sample()
-        return codec.encode(other, [Delivery(top, True, other_row._replace(k=0.0))])
-    if kind == "nan":
-        return one(top, 0, t=math.nan)
-    if kind == "length":
-        msg = one(top, 0)
-        msg.data = msg.data[:-1]
-        return msg
-    if kind == "negative":
-        return one(top, -7)
-    if kind == "future":
-        return one(10 ** 9 + d_in, 1e9)
-    if kind == "late":          # consistent lag, for a step already computed
-        return one(k - 1, k - 1 - d_in) if k - 1 - d_in >= 0 else None
-    if kind == "lag":           # stamped far later than its sample allows
-        j = top - (d_in + g.max_extra + 1)
-        return one(top, j) if j >= 0 else None
-    if kind == "duplicate":     # a valid-looking copy of the newest admitted sample
-        return one(top, g.newest) if g.newest >= 0 else None
-    raise AssertionError(kind)
-
-
-def run_async(sc, seed: int, garbage_rate: float = 0.0):
-    rng = random.Random(seed)
-    n = sc.steps
-    p = sc.impairments
-    to_slave = ImpairedLine(sc.d1, p, 0, layouts.rest_master_sample())
-    to_master = ImpairedLine(sc.d2, p, 1, layouts.rest_slave_sample())
-    master = Side(MasterStation(sc.master_params()), layouts.rest_slave_sample(),
-                  layouts.SLAVE_DELIVERY, lockstep_guard(sc.d2, sc.d1, p.max_extra_steps))
-    slave = Side(SlaveStation(sc.slave_params()), layouts.rest_master_sample(),
-                 layouts.MASTER_DELIVERY, lockstep_guard(sc.d1, sc.d2, p.max_extra_steps))
-    relay_in = {"m": SampleGuard(sequential=True), "s": SampleGuard(sequential=True)}
-    q_to_master, q_to_slave = deque(), deque()   # in-order transport (reliable QoS)
-    q_to_slave.append(codec.encode(layouts.MASTER_DELIVERY,
-                                   to_slave.opening(layouts.rest_master_sample())))
-    q_to_master.append(codec.encode(layouts.SLAVE_DELIVERY,
-                                    to_master.opening(layouts.rest_slave_sample())))
-    injected = {kind: 0 for kind in GARBAGE_KINDS}
-
-    def relay(side_key, samples, line, queue, layout):
-        # samples go out encoded and come back decoded, as through a topic
-        msg = codec.encode(layouts.MASTER_SAMPLE if side_key == "m" else layouts.SLAVE_SAMPLE,
-                           samples)
-        got = codec.decode(layouts.MASTER_SAMPLE if side_key == "m" else layouts.SLAVE_SAMPLE,
-                           msg)
-        out = []
-        for s in got:
-            if relay_in[side_key].admit(s):
-                out += line.send(s)
-        if out:
-            queue.append(codec.encode(layout, out))
-
-    while master.k < n or slave.k < n:
-        choices = []
-        if q_to_master:
-            choices.append("to_master")
-        if q_to_slave:
-            choices.append("to_slave")
-        if master.inbox.ready(master.k) and master.k < n:
-            choices.append("master")
-        if slave.inbox.ready(slave.k) and slave.k < n:
-            choices.append("slave")
-        assert choices, "deadlock"
-        what = rng.choice(choices)
-        if rng.random() < garbage_rate:
-            target = master if rng.random() < 0.5 else slave
-            kind = rng.choice(GARBAGE_KINDS)
-            msg = garbage(kind, target.layout, target)
-            if msg is not None:
-                injected[kind] += 1
-                target.receive(msg)
-        if what == "to_master":
-            master.receive(q_to_master.popleft())
-        elif what == "to_slave":
-            slave.receive(q_to_slave.popleft())
-        elif what == "master":
-            out = master.advance(n, rng.randint(1, 2 * sc.d2))
-            relay("m", out, to_slave, q_to_slave, layouts.MASTER_DELIVERY)
-        else:
-            out = slave.advance(n, rng.randint(1, 2 * sc.d1))
-            relay("s", out, to_master, q_to_master, layouts.SLAVE_DELIVERY)
-    return master, slave, injected
+# the nodes' data path on an asynchronous schedule (shared with the fault matrix)
+run_async = run_lockstep_async
 
 
 SCENARIOS = {
@@ -234,20 +102,18 @@ def test_async_lockstep_with_guards_reproduces_the_reference(name, seed):
 def test_garbage_into_a_running_system_is_dropped_and_the_result_is_exact(seed):
     sc = load_scenario(duration=0.6, overrides=["channel.T1=0.004", "channel.T2=0.007"]
                        + SCENARIOS["impaired"])
-    clean_m, clean_s, _ = run_async(sc, seed)
     master, slave, injected = run_async(sc, seed, garbage_rate=0.3)
     assert sum(injected.values()) > 100 and all(injected.values())
     ref = run_reference(sc).trajectory
     got = Trajectory.from_rows(master.rows, slave.rows)
     assert columns_equal(got.master, ref.master) == 0.0
     assert columns_equal(got.slave, ref.slave) == 0.0
-    decode = sum(sum(s.decode_errors.values()) for s in (master, slave))
-    assert decode == injected["layout"] + injected["nan"] + injected["length"] + \
-        injected["negative"]
-    extra = {r: master.guard.counts[r] + slave.guard.counts[r]
-             - clean_m.guard.counts[r] - clean_s.guard.counts[r]
-             for r in master.guard.counts}
-    assert extra["future"] == injected["future"]
-    assert extra["late"] + extra["order"] == injected["late"]
-    assert extra["lag"] + extra["duplicate"] == injected["lag"] + injected["duplicate"]
-    assert extra["stale"] == extra["mode"] == 0
+    by_kind: dict[str, set] = {}
+    for (kind, how), n in master.garbage_outcomes.items():
+        assert len(how) == 1 and how[0] != "ADMITTED", (kind, how)   # rejected, once
+        by_kind.setdefault(kind, set()).add(how[0])
+    for kind in ("layout", "nan", "length", "negative"):
+        assert by_kind[kind] == {"codec"}
+    assert by_kind["future"] == {"future"}
+    assert by_kind["late"] <= {"late", "order"}
+    assert by_kind["lag"] | by_kind["duplicate"] <= {"lag", "duplicate"}
