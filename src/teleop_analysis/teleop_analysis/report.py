@@ -7,12 +7,15 @@ mode (separate master, slave, channel and recorder processes, one MCAP bag per r
   delay;
 * a delay sweep: T1 = T2 in ``--delays`` ms (default 1, 10, 50, 100, 200), both
   controllers, nominal case (a sweep point equal to the default delay reuses the Table 2
-  run).
+  run);
+* a sensitivity sweep of the sliding-mode boundary layer: φ_m = φ_s in ``--phis`` rad/s
+  (default 0.05, 0.1, 0.2, 0.3, 0.4, 0.5, 1, 2), smc, nominal case, default delay (a point
+  equal to the scenario's own φ on both sides reuses the Table 2 run).
 
 Every metric comes from the recorded bag (:func:`teleop_bringup.metrics.compute_metrics`
 on the bag's telemetry, plus the derived quantities of :func:`derived_metrics`). The
-report directory receives REPORT.md, metrics.md/.csv, sweep.md/.csv and the figures
-fig3.png ... fig6.png, sweep.png; the bags go to DIR/bags/ (git-ignored). Each of the
+report directory receives REPORT.md, metrics.md/.csv, sweep.md/.csv, phi_sweep.md/.csv
+and the figures fig3.png ... fig6.png, sweep.png, phi_sweep.png; the bags go to DIR/bags/ (git-ignored). Each of the
 paper's claims gets a verdict computed from the numbers by the thresholds in
 :data:`THRESHOLDS`, which REPORT.md states.
 """
@@ -38,6 +41,9 @@ PROG = "teleop-report"
 CASES = ("nominal", "over", "under")
 CONTROLLERS = ("impedance", "smc")
 DEFAULT_DELAYS_MS = (1.0, 10.0, 50.0, 100.0, 200.0)
+# the boundary-layer sweep (rad/s, both sides); 0.3 and 0.4 bracket the transition that the
+# reference simulator shows for config/paper.yaml
+DEFAULT_PHIS = (0.05, 0.1, 0.2, 0.3, 0.4, 0.5, 1.0, 2.0)
 DEFAULT_OUT = Path("docs") / "report"
 DPI = 90
 EXIT_OK, EXIT_FAILED, EXIT_CONFIG, EXIT_INTERRUPTED = 0, 1, 2, 130
@@ -59,11 +65,13 @@ class RunSpec:
     case: str
     controller: str
     delay_ms: float | None          # T1 = T2 in ms; None: the scenario's own delays
+    phi: float | None = None        # φ_m = φ_s in rad/s; None: the scenario's own
 
     def name(self, default_ms: tuple[float, float]) -> str:
         t1, t2 = (self.delay_ms, self.delay_ms) if self.delay_ms is not None else default_ms
         tag = f"T{_ms(t1)}ms" if t1 == t2 else f"T1_{_ms(t1)}ms_T2_{_ms(t2)}ms"
-        return f"{self.case}_{self.controller}_{tag}"
+        phi = "" if self.phi is None else f"_phi{_ms(self.phi)}"
+        return f"{self.case}_{self.controller}_{tag}{phi}"
 
 
 @dataclass
@@ -87,6 +95,14 @@ class RunOutcome:
     @property
     def t2_ms(self) -> float:
         return self.scenario.values["channel"]["T2"] * 1e3
+
+    @property
+    def phi_m(self) -> float:
+        return float(self.scenario.values["master"]["sliding"]["phi"])
+
+    @property
+    def phi_s(self) -> float:
+        return float(self.scenario.values["slave"]["sliding"]["phi"])
 
     @property
     def diverged(self) -> bool:
@@ -221,8 +237,9 @@ def launch_run(spec: RunSpec, scenario, bag: Path, progress: Progress,
         k, n = m.progress
         return k / n if n else 0.0
 
-    label = (f"{spec.case}/{spec.controller} T1={_ms(out.t1_ms)} ms T2={_ms(out.t2_ms)} ms, "
-             f"{scenario.duration:g} s")
+    label = (f"{spec.case}/{spec.controller} T1={_ms(out.t1_ms)} ms T2={_ms(out.t2_ms)} ms"
+             + ("" if spec.phi is None else f" φ={_ms(spec.phi)} rad/s")
+             + f", {scenario.duration:g} s")
     progress.begin(label, fraction)
     log = io.StringIO()
     with contextlib.redirect_stdout(log), contextlib.redirect_stderr(log):
@@ -322,17 +339,34 @@ def check_estimation(r: RunOutcome) -> Check:
     return Check(r, _all_le([(eh, lim), (ee, lim)]), text)
 
 
-def describe_delays(passed: dict[float, bool | None]) -> str:
-    """The delays (ms) that passed, as a condition: 'T1 = T2 <= 10 ms' or a list."""
+def describe_passing(passed: dict[float, bool | None], var: str, unit: str) -> str:
+    """The swept values that passed, as a condition on VAR: 'VAR <= x UNIT' when they are the
+    lowest ones, 'VAR >= x UNIT' when they are the highest ones, else the list; '' if none
+    passed. Values without a verdict (None) are left out."""
     ds = sorted(d for d, p in passed.items() if p is not None)
     good = [d for d in ds if passed[d]]
     if not good:
         return ""
     if good == ds[:len(good)]:
-        return f"T1 = T2 ≤ {_ms(good[-1])} ms"
+        return f"{var} ≤ {_ms(good[-1])} {unit}"
     if good == ds[-len(good):]:
-        return f"T1 = T2 ≥ {_ms(good[0])} ms"
-    return "T1 = T2 ∈ {" + ", ".join(_ms(d) for d in good) + "} ms"
+        return f"{var} ≥ {_ms(good[0])} {unit}"
+    return f"{var} ∈ {{" + ", ".join(_ms(d) for d in good) + f"}} {unit}"
+
+
+def describe_delays(passed: dict[float, bool | None]) -> str:
+    """The delays (ms) that passed, as a condition: 'T1 = T2 <= 10 ms' or a list."""
+    return describe_passing(passed, "T1 = T2", "ms")
+
+
+def describe_phis(passed: dict[float, bool | None]) -> str:
+    """The boundary layers (rad/s) that passed, as a condition: 'φ >= 0.4 rad/s' or a list."""
+    return describe_passing(passed, "φ", "rad/s")
+
+
+def phi_text(phi_m: float, phi_s: float) -> str:
+    return f"φ = {_ms(phi_m)} rad/s" if phi_m == phi_s else \
+        f"φ_m = {_ms(phi_m)} rad/s, φ_s = {_ms(phi_s)} rad/s"
 
 
 @dataclass
@@ -343,9 +377,16 @@ class Claim:
     numbers: list[str]
 
 
-def _verdict(primary: list[Check], sweep: dict[float, Check], scope: str) -> str:
+def _verdict(primary: list[Check], sweep: dict[float, Check], scope: str,
+             phis: dict[float, Check] | None = None, assumed: str = "",
+             phi_scope: str = "") -> str:
     """holds / does not hold / holds only when ..., from the primary checks (what the paper
-    shows) and the delay sweep (the same criterion at other delays)."""
+    shows) and the delay sweep (the same criterion at other delays).
+
+    With PHIS (the same criterion in the boundary-layer sweep, keyed by φ in rad/s) the
+    verdict on the primary checks names the scenario's φ (ASSUMED, e.g. 'φ = 0.05 rad/s')
+    and a clause on the φ sweep (PHI_SCOPE: which runs it is) follows: '**does not hold**
+    with the assumed φ = 0.05 rad/s (...); **holds only when φ ≥ 0.4 rad/s** (...)'."""
     prim = [c.passed for c in primary]
     if not prim:
         return "cannot be judged: the runs it needs produced no readable bag"
@@ -356,27 +397,71 @@ def _verdict(primary: list[Check], sweep: dict[float, Check], scope: str) -> str
     judged = {d: p for d, p in sweep_pass.items() if p is not None}
     bad = sorted(d for d, p in judged.items() if not p)
     cond = describe_delays(sweep_pass)
+    w = f" with the assumed {assumed}" if phis and assumed else ""
     if prim_ok:
         if not bad:
-            return "**holds**" + (f" ({scope}, and at every swept delay)" if judged else
-                                  f" ({scope})")
-        return (f"**holds only when {cond}** ({scope}; fails at "
-                f"{', '.join(_ms(d) for d in bad)} ms)")
-    failed = [c.run.name for c in primary if c.passed is False]
-    if cond:
-        return (f"**does not hold** at the default delay ({', '.join(failed)}); in the "
-                f"sweep it **holds only when {cond}**")
-    also = "; it fails at every swept delay too" if judged else ""
-    return f"**does not hold** ({', '.join(failed) or scope}{also})"
+            head = f"**holds**{w}" + (f" ({scope}, and at every swept delay)" if judged else
+                                      f" ({scope})")
+        else:
+            head = (f"**holds only when {cond}**{w} ({scope}; fails at "
+                    f"{', '.join(_ms(d) for d in bad)} ms)")
+    else:
+        failed = [c.run.name for c in primary if c.passed is False]
+        if cond:
+            head = (f"**does not hold**{w} at the default delay ({', '.join(failed)}); in the "
+                    f"delay sweep it **holds only when {cond}**")
+        else:
+            also = "; it fails at every swept delay too" if judged else ""
+            head = f"**does not hold**{w} ({', '.join(failed) or scope}{also})"
+    return head + (f"; {_phi_clause(phis, phi_scope)}" if phis else "")
+
+
+def _phi_clause(phis: dict[float, Check], scope: str) -> str:
+    """What the boundary-layer sweep says about one criterion (the second half of a verdict):
+    where it passes as a condition on φ, and where it fails."""
+    passed = {p: c.passed for p, c in phis.items()}
+    judged = sorted(p for p, ok in passed.items() if ok is not None)
+    where = f"φ sweep: {scope}" if scope else "φ sweep"
+    if not judged:
+        return f"the φ sweep has no measurable value for this criterion ({where})"
+    span = (f"φ = {_ms(judged[0])} rad/s" if len(judged) == 1 else
+            f"φ = {_ms(judged[0])}-{_ms(judged[-1])} rad/s")
+    bad = [p for p in judged if not passed[p]]
+    if not bad:
+        return f"it holds at every swept φ too ({span}; {where})"
+    if len(bad) == len(judged):
+        return f"it fails at every swept φ too ({span}; {where})"
+    return (f"**holds only when {describe_phis(passed)}** ({where}; fails at φ = "
+            f"{', '.join(_ms(p) for p in bad)} rad/s)")
 
 
 def judge(matrix: dict[tuple[str, str], RunOutcome], sweep: dict[tuple[str, float], RunOutcome],
-          x_w: float, default_label: str) -> list[Claim]:
+          x_w: float, default_label: str,
+          phis: dict[float, RunOutcome] | None = None) -> list[Claim]:
+    """The verdict on each claim. PHIS: the boundary-layer sweep (smc, nominal case, default
+    delay), keyed by φ_m = φ_s in rad/s; claims 3 and 4 then also say where in φ they hold."""
     track_lim = THRESHOLDS["tracking"] * abs(x_w)
     dev_lim = THRESHOLDS["deviation"] * abs(x_w)
+    phis = phis or {}
 
     def sweep_checks(controller: str, fn) -> dict[float, Check]:
         return {d: fn(r) for (c, d), r in sorted(sweep.items()) if c == controller and r.ok}
+
+    def phi_checks(fn) -> dict[float, Check]:
+        return {p: fn(r) for p, r in sorted(phis.items()) if r.ok}
+
+    nominal_smc = matrix.get(("nominal", "smc"))
+    assumed = phi_text(nominal_smc.phi_m, nominal_smc.phi_s) if nominal_smc else ""
+    assumed_values = {nominal_smc.phi_m, nominal_smc.phi_s} if nominal_smc else set()
+    phi_scope = f"nominal case, smc, {default_label}"
+
+    def phi_lines(checks: dict[float, Check]) -> list[str]:
+        if not checks:
+            return []
+        mark = {True: "pass", False: "FAIL", None: "n/a"}
+        return [f"φ sweep ({phi_scope}):"] + [
+            f"φ = {_ms(p)} rad/s{' (assumed)' if {p} == assumed_values else ''}: "
+            f"{c.run.name}: {c.text} → {mark[c.passed]}" for p, c in checks.items()]
 
     def unique(checks: Iterable[Check]) -> list[Check]:
         """Each run once (the sweep's point at the default delay is a Table 2 run)."""
@@ -448,6 +533,7 @@ def judge(matrix: dict[tuple[str, str], RunOutcome], sweep: dict[tuple[str, floa
     # 3. stable contact with the hard wall
     prim = [check_contact(r) for r in smc.values() if r and r.ok]
     sw = sweep_checks("smc", check_contact)
+    ph = phi_checks(check_contact)
     ctx = [check_contact(r) for r in imp.values() if r and r.ok]
     imp_unstable = [c.run.spec.case for c in ctx if c.passed is False]
     claims.append(Claim(
@@ -455,11 +541,11 @@ def judge(matrix: dict[tuple[str, str], RunOutcome], sweep: dict[tuple[str, floa
         "Sec. 4 / Fig. 4: \"there is an unstable contact ... in the presence of parameter "
         "uncertainties\" without sliding mode; with it \"the operation on the remote "
         "environment ... is performed properly\" (wall at 1.5 rad, 18-38 s)",
-        _verdict(prim, sw, f"smc, all three cases, {default_label}"),
+        _verdict(prim, sw, f"smc, all three cases, {default_label}", ph, assumed, phi_scope),
         [f"criterion: not diverged, contact kept (f_e > 0) during ≥ "
          f"{THRESHOLDS['contact_kept']:.0%} of the hold phase, and hold-phase contact-force "
          f"std ≤ {THRESHOLDS['oscillation']:.0%} of its mean"]
-        + lines(prim + list(sw.values()))
+        + lines(prim + list(sw.values())) + phi_lines(ph)
         + ["context (impedance controller): " + "; ".join(
             f"{c.run.name} {c.text} → {'pass' if c.passed else 'FAIL' if c.passed is False else 'n/a'}"
             for c in ctx)
@@ -469,16 +555,17 @@ def judge(matrix: dict[tuple[str, str], RunOutcome], sweep: dict[tuple[str, floa
     # 4. force-estimation accuracy (Fig. 6)
     prim = [check_estimation(r) for r in [smc["nominal"]] if r and r.ok]
     sw = sweep_checks("smc", check_estimation)
+    ph = phi_checks(check_estimation)
     ctx = [check_estimation(r) for r in imp.values() if r and r.ok] + \
         [check_estimation(r) for case, r in smc.items() if case != "nominal" and r and r.ok]
     claims.append(Claim(
         "Force-estimation accuracy",
         "Fig. 6: \"force estimation strategy performance is proper and it could estimate "
         "external force reliably\"",
-        _verdict(prim, sw, f"nominal case, smc, {default_label}"),
+        _verdict(prim, sw, f"nominal case, smc, {default_label}", ph, assumed, phi_scope),
         [f"criterion: RMS(f − f̂) ≤ {THRESHOLDS['estimation']:.0%} of RMS(f) over the run, "
          f"for both f_h and f_e"]
-        + lines(prim + list(sw.values()))
+        + lines(prim + list(sw.values())) + phi_lines(ph)
         + ["context (other runs of Table 2): " + "; ".join(
             f"{c.run.name} {c.text}" for c in ctx)]))
     return claims
@@ -491,6 +578,8 @@ CSV_FIELDS = ["name", "case", "controller", "T1_ms", "T2_ms", "status", "diverge
               "f_h_rms_error_Nm", "f_h_rel_error", "f_e_rms_error_Nm", "f_e_rel_error",
               "peak_s_m_radps", "peak_s_s_radps", "x_s_deviation_from_nominal_rad",
               "wall_time_s", "bag", "note"]
+# the boundary-layer sweep's table: the same, with the φ of each side
+PHI_CSV_FIELDS = CSV_FIELDS[:5] + ["phi_m_radps", "phi_s_radps"] + CSV_FIELDS[5:]
 
 
 def csv_row(r: RunOutcome) -> dict:
@@ -498,6 +587,7 @@ def csv_row(r: RunOutcome) -> dict:
     return {
         "name": r.name, "case": r.spec.case, "controller": r.spec.controller,
         "T1_ms": _ms(r.t1_ms), "T2_ms": _ms(r.t2_ms),
+        "phi_m_radps": r.phi_m, "phi_s_radps": r.phi_s,
         "status": "diverged" if r.diverged else "ok" if r.ok and not r.note else "failed",
         "diverged": r.diverged,
         "diverged_at_s": "" if r.diverged_at is None else repr(r.diverged_at),
@@ -513,9 +603,9 @@ def csv_row(r: RunOutcome) -> dict:
     }
 
 
-def write_csv(path: Path, runs: list[RunOutcome]) -> None:
+def write_csv(path: Path, runs: list[RunOutcome], fields: list[str] = CSV_FIELDS) -> None:
     with open(path, "w", newline="") as fh:
-        w = csv.DictWriter(fh, fieldnames=CSV_FIELDS)
+        w = csv.DictWriter(fh, fieldnames=fields, extrasaction="ignore")
         w.writeheader()
         for r in runs:
             w.writerow({k: (repr(x) if isinstance(x, float) else x)
@@ -530,8 +620,9 @@ def _diverged_cell(r: RunOutcome) -> str:
     return "no" + (f" ({r.note})" if r.note else "")
 
 
-def markdown_table(runs: list[RunOutcome], deviation: bool) -> str:
-    head = ["case", "controller", "T1 = T2 (ms)", "tracking RMS (rad)",
+def markdown_table(runs: list[RunOutcome], deviation: bool, phi: bool = False) -> str:
+    head = ["case", "controller", "T1 = T2 (ms)"] + (["φ_m = φ_s (rad/s)"] if phi else []) + [
+            "tracking RMS (rad)",
             "peak penetration (rad)", "hold force mean ± std (N·m)",
             "f_h RMS error (N·m)", "f_e RMS error (N·m)", "peak \\|s_m\\| (rad/s)",
             "peak \\|s_s\\| (rad/s)"]
@@ -542,7 +633,11 @@ def markdown_table(runs: list[RunOutcome], deviation: bool) -> str:
     for r in runs:
         v = r.value
         delay = _ms(r.t1_ms) if r.t1_ms == r.t2_ms else f"{_ms(r.t1_ms)} / {_ms(r.t2_ms)}"
-        cells = [r.spec.case, r.spec.controller, delay, _fmt(v("tracking_rms")),
+        cells = [r.spec.case, r.spec.controller, delay]
+        if phi:
+            cells.append(_ms(r.phi_m) if r.phi_m == r.phi_s else
+                         f"{_ms(r.phi_m)} / {_ms(r.phi_s)}")
+        cells += [_fmt(v("tracking_rms")),
                  _fmt(v("peak_penetration")),
                  f"{_fmt(v('hold_force_mean'))} ± {_fmt(v('hold_force_std'))}",
                  f"{_fmt(v('f_h_rms_error'))} ({_pct(v('f_h_rel_error'))})",
@@ -694,7 +789,7 @@ def fig_sweep(sweep: dict[tuple[str, float], RunOutcome], path: Path, x_w: float
         (axes[0, 1], [(cv, "", "-")], "hold-force std / mean (–)", THRESHOLDS["oscillation"]),
         (axes[1, 0], [(lambda r: r.value("f_h_rel_error"), ": $f_h$", "-"),
                       (lambda r: r.value("f_e_rel_error"), ": $f_e$", ":")],
-         "RMS(f − f̂) / RMS(f) (–)", THRESHOLDS["estimation"]),
+         r"RMS($f - \hat{f}$) / RMS($f$) (–)", THRESHOLDS["estimation"]),
         (axes[1, 1], [(lambda r: r.value("peak_penetration"), "", "-")],
          "peak penetration (rad)", None),
     ]
@@ -728,6 +823,66 @@ def fig_sweep(sweep: dict[tuple[str, float], RunOutcome], path: Path, x_w: float
         ax.legend(uniq.values(), uniq.keys(), fontsize=7.5, loc="best")
     fig.suptitle("Delay sweep (nominal case): the verdicts' metrics against T1 = T2",
                  fontsize=10)
+    fig.savefig(path, dpi=DPI)
+    plt.close(fig)
+
+
+def fig_phi(phis: dict[float, RunOutcome], path: Path, x_w: float,
+            reference: RunOutcome | None = None, assumed: float | None = None) -> None:
+    """The boundary-layer sweep: the verdicts' metrics against φ_m = φ_s (log axis), with the
+    thresholds; REFERENCE (the impedance controller's nominal run) as a grey line, the
+    scenario's own φ (ASSUMED) as a vertical line."""
+    plt = _plt()
+    from matplotlib.ticker import FixedLocator, NullLocator
+    fig, axes = plt.subplots(1, 3, figsize=(10, 3.5), constrained_layout=True)
+    cv = lambda r: _ratio(r.value("hold_force_std"), r.value("hold_force_mean"))
+    panels = [   # axis, [(value of a run, label, line style)], y label, threshold, title
+        (axes[0], [(cv, "smc", "-")], "hold-force std / mean (–)", THRESHOLDS["oscillation"],
+         "contact oscillation (claim 3)"),
+        (axes[1], [(lambda r: r.value("tracking_rms"), "smc", "-")],
+         "free-motion tracking RMS (rad)", THRESHOLDS["tracking"] * abs(x_w),
+         "tracking (claim 1)"),
+        (axes[2], [(lambda r: r.value("f_h_rel_error"), "smc: $f_h$", "-"),
+                   (lambda r: r.value("f_e_rel_error"), "smc: $f_e$", ":")],
+         r"RMS($f - \hat{f}$) / RMS($f$) (–)", THRESHOLDS["estimation"],
+         "force estimation (claim 4)"),
+    ]
+    pts = sorted((p, r) for p, r in phis.items() if r.ok)
+    xs = np.array([p for p, _ in pts], dtype=float)
+    div = np.array([r.diverged for _, r in pts], dtype=bool)
+    ticks = [p for p, _ in pts] or [1.0]
+    for ax, series, ylabel, limit, title in panels:
+        top = limit or 0.0
+        for fn, label, ls in series:
+            ys = np.array([fn(r) for _, r in pts], dtype=float)
+            if np.isfinite(ys).any():
+                top = max(top, float(np.nanmax(ys)))
+            ax.plot(xs, ys, ls=ls, marker="s", ms=5, color="C1", label=label)
+            if div.any():
+                ax.plot(xs[div], ys[div], "x", color="red", ms=11, mew=2, label="diverged run")
+            if reference is not None and reference.ok:
+                ax.axhline(fn(reference), color="0.55", ls=ls, lw=1.0,
+                           label="impedance" + label[3:] + " (nominal, no φ)")
+        if limit is not None:
+            ax.axhline(limit, color="k", ls="--", lw=0.8, label="verdict threshold")
+        if assumed is not None:
+            ax.axvline(assumed, color="C3", ls=":", lw=1.0,
+                       label=f"assumed φ = {_ms(assumed)} rad/s")
+        ax.set_xscale("log")
+        ax.xaxis.set_major_locator(FixedLocator(ticks))
+        ax.xaxis.set_minor_locator(NullLocator())
+        ax.set_xticklabels([_ms(p) for p in ticks], fontsize=7.5, rotation=60)
+        ax.set_ylim(0, 1.7 * top if top > 0 else None)    # room for the legend
+        ax.set_xlabel(r"boundary layer $\varphi_m = \varphi_s$ (rad/s)")
+        ax.set_ylabel(ylabel)
+        ax.set_title(title, fontsize=9)
+        ax.grid(alpha=0.3)
+        handles, labels = ax.get_legend_handles_labels()
+        uniq = dict(zip(labels, handles))
+        ax.legend(uniq.values(), uniq.keys(), fontsize=6.5, loc="upper right")
+    ref = pts[0][1] if pts else None
+    fig.suptitle("Sensitivity to the sliding-mode boundary layer (nominal case, smc"
+                 + (f", {_delay_text(ref)}" if ref is not None else "") + ")", fontsize=10)
     fig.savefig(path, dpi=DPI)
     plt.close(fig)
 
@@ -770,8 +925,83 @@ def scenario_table(sc) -> str:
                      [f"| {a} | {b} |" for a, b in rows])
 
 
+def phi_criteria_table(phis: dict[float, RunOutcome], x_w: float) -> str:
+    """Where in the boundary-layer sweep each criterion of the verdicts passes."""
+    track_lim = THRESHOLDS["tracking"] * abs(x_w)
+    rows = [("stable contact (claim 3): contact kept, hold-force std/mean ≤ "
+             f"{THRESHOLDS['oscillation']:.0%}", check_contact),
+            (f"force estimation (claim 4): f_h and f_e errors ≤ "
+             f"{THRESHOLDS['estimation']:.0%}", check_estimation),
+            (f"free-motion tracking (claim 1): RMS ≤ {track_lim:.4g} rad",
+             lambda r: check_tracking(r, track_lim))]
+    lines = ["| criterion | passes at | fails at φ (rad/s) |", "|---|---|---|"]
+    for text, fn in rows:
+        passed = {p: fn(r).passed for p, r in sorted(phis.items()) if r.ok}
+        judged = [p for p, ok in passed.items() if ok is not None]
+        bad = [p for p in judged if not passed[p]]
+        where = ("every swept φ" if judged and not bad else
+                 describe_phis(passed) or "no swept φ")
+        lines.append(f"| {text} | {where} | {', '.join(_ms(p) for p in bad) or '–'} |")
+    return "\n".join(lines)
+
+
+def phi_section(base, phis: dict[float, RunOutcome], phi_list: list[float], figures,
+                default_label: str, x_w: float) -> list[str]:
+    """REPORT.md's section on the boundary-layer sweep."""
+    v = base.values
+    fm, fs = v["master"]["sliding"], v["slave"]["sliding"]
+    m_m, m_s, dt = v["master"]["plant"]["m"], v["slave"]["plant"]["m"], v["dt"]
+    reused = [p for p, r in phis.items() if r.spec.phi is None]
+    too_small = [x for x in phi_list           # the sampled sliding loop's limit, either side
+                 if max(fs["k_g"] * dt / (x * m_s), fm["k_g"] * dt / (x * m_m)) >= 2]
+    md = [
+        "## Sensitivity: the sliding-mode boundary layer",
+        "",
+        f"The sliding gains are assumptions of `config/paper.yaml` ("
+        + (f"K_g = {fm['k_g']:g} N·m" if fm["k_g"] == fs["k_g"] else
+           f"K_g = {fm['k_g']:g} / {fs['k_g']:g} N·m master / slave")
+        + f", {phi_text(fm['phi'], fs['phi'])}"
+        + (" on both sides" if fm["phi"] == fs["phi"] else "") + "; the paper gives "
+        f"none). This sweep repeats the nominal case under the sliding-mode controller "
+        f"at {default_label} with the boundary layer φ_m = φ_s ∈ "
+        f"{{{', '.join(_ms(p) for p in phi_list)}}} rad/s, everything else as in Table 2, "
+        "each run through the same launcher into its own bag"
+        + (f"; the φ = {_ms(reused[0])} rad/s point is the Table 2 run" if reused else "")
+        + ". Only the nominal case is swept: the off-nominal Table 2 cases are judged at the "
+        "assumed φ only. Also in [phi_sweep.md](phi_sweep.md) and "
+        "[phi_sweep.csv](phi_sweep.csv).",
+        "",
+        f"Inside its boundary layer the sliding term K_g·sat(s/φ) is the linear gain K_g/φ "
+        f"(slave: {fs['k_g'] / fs['phi']:g} N·m·s/rad at the assumed φ, "
+        f"{fs['k_g'] / max(phi_list):g} N·m·s/rad at φ = {_ms(max(phi_list))} rad/s). "
+        "docs/derivation.md §5 and docs/stability.md (\"Sliding mode, inside the boundary "
+        "layer\") analyse how this gain, the stiff wall and the force observer make the "
+        "contact loop oscillate. The sampled loop of the sliding term needs "
+        f"K_g·dt/(φ·m) < 2 (m the true plant mass); at the assumed φ it is "
+        f"{fs['k_g'] * dt / (fs['phi'] * m_s):.2g} on the slave and "
+        f"{fm['k_g'] * dt / (fm['phi'] * m_m):.2g} on the master; "
+        + ("every swept φ meets it." if not too_small else
+           f"φ = {', '.join(_ms(x) for x in too_small)} rad/s violate(s) it."),
+        "",
+        "Where each criterion of the verdicts passes in this sweep (the thresholds of the "
+        "claims; the verdicts of claims 3 and 4 quote the first two rows):",
+        "",
+        phi_criteria_table(phis, x_w),
+        "",
+    ]
+    cap = ("Boundary-layer sweep: hold-force std/mean, free-motion tracking RMS and the "
+           "relative force-estimation errors against φ_m = φ_s, with the verdict thresholds "
+           "(dashed) and the impedance controller's nominal run (grey).")
+    if "phi_sweep" in figures:
+        md += [f"![{cap}]({figures['phi_sweep']})", "", f"*{cap}*", ""]
+    md += [markdown_table([phis[p] for p in sorted(phis)], False, phi=True), ""]
+    return md
+
+
 def write_report(out: Path, argv: list[str], base, matrix, sweep, claims, figures,
-                 total_wall: float, delays: list[float], runs_in_order) -> None:
+                 total_wall: float, delays: list[float], runs_in_order,
+                 phis: dict[float, RunOutcome] | None = None,
+                 phi_list: list[float] | None = None) -> None:
     x_w = base.wall.x_w
     path = base.path
     default_label = _delay_text(matrix[("nominal", "smc")]) if ("nominal", "smc") in matrix \
@@ -856,7 +1086,11 @@ def write_report(out: Path, argv: list[str], base, matrix, sweep, claims, figure
         "controller; nominal case, or all three cases for robustness and contact) at the "
         "default delay, then at every delay of the sweep: *holds* if it passes everywhere, "
         "*holds only when ...* names the delays where it passes, *does not hold* if it "
-        "fails at the default delay. A diverged run fails every criterion.",
+        "fails at the default delay. A diverged run fails every criterion."
+        + (" Claims 3 and 4 also name the assumed boundary layer φ and say where in the "
+           "boundary-layer sweep (nominal case, smc, default delay; "
+           "[Sensitivity](#sensitivity-the-sliding-mode-boundary-layer)) they hold."
+           if phis else ""),
         "",
     ]
     for i, c in enumerate(claims, 1):
@@ -874,6 +1108,8 @@ def write_report(out: Path, argv: list[str], base, matrix, sweep, claims, figure
     if "sweep" in figures:
         md += [f"![{captions['sweep']}]({figures['sweep']})", ""]
     md += [markdown_table([sweep[k] for k in sorted(sweep)], False), ""]
+    if phis:
+        md += phi_section(base, phis, phi_list or sorted(phis), figures, default_label, x_w)
     md += [
         "## Definitions",
         "",
@@ -916,7 +1152,8 @@ def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(
         prog=PROG, description="Run the paper's experiment matrix on the distributed system "
         "(lock-step, one bag per run) and write figures 3-6, the metrics table, the verdict "
-        "on each of the paper's claims and a delay sweep into a report directory. Runs are "
+        "on each of the paper's claims, a delay sweep and a sweep of the sliding-mode "
+        "boundary layer φ into a report directory. Runs are "
         "sequential; the full default report takes several minutes (the 1 ms runs are the "
         "slowest: the channel's lookahead is one step).")
     p.add_argument("--out", metavar="DIR", default=str(DEFAULT_OUT),
@@ -927,6 +1164,11 @@ def build_parser() -> argparse.ArgumentParser:
                    default=list(DEFAULT_DELAYS_MS),
                    help="the sweep's delays T1 = T2 in ms (default: 1 10 50 100 200); "
                         "each must be a whole number of samples")
+    p.add_argument("--phis", type=float, nargs="+", metavar="RAD_S",
+                   default=list(DEFAULT_PHIS),
+                   help="the boundary-layer sweep's φ_m = φ_s in rad/s (smc, nominal case, "
+                        "default delay; default: "
+                        f"{' '.join(_ms(x) for x in DEFAULT_PHIS)}); each must be > 0")
     p.add_argument("--config", metavar="FILE",
                    help="scenario file (default: config/paper.yaml)")
     p.add_argument("--set", dest="overrides", action="append", default=[],
@@ -944,10 +1186,14 @@ def main(argv: list[str] | None = None) -> int:
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     out = Path(args.out)
     delays = sorted(set(args.delays))
+    phi_list = sorted(set(args.phis))
 
-    def scenario(case: str, controller: str, delay_ms: float | None):
+    def scenario(case: str, controller: str, delay_ms: float | None,
+                 phi: float | None = None):
         extra = [] if delay_ms is None else [f"channel.T1={delay_ms / 1e3!r}",
                                              f"channel.T2={delay_ms / 1e3!r}"]
+        if phi is not None:
+            extra += [f"master.sliding.phi={phi!r}", f"slave.sliding.phi={phi!r}"]
         return load_scenario(args.config, case=case, controller=controller,
                              duration=args.duration, overrides=list(args.overrides) + extra)
 
@@ -957,6 +1203,8 @@ def main(argv: list[str] | None = None) -> int:
                        for ctrl in CONTROLLERS for case in CASES]
         plan_sweep = [(RunSpec("nominal", ctrl, d), scenario("nominal", ctrl, d))
                       for ctrl in CONTROLLERS for d in delays]
+        plan_phi = [(RunSpec("nominal", "smc", None, phi), scenario("nominal", "smc", None, phi))
+                    for phi in phi_list]
     except ConfigError as err:
         print(f"{PROG}: error: {err}", file=sys.stderr)
         return EXIT_CONFIG
@@ -965,6 +1213,10 @@ def main(argv: list[str] | None = None) -> int:
     reuse = {d for d in delays if base.d1 == base.d2 and
              plan_sweep[0][1].dt == base.dt and round(d / 1e3 / base.dt) == base.d1}
     to_run = [(s, sc) for s, sc in plan_sweep if s.delay_ms not in reuse]
+    # a φ equal to the scenario's own on both sides is the Table 2 nominal smc run
+    base_phi = (base.values["master"]["sliding"]["phi"], base.values["slave"]["sliding"]["phi"])
+    reuse_phi = {phi for phi in phi_list if base_phi == (phi, phi)}
+    to_run_phi = [(s, sc) for s, sc in plan_phi if s.phi not in reuse_phi]
     bags = out / "bags"
     bags.mkdir(parents=True, exist_ok=True)
     gi = out / ".gitignore"
@@ -973,9 +1225,10 @@ def main(argv: list[str] | None = None) -> int:
                       "bags/\n")
 
     start = time.monotonic()
-    progress = Progress(len(plan_matrix) + len(to_run))
+    progress = Progress(len(plan_matrix) + len(to_run) + len(to_run_phi))
     matrix: dict[tuple[str, str], RunOutcome] = {}
     sweep: dict[tuple[str, float], RunOutcome] = {}
+    phis: dict[float, RunOutcome] = {}
     order: list[RunOutcome] = []
     try:
         nominal_x_s: dict[str, np.ndarray] = {}
@@ -995,6 +1248,15 @@ def main(argv: list[str] | None = None) -> int:
             bag = bags / f"{spec.name(default_ms)}.mcap"
             r = launch_run(spec, sc, bag, progress, keep_traj=False)
             sweep[(spec.controller, spec.delay_ms)] = r
+            order.append(r)
+        for spec, sc in plan_phi:
+            if spec.phi in reuse_phi:
+                if ("nominal", "smc") in matrix:
+                    phis[spec.phi] = matrix[("nominal", "smc")]
+                continue
+            bag = bags / f"{spec.name(default_ms)}.mcap"
+            r = launch_run(spec, sc, bag, progress, keep_traj=False)
+            phis[spec.phi] = r
             order.append(r)
     except KeyboardInterrupt:
         progress.close()
@@ -1033,6 +1295,10 @@ def main(argv: list[str] | None = None) -> int:
     if sweep:
         fig_sweep(sweep, out / "sweep.png", x_w)
         figures["sweep"] = "sweep.png"
+    if phis:
+        fig_phi(phis, out / "phi_sweep.png", x_w, matrix.get(("nominal", "impedance")),
+                base_phi[0] if base_phi[0] == base_phi[1] else None)
+        figures["phi_sweep"] = "phi_sweep.png"
 
     matrix_runs = [matrix[k] for k in sorted(matrix, key=_matrix_order)]
     sweep_runs = [sweep[k] for k in sorted(sweep)]
@@ -1044,10 +1310,17 @@ def main(argv: list[str] | None = None) -> int:
     (out / "sweep.md").write_text(
         "# Delay sweep (nominal case, T1 = T2)\n\n" + markdown_table(sweep_runs, False)
         + "\n\nSee REPORT.md for the definitions.\n")
+    phi_runs = [phis[p] for p in sorted(phis)]
+    write_csv(out / "phi_sweep.csv", phi_runs, PHI_CSV_FIELDS)
     default_label = _delay_text(nom_smc) if nom_smc is not None else "the default delay"
-    claims = judge(matrix, sweep, x_w, default_label)
+    (out / "phi_sweep.md").write_text(
+        f"# Boundary-layer sweep (nominal case, smc, {default_label}, φ_m = φ_s)\n\n"
+        + markdown_table(phi_runs, False, phi=True)
+        + "\n\nSee REPORT.md for the definitions and the verdicts.\n")
+    claims = judge(matrix, sweep, x_w, default_label, phis)
     total = time.monotonic() - start
-    write_report(out, argv, base, matrix, sweep, claims, figures, total, delays, order)
+    write_report(out, argv, base, matrix, sweep, claims, figures, total, delays, order,
+                 phis, phi_list)
     print(f"{PROG}: wrote {out / 'REPORT.md'} ({len(order)} runs, {total:.0f} s wall)")
     for i, c in enumerate(claims, 1):
         print(f"  claim {i}: {c.title}: {c.verdict.replace('**', '')}")
