@@ -177,15 +177,61 @@ def test_bad_bag_is_one_line_and_status_2(bag, tmp_path, capsys, kind, sub):
     assert not (tmp_path / "o.csv").exists() and not (tmp_path / "o.png").exists()
 
 
+def _small_chunk_copy(bag, dst):
+    """The same bag rewritten with 4 KiB chunks, as a recorder flushing often would leave it."""
+    from mcap.reader import make_reader
+    from teleop_bringup.mcap_writer import Ros2McapWriter
+    with open(bag, "rb") as fh, Ros2McapWriter(dst, chunk_size=4096) as w:
+        reader = make_reader(fh)
+        seen = set()
+        for schema, channel, message in reader.iter_messages(log_time_order=False):
+            if channel.topic not in seen:
+                w.add_topic(channel.topic, schema.name,
+                            channel.metadata.get("offered_qos_profiles"),
+                            channel.metadata.get("topic_type_hash"))
+                seen.add(channel.topic)
+            w.write(channel.topic, message.data, message.log_time, message.publish_time)
+    return dst
+
+
+def _cut_in_half(src, dst):
+    data = src.read_bytes()
+    dst.write_bytes(data[:len(data) // 2])
+    return dst
+
+
 def test_truncated_bag_says_how_much_is_readable(bag, tmp_path, capsys):
-    path, _ = _bad_files(tmp_path, bag)["truncated"]
+    path = _cut_in_half(_small_chunk_copy(bag, tmp_path / "small.mcap"), tmp_path / "cut.mcap")
     rc, out, err = run_cli(capsys, "info", path)
     assert rc == 2
     assert "complete message(s) on" in err and "are readable" in err
+    # and stdout still reports what the truncated bag holds
+    import re
+    assert "TRUNCATED" in out and re.search(r"/teleop/\S+: [1-9]\d*", out)
+    assert "teleop-bag recover" in out
+
+
+def test_recover_writes_a_finished_copy(bag, tmp_path, capsys):
+    path = _cut_in_half(_small_chunk_copy(bag, tmp_path / "small.mcap"), tmp_path / "cut.mcap")
+    out_bag = tmp_path / "recovered.mcap"
+    rc, out, err = run_cli(capsys, "recover", path, out_bag)
+    assert rc == 0, err
+    assert "truncated" in out
+    rc, out, err = run_cli(capsys, "info", out_bag)
+    assert rc == 0, err
+    assert "finished" in out
+    from teleop_bringup.bag_reader import read_rows
+    recovered = read_rows(out_bag)
+    full = read_rows(bag)
+    for topic, rows in recovered.items():     # a prefix of what the whole bag holds
+        assert rows == full[topic][:len(rows)]
+    assert sum(map(len, recovered.values())) > 0
+    rc, out, err = run_cli(capsys, "recover", path, out_bag)   # never overwrites silently
+    assert rc == 2 and "exists" in err
 
 
 def test_every_subcommand_has_help(capsys):
-    for sub in ("info", "export", "plot", "metrics"):
+    for sub in ("info", "export", "plot", "metrics", "recover"):
         with pytest.raises(SystemExit) as exc:
             bag_cli.main([sub, "--help"])
         assert exc.value.code == 0

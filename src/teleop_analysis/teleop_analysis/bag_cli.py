@@ -106,7 +106,10 @@ def simulated_span(bag: Path, info: BagInfo) -> str | None:
 def cmd_info(args: argparse.Namespace) -> int:
     info = inspect_bag(args.bag)
     if not info.finished:
-        require_finished(args.bag)     # raises the one-line error with what is readable
+        # say what the truncated bag still holds (stdout), then the one-line error (stderr)
+        from teleop_bringup.bag_recover import bag_health
+        print(bag_health(info.path).describe())
+        require_finished(args.bag)
     dur = info.duration_ns / 1e9
     meta = info.metadata.get("rosbag2", {})
     distro = "-"
@@ -292,6 +295,21 @@ def _add_scenario_options(p: argparse.ArgumentParser, full: bool) -> None:
                    help="a scenario override the run used, e.g. channel.T1=0.1 (repeatable)")
 
 
+def cmd_recover(args: argparse.Namespace) -> int:
+    from teleop_bringup.bag_recover import BagRecoverError, recover
+    try:
+        stats = recover(args.src, args.dst, overwrite=args.force)
+    except BagRecoverError as err:
+        raise BagError(str(err)) from None
+    src = stats.source
+    state = "finished already" if src.finished else f"truncated: {src.reason}"
+    print(f"{PROG}: {args.src} ({state}): wrote {stats.dst} with {stats.messages} message(s) "
+          f"on {stats.channels} channel(s)")
+    for topic, n in sorted(stats.topics.items()):
+        print(f"  {topic}: {n}")
+    return EXIT_OK
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(
         prog=PROG, description="Inspect, export and plot teleop MCAP bags (as written by "
@@ -307,8 +325,9 @@ def build_parser() -> argparse.ArgumentParser:
         "clock of the recording), message count, the simulated time its telemetry covers, "
         "and per topic its type, message count, rate (messages per second of recording), "
         "layout and field names (from the messages' dim labels) and offered QoS (from the "
-        "channel metadata). A truncated bag is refused with one line saying how many "
-        "complete messages it holds.")
+        "channel metadata). For a truncated bag it prints what can still be read (messages "
+        "per topic, log-time span), then a one-line error (exit status 2) pointing to "
+        "`teleop-bag recover`.")
     i.add_argument("bag", metavar="BAG", help="the .mcap file (or a folder holding one)")
     i.set_defaults(func=cmd_info)
 
@@ -348,6 +367,17 @@ def build_parser() -> argparse.ArgumentParser:
     pl.add_argument("--title", help="figure title (default: the bag's file name)")
     _add_scenario_options(pl, full=False)
     pl.set_defaults(func=cmd_plot)
+
+    rc = sub.add_parser(
+        "recover", help="write a finished copy of a truncated bag",
+        description="Read a bag from its start up to the first damaged record (a recorder "
+        "killed with SIGKILL leaves the chunk in progress and no summary) and write "
+        "everything readable to DST as a finished MCAP bag (same schemas, channels with "
+        "their metadata, messages; summary and index rebuilt). SRC is never modified.")
+    rc.add_argument("src", metavar="SRC", help="the damaged .mcap file")
+    rc.add_argument("dst", metavar="DST", help="the finished copy to write")
+    rc.add_argument("--force", action="store_true", help="overwrite DST if it exists")
+    rc.set_defaults(func=cmd_recover)
 
     mt = sub.add_parser(
         "metrics", help="the run's metrics from a bag",
