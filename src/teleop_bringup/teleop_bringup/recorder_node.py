@@ -13,6 +13,15 @@ Parameters (declared once, validated at construction):
 * ``chunk_size`` (int, bytes, default 512 KiB) and ``compression``
   (``zstd`` | ``lz4`` | ``none``, default ``zstd``).
 
+Environment: ``TELEOP_RECORDER_PRIORITY=N`` (N > 0): ``main()`` gives the DDS
+receive threads (not the thread that writes the bag) SCHED_FIFO priority N, if
+permitted; teleop-launch sets it in real-time mode (see teleop_channel.node_tools).
+
+Throughput: ``main()`` does not spin an executor per message: it waits on the
+subscriptions and takes everything queued on each (``record_pending``), and
+spins the executor only every 0.1 s for the node's services. Under any other
+executor, each callback also takes what else is queued (``_take_pending``).
+
 Timestamps: log_time = receive time on the node clock (system time unless
 use_sim_time); publish_time = the DDS source timestamp of the sample, which
 Jazzy rclpy hands to a two-argument subscription callback as
@@ -38,10 +47,12 @@ import signal
 import sys
 import threading
 import time
+from contextlib import ExitStack
 from pathlib import Path
 from typing import Any, Dict, List, Optional
 
 import rclpy
+from rclpy.clock import ClockType
 from rclpy.exceptions import ParameterException, ParameterUninitializedException
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
@@ -60,6 +71,9 @@ DEFAULT_TYPE = 'std_msgs/msg/Float64MultiArray'
 NODE_NAME = 'teleop_recorder'
 DRAIN_QUIET_S = 0.3
 DRAIN_MAX_S = 2.0
+# Messages taken straight from the subscriptions per executor wake-up (see _take_pending).
+TAKE_BATCH = 2000
+SERVICES_EVERY_S = 0.1
 
 # Compatible with the system's publishers (reliable, keep_all/keep_last,
 # volatile) and does not drop anything on the reader side.
@@ -121,6 +135,9 @@ class RecorderNode(Node):
     def __init__(self, node_name: str = NODE_NAME, **kwargs: Any):
         super().__init__(node_name, **kwargs)
         self._lock = threading.Lock()
+        self._take_lock = threading.Lock()
+        self._wait_set = None
+        self._taken_from: List[Any] = []     # (topic, subscription), in `topics` order
         self._finished = False
         self._writer: Optional[Ros2McapWriter] = None
 
@@ -130,6 +147,7 @@ class RecorderNode(Node):
         summary_path = self.declare_parameter('summary_path', '').value
         chunk_size = self.declare_parameter('chunk_size', DEFAULT_CHUNK_SIZE).value
         compression = self.declare_parameter('compression', 'zstd').value
+        self.scheduling = None
 
         topics = self._string_array('topics')
         types = self._string_array('types')
@@ -189,14 +207,16 @@ class RecorderNode(Node):
         self._payload_bytes = 0
         self._last_receive = time.monotonic()
         self._clock = self.get_clock()
+        self._clock_kind = self._clock.clock_type
         self._writer = Ros2McapWriter(
             path, chunk_size=chunk_size,
             compression=None if str(compression).lower() in ('none', '') else compression)
         try:
             for topic, type_name in self._types.items():
-                self.create_subscription(
+                sub = self.create_subscription(
                     classes[type_name], topic, self._make_callback(topic), SUBSCRIPTION_QOS,
                     raw=True)
+                self._taken_from.append((topic, sub))
         except BaseException:
             self._finished = True
             self._writer.finish()
@@ -219,10 +239,74 @@ class RecorderNode(Node):
     def _make_callback(self, topic: str):
         def callback(data: bytes, info: Dict[str, Any]) -> None:
             self._on_message(topic, data, info)
+            self._take_pending()
         return callback
 
+    def _take_pending(self) -> None:
+        """Record what else is waiting on the subscriptions, up to TAKE_BATCH messages.
+
+        One executor wake-up per message costs several times the recording itself (the
+        rclpy executor rebuilds its wait set each time), so a wake-up takes every message
+        already queued: topic by topic until each is empty, again while anything came.
+        Each is stamped when taken, as the executor's callback would have been, so log
+        times stay in write order. A second thread (multi-threaded executor) finding a
+        batch in progress leaves it alone.
+        """
+        if not self._take_lock.acquire(blocking=False):
+            return
+        try:
+            taken = 0
+            while taken < TAKE_BATCH:
+                before = taken
+                for topic, sub in self._taken_from:
+                    handle, msg_type = sub.handle, sub.msg_type
+                    while taken < TAKE_BATCH:
+                        try:
+                            with handle:
+                                item = handle.take_message(msg_type, True)
+                        except Exception:   # destroyed or shut down: the executor's business
+                            return
+                        if item is None:
+                            break
+                        self._on_message(topic, item[0], item[1])
+                        taken += 1
+                if taken == before:
+                    return
+        finally:
+            self._take_lock.release()
+
+    def record_pending(self, timeout_sec: float) -> int:
+        """Wait up to ``timeout_sec`` for messages on the subscriptions, record all queued
+        ones; the number recorded. What ``main()`` spins instead of the executor: a wait
+        on the subscriptions alone costs a fraction of an executor wake-up (which also
+        polls the node's services and rebuilds its wait set in Python)."""
+        from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
+        subs = [sub for _, sub in self._taken_from]
+        ws = self._wait_set
+        if ws is None:
+            ws = self._wait_set = _rclpy.WaitSet(len(subs), 0, 0, 0, 0, 0,
+                                                 self.context.handle)
+        with self.context.handle, ExitStack() as stack:
+            ws.clear_entities()
+            for sub in subs:
+                stack.enter_context(sub.handle)
+                ws.add_subscription(sub.handle)
+            ws.wait(int(timeout_sec * 1e9))
+        before = sum(self._counts.values())
+        self._take_pending()
+        return sum(self._counts.values()) - before
+
+    def _now_ns(self) -> int:
+        """The node clock's time: system time (time.time_ns(), 40x cheaper than
+        Clock.now()) unless a ROS time override (use_sim_time) is active."""
+        clock = self._clock
+        if self._clock_kind == ClockType.SYSTEM_TIME or (
+                self._clock_kind == ClockType.ROS_TIME and not clock.ros_time_is_active):
+            return time.time_ns()
+        return clock.now().nanoseconds
+
     def _on_message(self, topic: str, data: bytes, info: Dict[str, Any]) -> None:
-        log_time = self._clock.now().nanoseconds
+        log_time = self._now_ns()
         # DDS source timestamp (publisher clock at write); 0/None if the RMW has none.
         publish_time = info.get('source_timestamp') or log_time
         with self._lock:
@@ -332,6 +416,13 @@ def drain(executor, node: RecorderNode, quiet_s: float = DRAIN_QUIET_S,
         executor.spin_once(timeout_sec=min(0.05, quiet_s))
 
 
+def _env_priority() -> int:
+    try:
+        return int(os.environ.get('TELEOP_RECORDER_PRIORITY', '0') or 0)
+    except ValueError:
+        return 0
+
+
 def main(args: Optional[List[str]] = None) -> int:
     """Console entry point ``teleop-recorder``."""
     signals_seen = []
@@ -356,8 +447,19 @@ def main(args: Optional[List[str]] = None) -> int:
             rclpy.logging.get_logger(NODE_NAME).error('cannot start recording: %s' % exc)
             return 2
         executor.add_node(node)
+        priority = _env_priority()
+        if priority > 0:
+            from teleop_channel.node_tools import realtime_process
+            node.scheduling = realtime_process(priority, include_main=False)
+        # Record from the subscriptions directly (record_pending); spin the executor for
+        # the node's services (parameters, type descriptions) every SERVICES_EVERY_S.
+        next_spin = 0.0
         while not signals_seen and rclpy.ok():
-            executor.spin_once(timeout_sec=0.1)
+            node.record_pending(0.1)
+            now = time.monotonic()
+            if now >= next_spin:
+                executor.spin_once(timeout_sec=0.0)
+                next_spin = now + SERVICES_EVERY_S
         if signals_seen and rclpy.ok():
             drain(executor, node, should_stop=lambda: len(signals_seen) > 1)
     except (KeyboardInterrupt, ExternalShutdownException):
