@@ -27,6 +27,7 @@ from pathlib import Path
 import yaml
 
 from teleop_channel import topics
+from teleop_channel.node_tools import RECORDER_PRIORITY, RECORDER_PRIORITY_ENV
 
 from .cli_common import add_scenario_arguments, scenario_from_args
 
@@ -182,6 +183,16 @@ class Launcher:
             self._bar_shown = True
 
     # -- processes ------------------------------------------------------------------------
+    def child_env(self, name: str, env: dict[str, str]) -> dict[str, str]:
+        """Real-time mode: the recorder's DDS receive threads get a SCHED_FIFO priority
+        (where permitted): one preempted while holding a shared-memory port lock that the
+        plant loops' sends also take stalled both loops for up to 100 ms under load.
+        The station and relay nodes raise their own threads (teleop_channel.node_tools)."""
+        if name == "recorder" and self.mode == "realtime":
+            env = dict(env)
+            env.setdefault(RECORDER_PRIORITY_ENV, str(RECORDER_PRIORITY))
+        return env
+
     def start(self, name: str, params: Path, env: dict[str, str]) -> None:
         module, _ = NODES[name]
         proc = subprocess.Popen(
@@ -242,7 +253,7 @@ class Launcher:
 
     def _supervise(self, params: Path, env: dict[str, str]) -> int:
         for name in ("recorder", "master", "slave", "channel"):
-            self.start(name, params, env)
+            self.start(name, params, self.child_env(name, env))
         nodes = ["master", "slave", "channel"]
         deadline = time.monotonic() + self.timeout
         while True:

@@ -1,13 +1,22 @@
 """Small pieces every teleop node shares: the start gate, the summary file, the main loop."""
 from __future__ import annotations
 
+import gc
 import json
+import os
 import signal
 import sys
 import time
 from typing import Any, Callable, Iterable
 
 EXIT_OK, EXIT_CONFIG, EXIT_STALLED, EXIT_DIVERGED = 0, 2, 3, 4
+_OWN_PROCESS = False        # run_node() sets it: the node is the process's only business
+
+
+def owns_process() -> bool:
+    """True in a node process started by run_node(): process-wide settings (scheduling of
+    every thread, the GC) are the node's to make. False when nodes share a process."""
+    return _OWN_PROCESS
 
 
 def gate_open(publishers: Iterable[tuple[Any, int]], subscriptions: Iterable[Any]) -> bool:
@@ -35,9 +44,11 @@ def run_node(make_node: Callable[[], Any], args: list[str] | None = None) -> int
 
     SIGTERM is turned into the same clean stop as Ctrl-C."""
     import rclpy
-    from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+    from rclpy.executors import ExternalShutdownException
     from teleop_scenario.config import ConfigError
 
+    global _OWN_PROCESS
+    _OWN_PROCESS = True
     rclpy.init(args=args)
     node = None
     signal.signal(signal.SIGTERM, _raise_interrupt)
@@ -47,7 +58,7 @@ def run_node(make_node: Callable[[], Any], args: list[str] | None = None) -> int
         except ConfigError as err:
             print(f"error: {err}", file=sys.stderr, flush=True)
             return EXIT_CONFIG
-        executor = SingleThreadedExecutor()
+        executor = make_executor()
         executor.add_node(node)
         while rclpy.ok() and not node.done:
             executor.spin_once(timeout_sec=0.1)
@@ -66,6 +77,28 @@ def run_node(make_node: Callable[[], Any], args: list[str] | None = None) -> int
         rclpy.try_shutdown()
 
 
+EXECUTORS = ("events", "single")
+
+
+def executor_kind() -> str:
+    """The executor the nodes spin: $TELEOP_EXECUTOR, ``events`` (default) or ``single``."""
+    kind = os.environ.get("TELEOP_EXECUTOR", "events") or "events"
+    if kind not in EXECUTORS:
+        raise ValueError(f"TELEOP_EXECUTOR={kind!r}: must be one of {', '.join(EXECUTORS)}")
+    return kind
+
+
+def make_executor(context=None):
+    """rclpy.experimental.EventsExecutor (C++ event queue: a callback costs a fraction of
+    the SingleThreadedExecutor's wait-set rebuild), or the SingleThreadedExecutor with
+    TELEOP_EXECUTOR=single (the reference the benchmarks compare against)."""
+    if executor_kind() == "events":
+        from rclpy.experimental import EventsExecutor
+        return EventsExecutor(context=context)
+    from rclpy.executors import SingleThreadedExecutor
+    return SingleThreadedExecutor(context=context)
+
+
 def _raise_interrupt(signum, frame):
     """SIGTERM ends a node the way Ctrl-C does."""
     raise KeyboardInterrupt
@@ -80,3 +113,234 @@ def wait_acked(publishers: Iterable[Any], timeout: float = 5.0) -> bool:
         left = max(0.0, deadline - time.monotonic())
         ok = p.wait_for_all_acked(Duration(seconds=left)) and ok
     return ok
+
+
+# -- real-time scheduling -----------------------------------------------------------------
+# Real-time mode only. Under load a normal (CFS) thread waits milliseconds for a core; a
+# SCHED_FIFO thread preempts normal ones at once. The stepping thread (and the relay's
+# release thread) get LOOP_PRIORITY; every other thread of the process (the executor and
+# Fast DDS's receive and event threads, which carry the samples in) IO_PRIORITY, so a
+# sample is taken in as soon as it arrives. The recorder's Fast DDS threads (not its main
+# thread, which writes and compresses the bag) get RECORDER_PRIORITY: a publisher's
+# shared-memory send takes a lock on the reader's port that the reader's receive thread
+# also takes, and a normal receive thread preempted while holding it stalled both plant
+# loops for up to 100 ms (a priority inversion) under load. All of them block between steps
+# (a few percent of a core each), and the kernel's RT throttling (sched_rt_runtime_us)
+# bounds them anyway.
+# Without the permission (no CAP_SYS_NICE / RLIMIT_RTPRIO) nothing changes but the timer
+# slack; TELEOP_RT_PRIORITY=0 turns it off.
+LOOP_PRIORITY, IO_PRIORITY, RECORDER_PRIORITY = 20, 10, 5
+# The last REALTIME_SPIN s before a deadline or a release are a busy wait. 0: measured, a
+# 50-200 us spin cuts the median lateness (50 -> 15 us) but not its p99 (the wait for a
+# core, not the timer, sets that), at 5-20 % of a core per loop; see docs/performance.md.
+REALTIME_SPIN = 0.0
+# teleop-launch sets this variable in the recorder's environment in real-time mode
+RECORDER_PRIORITY_ENV = "TELEOP_RECORDER_PRIORITY"
+PR_SET_TIMERSLACK = 29
+
+
+def realtime_allowed() -> bool:
+    return os.environ.get("TELEOP_RT_PRIORITY", "1").strip().lower() not in ("0", "off", "no",
+                                                                            "false")
+
+
+def _set_timer_slack_ns(ns: int) -> None:
+    """prctl(PR_SET_TIMERSLACK) for the calling thread: sleeps end within ``ns`` of their
+    time instead of the default 50 us (ignored for SCHED_FIFO threads, which have none)."""
+    try:
+        import ctypes
+        ctypes.CDLL(None, use_errno=True).prctl(PR_SET_TIMERSLACK, int(ns), 0, 0, 0)
+    except (OSError, AttributeError):
+        pass
+
+
+def realtime_thread(priority: int = LOOP_PRIORITY) -> str:
+    """Make the calling thread a real-time one (best effort); says what it got."""
+    _set_timer_slack_ns(1)
+    if not realtime_allowed() or not hasattr(os, "sched_setscheduler"):
+        return "normal (TELEOP_RT_PRIORITY=0)" if not realtime_allowed() else "normal"
+    try:
+        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(priority))
+        return f"SCHED_FIFO {priority}"
+    except (OSError, PermissionError) as err:
+        return f"normal (SCHED_FIFO refused: {err.strerror or err})"
+
+
+def realtime_process(priority: int = IO_PRIORITY, *, include_main: bool = True) -> str:
+    """SCHED_FIFO ``priority`` for every thread the process has now (threads created later
+    by one of them inherit it; ``include_main=False`` leaves the main thread as it is), a
+    GIL switch interval short enough that a woken real-time thread gets the interpreter
+    within 0.5 ms, and the objects of the start-up frozen out of the cyclic GC (a full
+    collection of the imported modules' objects stops every thread for 5-10 ms); says
+    what it got."""
+    sys.setswitchinterval(0.0005)
+    gc.freeze()
+    if not realtime_allowed() or not hasattr(os, "sched_setscheduler"):
+        return "normal"
+    done = 0
+    try:
+        tids = [int(t) for t in os.listdir("/proc/self/task")]
+    except OSError:
+        tids = [os.getpid()]
+    for tid in tids:
+        if tid == os.getpid() and not include_main:
+            continue
+        try:
+            if os.sched_getscheduler(tid) == os.SCHED_OTHER:
+                os.sched_setscheduler(tid, os.SCHED_FIFO, os.sched_param(priority))
+                done += 1
+        except ProcessLookupError:      # a thread that ended meanwhile
+            continue
+        except OSError as err:
+            return f"normal (SCHED_FIFO refused: {err.strerror or err})"
+    return f"SCHED_FIFO {priority} ({done} threads)"
+
+
+def sleep_until(deadline: float, spin: float = 0.0, clock=time.monotonic) -> None:
+    """Sleep until ``deadline`` (s on ``clock``): a coarse sleep to ``spin`` s before it,
+    then a busy wait that releases the GIL on every turn (time.sleep(0))."""
+    while True:
+        left = deadline - clock()
+        if left <= 0.0:
+            return
+        time.sleep(left - spin if left > spin else 0.0)
+
+
+# -- the wire: Float64MultiArray as raw CDR ------------------------------------------------
+# The nodes publish serialized bytes (rclpy publishes a ``bytes`` message as it is) and take
+# raw bytes from their subscriptions: building and converting a Python Float64MultiArray
+# (codec.encode, rclpy's serialization, deserialization, codec.decode) costs 15-60 us per
+# message, these a few. The bytes are exactly what rclpy would serialize for
+# ``codec.encode(layout, rows)`` (the same labels, sizes and values; checked by the
+# benchmarks' self-check), so bags, recorders and every ROS tool see the same messages.
+#
+# XCDR1 little endian: 4-byte encapsulation header, then (alignment relative to its end)
+# layout.dim: uint32 count, per dimension: string label (uint32 length with the NUL, bytes,
+# NUL), pad to 4, uint32 size, uint32 stride; uint32 data_offset; data: uint32 count, pad to
+# 8, float64 values.
+
+import struct as _struct
+from array import array as _array
+
+_CDR_LE = b"\x00\x01\x00\x00"
+_header_cache: dict = {}
+
+
+def _pad(buf: bytearray, align: int) -> None:
+    buf.extend(b"\x00" * (-(len(buf) - 4) % align))
+
+
+def _wire_header(layout, n: int) -> bytes:
+    key = (layout.name, layout.fields, n)
+    head = _header_cache.get(key)
+    if head is None:
+        width = layout.width
+        buf = bytearray(_CDR_LE)
+        buf += _struct.pack("<I", 2)
+        for label, size, stride in ((layout.name, n, n * width),
+                                    (",".join(layout.fields), width, width)):
+            raw = label.encode()
+            buf += _struct.pack("<I", len(raw) + 1) + raw + b"\x00"
+            _pad(buf, 4)
+            buf += _struct.pack("<II", size, stride)
+        buf += _struct.pack("<II", 0, n * width)      # data_offset, data length
+        if n * width:
+            _pad(buf, 8)
+        head = _header_cache[key] = bytes(buf)
+    return head
+
+
+def wire_encode(layout, flat, n: int) -> bytes:
+    """The serialized Float64MultiArray of ``n`` rows of ``layout`` (``flat``: their values,
+    an array('d') or anything array('d') takes), as codec.encode would make it."""
+    if not isinstance(flat, _array) or flat.typecode != "d":
+        flat = _array("d", flat)
+    if len(flat) != n * layout.width:
+        raise ValueError(f"{len(flat)} values for {n} rows of {layout.width} fields")
+    return _wire_header(layout, n) + flat.tobytes()
+
+
+def wire_encode_rows(layout, rows) -> bytes:
+    """wire_encode of NamedTuple rows (Delivery rows for delivered layouts)."""
+    from . import codec
+    return wire_encode(layout, codec.flatten(layout, rows), len(rows))
+
+
+class _Dim:
+    __slots__ = ("label", "size", "stride")
+
+    def __init__(self, label, size, stride):
+        self.label, self.size, self.stride = label, size, stride
+
+
+class _Layout:
+    __slots__ = ("dim", "data_offset")
+
+    def __init__(self, dim, data_offset):
+        self.dim, self.data_offset = dim, data_offset
+
+
+class WireMessage:
+    """A serialized Float64MultiArray parsed into the shape codec.decode reads
+    (``msg.layout.dim[i].label/size/stride``, ``msg.data`` an array('d'))."""
+
+    __slots__ = ("layout", "data")
+
+    def __init__(self, layout, data):
+        self.layout, self.data = layout, data
+
+
+def wire_parse(raw) -> WireMessage:
+    """Parse serialized bytes; codec.DecodeError if they are not a Float64MultiArray."""
+    from . import codec
+    if len(raw) < 4 or raw[:2] != b"\x00\x01":          # not little-endian XCDR1
+        return _parse_slow(raw)
+    try:
+        mv = memoryview(raw)
+        unpack = _struct.unpack_from
+        pos = 4
+        (ndim,) = unpack("<I", mv, pos)
+        pos += 4
+        if ndim > 64:
+            raise codec.DecodeError(f"{ndim} layout dimensions")
+        dims = []
+        for _ in range(ndim):
+            (ln,) = unpack("<I", mv, pos)
+            pos += 4
+            if ln == 0 or pos + ln > len(mv):
+                raise codec.DecodeError("a layout label runs past the message")
+            label = bytes(mv[pos:pos + ln - 1]).decode()
+            pos += ln
+            pos += -(pos - 4) % 4
+            size, stride = unpack("<II", mv, pos)
+            pos += 8
+            dims.append(_Dim(label, size, stride))
+        offset, count = unpack("<II", mv, pos)
+        pos += 8
+        if count:
+            pos += -(pos - 4) % 8
+        if pos + 8 * count > len(mv):
+            raise codec.DecodeError(f"message truncated: {count} values announced")
+    except (_struct.error, UnicodeDecodeError) as err:
+        raise codec.DecodeError(f"not a Float64MultiArray ({type(err).__name__})") from None
+    data = _array("d")
+    data.frombytes(mv[pos:pos + 8 * count])
+    return WireMessage(_Layout(dims, offset), data)
+
+
+def wire_decode(layout, raw, *, check_finite: bool = True) -> list:
+    """codec.decode of a serialized message: its rows, or codec.DecodeError (every check of
+    codec.decode applies)."""
+    from . import codec
+    return codec.decode(layout, wire_parse(raw), check_finite=check_finite)
+
+
+def _parse_slow(raw):
+    """Anything but little-endian XCDR1 (never sent by these nodes): via rclpy."""
+    from rclpy.serialization import deserialize_message
+    from std_msgs.msg import Float64MultiArray
+    from . import codec
+    try:
+        return deserialize_message(bytes(raw), Float64MultiArray)
+    except Exception as err:
+        raise codec.DecodeError(f"not a Float64MultiArray ({type(err).__name__})") from None

@@ -4,7 +4,8 @@ lock-step mode: each sample is forwarded at once, stamped by :class:`DelayLine` 
 step it is delivered at (k + D1 towards the slave, k + D2 towards the master); the channel
 opens with one tick per direction covering steps 0 .. D - 1.
 real-time mode: each sample is released T after it was sent (:class:`ReleaseQueue`) by a
-thread that sleeps until the next release time.
+real-time thread (node_tools.realtime_thread) that waits until the next release time (a
+sample due earlier wakes it) and publishes everything due then, one message per direction.
 """
 from __future__ import annotations
 
@@ -18,9 +19,12 @@ from teleop_scenario.ros_params import declare_scenario
 
 from . import codec, layouts, topics
 from .delay import DelayLine
-from .node_tools import EXIT_OK, gate_open, run_node, wait_acked, write_summary
+from .node_tools import (EXIT_OK, IO_PRIORITY, LOOP_PRIORITY, REALTIME_SPIN, gate_open,
+                         owns_process,
+                         realtime_process, realtime_thread, run_node, sleep_until,
+                         wait_acked, wire_decode, wire_encode_rows, write_summary)
 from .release import ReleaseQueue
-from .station_node import MODES, codec_msg_type, sleep_until
+from .station_node import MODES, codec_msg_type
 
 
 class Direction:
@@ -56,6 +60,8 @@ class RelayNode(Node):
         }.items()}
         self.recorders = self.declare_parameter("recorders", 0).value
         self.summary_path = self.declare_parameter("summary_path", "").value
+        self.realtime_spin = REALTIME_SPIN
+        self.scheduling: dict = {}
         self.steps = sc.steps
         qos = topics.teleop_qos()
         values = sc.values["channel"]
@@ -69,12 +75,14 @@ class RelayNode(Node):
         ]
         for d in self.dirs:
             d.sub = self.create_subscription(codec_msg_type(), d.in_topic,
-                                             lambda msg, d=d: self._on_sample(d, msg), qos)
+                                             lambda msg, d=d: self._on_sample(d, msg), qos,
+                                             raw=True)
         self.done = False
         self.exit_code = EXIT_OK
         self._open = False
         self._finished = False
         self._cv = threading.Condition()
+        self._waiting_for = float("inf")   # the release time the release thread sleeps to
         self._thread: threading.Thread | None = None
         self._gate_timer = self.create_timer(0.01, self._check_gate)
 
@@ -86,15 +94,18 @@ class RelayNode(Node):
         self._gate_timer.cancel()
         if self.mode == "lockstep":
             for d in self.dirs:
-                d.pub.publish(codec.encode(d.out_layout, [d.line.opening(d.rest)]))
+                d.pub.publish(wire_encode_rows(d.out_layout, [d.line.opening(d.rest)]))
                 d.sent += 1
         else:
-            self._thread = threading.Thread(target=self._release_loop, daemon=True)
+            if owns_process():      # not when sharing a process (in-process runs, tests)
+                self.scheduling["process"] = realtime_process(IO_PRIORITY)
+            self._thread = threading.Thread(target=self._release_loop, daemon=True,
+                                            name="teleop_release")
             self._thread.start()
 
     def _on_sample(self, d: Direction, msg) -> None:
         try:
-            samples = codec.decode(d.in_layout, msg)
+            samples = wire_decode(d.in_layout, msg)
         except codec.DecodeError as err:
             d.rejected += 1
             self.get_logger().warning(f"{d.in_topic}: dropped a message: {err}",
@@ -104,37 +115,49 @@ class RelayNode(Node):
         if samples:
             d.last_k = max(d.last_k, int(samples[-1].k))
         if self.mode == "lockstep":
-            d.pub.publish(codec.encode(d.out_layout, [d.line.send(s) for s in samples]))
+            d.pub.publish(wire_encode_rows(d.out_layout, [d.line.send(s) for s in samples]))
             d.sent += 1
             d.forwarded += len(samples)
         else:
             now = time.time()
             with self._cv:
-                for s in samples:
-                    d.queue.push(s, now)
-                self._cv.notify()
+                first = min(d.queue.push(s, now) for s in samples) if samples else now
+                if first < self._waiting_for:     # due before what the thread waits for
+                    self._cv.notify()
         if all(x.last_k >= self.steps - 1 for x in self.dirs) and self.mode == "lockstep":
             self.done = True
 
     def _release_loop(self) -> None:
+        """Release every sample at its time (stamp + T): wait on the condition until the
+        earliest release (a sample due earlier wakes it), busy-wait the last
+        ``realtime_spin`` s, then publish all that is due, one message per direction."""
+        self.scheduling["release"] = realtime_thread(LOOP_PRIORITY)
+        spin, cv = self.realtime_spin, self._cv
         while not self.done:
-            with self._cv:
+            with cv:
                 nexts = [t for t in (d.queue.next_release() for d in self.dirs) if t is not None]
                 if not nexts:
                     if all(x.last_k >= self.steps - 1 for x in self.dirs):
                         self.done = True
                         return
-                    self._cv.wait(timeout=0.05)
+                    self._waiting_for = float("inf")
+                    cv.wait(timeout=0.05)
                     continue
-            wait = min(nexts) - time.time()
-            if wait > 0:
-                sleep_until(time.monotonic() + wait)
+                release = min(nexts)
+                left = release - time.time()
+                if left > spin:
+                    self._waiting_for = release
+                    cv.wait(timeout=left - spin)
+                    self._waiting_for = float("inf")
+                    if release - time.time() > spin:   # woken early: look again
+                        continue
+            sleep_until(release, spin, clock=time.time)
             now = time.time()
             for d in self.dirs:
-                with self._cv:
+                with cv:
                     due = d.queue.pop_due(now)
                 if due:
-                    d.pub.publish(codec.encode(
+                    d.pub.publish(wire_encode_rows(
                         d.out_layout, [layouts.Delivery(-1, True, s) for s in due]))
                     d.sent += 1
                     d.forwarded += len(due)
@@ -144,6 +167,9 @@ class RelayNode(Node):
             return
         self._finished = True
         if self._thread is not None:
+            self.done = True            # interrupted: the release thread stops at once
+            with self._cv:
+                self._cv.notify()
             self._thread.join(timeout=5.0)
         try:
             wait_acked([d.pub for d in self.dirs])
@@ -155,7 +181,8 @@ class RelayNode(Node):
         return {"node": self.get_name(), "mode": self.mode,
                 "sent": {d.out_topic: d.sent for d in self.dirs},
                 "forwarded": {d.name: d.forwarded for d in self.dirs},
-                "rejected": sum(d.rejected for d in self.dirs), "exit_code": self.exit_code}
+                "rejected": sum(d.rejected for d in self.dirs), "exit_code": self.exit_code,
+                **({"scheduling": dict(self.scheduling)} if self.scheduling else {})}
 
 
 def main(args: list[str] | None = None) -> int:

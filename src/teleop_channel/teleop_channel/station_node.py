@@ -5,13 +5,18 @@ The node only moves data: it decodes deliveries into an :class:`Inbox`, calls th
 
 lock-step mode (default): event driven, no timers in the loop. Whenever deliveries arrive
 the node computes every step its inbox covers (the channel delay gives a lookahead of D
-steps) and publishes the samples as one batch; the result depends on the data only, never
-on scheduling, so it reproduces the reference simulator bit for bit.
+steps), publishing the samples in batches of at most D steps (``max_batch``) and the
+telemetry every ``lockstep_telemetry_batch`` steps; the result depends on the data only,
+never on scheduling, so it reproduces the reference simulator bit for bit.
 
 real-time mode: a thread steps at 1/dt against absolute deadlines on the monotonic clock
 (deadline_k = t0 + k dt, so sleeps never accumulate drift), holds the newest delivered
 sample, publishes each sample at once and telemetry in batches; telemetry records each
-step's lateness and the measured delay of the held sample.
+step's lateness and the measured delay of the held sample. The thread is SCHED_FIFO and the
+node process's other threads too, where permitted (node_tools.realtime_thread/_process).
+
+Both modes publish serialized bytes and take raw bytes (node_tools.wire_encode/_decode):
+the same Float64MultiArray messages, without building Python message objects.
 """
 from __future__ import annotations
 
@@ -27,10 +32,17 @@ from teleop_scenario.ros_params import declare_scenario
 from . import codec
 from .delay import Inbox
 from .layouts import Layout
-from .node_tools import EXIT_DIVERGED, EXIT_OK, EXIT_STALLED, gate_open, progress_line, wait_acked, write_summary
+from .node_tools import (EXIT_DIVERGED, EXIT_OK, EXIT_STALLED, IO_PRIORITY, LOOP_PRIORITY,
+                         REALTIME_SPIN, gate_open, owns_process, progress_line,
+                         realtime_process,
+                         realtime_thread, sleep_until, wait_acked, wire_decode,
+                         wire_encode_rows, write_summary)
 from .topics import teleop_qos
 
 MODES = ("lockstep", "realtime")
+# lock-step: telemetry is off the critical path: publish it every this many steps (fewer,
+# larger messages for the recorder) instead of with every sample batch
+LOCKSTEP_TELEMETRY_BATCH = 1000
 
 
 class StationNode(Node):
@@ -50,12 +62,22 @@ class StationNode(Node):
                   for key, value in default_topics.items()}
         # recorders each publisher waits for (besides the peer), so none misses the start
         self.recorders = self.declare_parameter("recorders", 0).value
-        self.max_batch = self.declare_parameter("max_batch", 0).value  # 0: no cap (lookahead)
+        # lock-step batch cap: 0 (default) the lookahead D = min(D1, D2) steps, > 0 that
+        # many, < 0 none. Capping at D keeps both sides computing at once: uncapped, a
+        # side that starts late computes 2 D steps in one go, and from then on the two
+        # take turns (each waits while the other computes), half the speed on 2 cores.
+        self.max_batch = self.declare_parameter("max_batch", 0).value
         self.telemetry_batch = self.declare_parameter("telemetry_batch", 50).value
+        self.lockstep_telemetry_batch = LOCKSTEP_TELEMETRY_BATCH
         self.summary_path = self.declare_parameter("summary_path", "").value
+        self.realtime_spin = REALTIME_SPIN
+        self.scheduling: dict = {}
         self.stall_timeout = self.declare_parameter("stall_timeout", 30.0).value
         self.progress_every = self.declare_parameter("progress_every", 0).value
         self.steps = self.scenario.steps
+        lookahead = min(self.scenario.d1, self.scenario.d2)
+        self.batch_cap = (lookahead if self.max_batch == 0 else
+                          self.max_batch if self.max_batch > 0 else self.steps)
 
         self.station = make_station(self.scenario)
         self._watched = watched
@@ -66,8 +88,9 @@ class StationNode(Node):
         self.topics = topics
         self.pub_out = self.create_publisher(codec_msg_type(), topics["out_topic"], qos)
         self.pub_tel = self.create_publisher(codec_msg_type(), topics["telemetry_topic"], qos)
+        # raw: the callback gets the serialized bytes (node_tools.wire_decode parses them)
         self.sub_in = self.create_subscription(codec_msg_type(), topics["in_topic"],
-                                               self._on_delivery, qos)
+                                               self._on_delivery, qos, raw=True)
         self.sent = {topics["out_topic"]: 0, topics["telemetry_topic"]: 0}
         self.rejected = 0
         self.k = 0
@@ -78,6 +101,7 @@ class StationNode(Node):
         self._last_progress = time.monotonic()
         self._lock = threading.Lock()
         self._remote_delay = float("nan")
+        self._telemetry: list = []     # lock-step telemetry not yet published
         self._thread: threading.Thread | None = None
         self._gate_timer = self.create_timer(0.01, self._check_gate)
         self._stall_timer = self.create_timer(1.0, self._check_stall)
@@ -93,7 +117,10 @@ class StationNode(Node):
         if self.mode == "lockstep":
             self._advance()
         else:
-            self._thread = threading.Thread(target=self._realtime_loop, daemon=True)
+            if owns_process():      # not when sharing a process (in-process runs, tests)
+                self.scheduling["process"] = realtime_process(IO_PRIORITY)
+            self._thread = threading.Thread(target=self._realtime_loop, daemon=True,
+                                            name="teleop_step")
             self._thread.start()
 
     def _check_stall(self) -> None:
@@ -111,8 +138,10 @@ class StationNode(Node):
             return
         self._finished = True
         if self._thread is not None:
+            self.done = True            # a real-time loop still stepping stops at once
             self._thread.join(timeout=5.0)
         try:
+            self._flush_telemetry()
             wait_acked((self.pub_out, self.pub_tel))
         except Exception:   # interrupted: the context may be gone, nothing to wait for
             pass
@@ -121,12 +150,13 @@ class StationNode(Node):
     def summary(self) -> dict:
         return {"node": self.get_name(), "mode": self.mode, "steps": self.k,
                 "sent": dict(self.sent), "rejected": self.rejected,
-                "stale": self.inbox.stale, "exit_code": self.exit_code}
+                "stale": self.inbox.stale, "exit_code": self.exit_code,
+                **({"scheduling": dict(self.scheduling)} if self.scheduling else {})}
 
     # -- data in ------------------------------------------------------------------------
     def _on_delivery(self, msg) -> None:
         try:
-            deliveries = codec.decode(self.delivery_layout, msg)
+            deliveries = wire_decode(self.delivery_layout, msg)
         except codec.DecodeError as err:
             self.rejected += 1
             self.get_logger().warning(f"{self.topics['in_topic']}: dropped a message: {err}",
@@ -149,7 +179,7 @@ class StationNode(Node):
         if not self._open or self.done:
             return
         samples, telemetry = [], []
-        cap = self.max_batch if self.max_batch > 0 else self.steps
+        cap = self.batch_cap
         inbox, station = self.inbox, self.station
         while self.k < self.steps and inbox.ready(self.k):
             sample, tel = station.step(self.k, inbox.take(self.k))
@@ -177,12 +207,22 @@ class StationNode(Node):
         return True
 
     def _publish(self, samples, telemetry) -> None:
-        self.pub_out.publish(codec.encode(self.sample_layout, samples))
-        self.pub_tel.publish(codec.encode(self.telemetry_layout, telemetry))
+        """The samples at once (the peer waits for them), the telemetry in batches of
+        ``lockstep_telemetry_batch`` steps (and whatever is left at the end)."""
+        self.pub_out.publish(wire_encode_rows(self.sample_layout, samples))
         self.sent[self.topics["out_topic"]] += 1
-        self.sent[self.topics["telemetry_topic"]] += 1
+        self._telemetry.extend(telemetry)
+        if (len(self._telemetry) >= self.lockstep_telemetry_batch or self.done
+                or self.k >= self.steps):
+            self._flush_telemetry()
         self._last_progress = time.monotonic()
         self._report_progress(len(samples))
+
+    def _flush_telemetry(self) -> None:
+        if self._telemetry:
+            rows, self._telemetry = self._telemetry, []
+            self.pub_tel.publish(wire_encode_rows(self.telemetry_layout, rows))
+            self.sent[self.topics["telemetry_topic"]] += 1
 
     def _report_progress(self, n: int) -> None:
         every = self.progress_every
@@ -191,45 +231,45 @@ class StationNode(Node):
 
     # -- real-time ----------------------------------------------------------------------
     def _realtime_loop(self) -> None:
+        self.scheduling["loop"] = realtime_thread(LOOP_PRIORITY)
+        spin = self.realtime_spin
         dt = self.scenario.dt
         t0 = time.monotonic() + 0.05
         telemetry = []
-        out_topic, tel_topic = self.topics["out_topic"], self.topics["telemetry_topic"]
-        for k in range(self.steps):
-            deadline = t0 + k * dt
-            sleep_until(deadline)
-            lateness = time.monotonic() - deadline
-            with self._lock:
-                remote, delay = self.inbox.held, self._remote_delay
-            sample, tel = self.station.step(k, remote)
-            sample = sample._replace(stamp=time.time())
-            self.pub_out.publish(codec.encode(self.sample_layout, [sample]))
-            self.sent[out_topic] += 1
-            telemetry.append(tel._replace(lateness=lateness, remote_delay=delay))
-            if self._diverged(tel):
-                self.pub_tel.publish(codec.encode(self.telemetry_layout, telemetry))
-                self.sent[tel_topic] += 1
-                return
-            self.k = k + 1
-            self._last_progress = time.monotonic()
-            if len(telemetry) >= self.telemetry_batch or self.k == self.steps:
-                self.pub_tel.publish(codec.encode(self.telemetry_layout, telemetry))
-                self.sent[tel_topic] += 1
-                self._report_progress(len(telemetry))
-                telemetry = []
-            if self.done:
-                return
-        self.done = True
+        out_topic = self.topics["out_topic"]
+        try:
+            for k in range(self.steps):
+                deadline = t0 + k * dt
+                sleep_until(deadline, spin)
+                lateness = time.monotonic() - deadline
+                with self._lock:
+                    remote, delay = self.inbox.held, self._remote_delay
+                sample, tel = self.station.step(k, remote)
+                sample = sample._replace(stamp=time.time())
+                self.pub_out.publish(wire_encode_rows(self.sample_layout, [sample]))
+                self.sent[out_topic] += 1
+                telemetry.append(tel._replace(lateness=lateness, remote_delay=delay))
+                if self._diverged(tel):
+                    return
+                self.k = k + 1
+                self._last_progress = time.monotonic()
+                if len(telemetry) >= self.telemetry_batch:
+                    self._publish_realtime_telemetry(telemetry)
+                    telemetry = []
+                if self.done:      # stalled, or finish() (interrupted)
+                    return
+            self.done = True
+        finally:
+            if telemetry:
+                self._publish_realtime_telemetry(telemetry)
 
-
-def sleep_until(deadline: float, spin: float = 0.0) -> None:
-    """Sleep until ``deadline`` (monotonic s): coarse sleep, then a short busy wait."""
-    while True:
-        left = deadline - time.monotonic()
-        if left <= 0.0:
+    def _publish_realtime_telemetry(self, rows) -> None:
+        try:
+            self.pub_tel.publish(wire_encode_rows(self.telemetry_layout, rows))
+        except Exception:   # the context is gone (interrupted): nothing to publish to
             return
-        if left > spin:
-            time.sleep(left - spin)
+        self.sent[self.topics["telemetry_topic"]] += 1
+        self._report_progress(len(rows))
 
 
 def codec_msg_type():
