@@ -29,7 +29,8 @@ def test_master_in_safe_state_feels_no_force(controller):
         s_safe, t_safe = safe.step(k, slave_sample(max(k - 10, 0), 5.0), safe=True)
         s_free, t_free = free.step(k, slave_sample(max(k - 10, 0), 0.0))
         assert s_safe.f_e_hat_T == 0.0 and t_safe.f_e_hat_T == 0.0     # echo 0 too
-        assert s_safe == s_free and t_safe == t_free                      # = no force at all
+        assert t_safe.safe == 1.0 and t_free.safe == 0.0
+        assert s_safe == s_free and t_safe._replace(safe=0.0) == t_free   # = no force at all
     assert safe.state == free.state
     # and the force is felt again at the first step that is not safe
     _, tel = safe.step(3000, slave_sample(2990, 5.0))
@@ -138,15 +139,15 @@ def test_simulator_applies_the_watchdog_in_lockstep_when_asked():
     res = run_reference(load_scenario(duration=20.0, overrides=sets))
     f = res.faults
     assert f["slave_watchdog"]["entries"] >= 1 and f["master_watchdog"]["entries"] >= 1
-    assert sum(res.safe_slave) == f["slave_watchdog"]["safe_steps"] > 0
+    assert int(res.trajectory.slave["safe"].sum()) == f["slave_watchdog"]["safe_steps"] > 0
     tr = f["slave_watchdog"]["transitions"]
     assert tr[0][1] is True and tr[-1][1] is False         # entered and recovered
     s = res.trajectory.slave
     k0, k1 = tr[0][0], tr[1][0]
     assert np.max(np.abs(s["x_s"][k0:k1] - s["x_s"][k0])) < 0.05
     m = res.trajectory.master
-    assert np.all(m["f_e_hat_T"][np.array(res.safe_master)] == 0.0)
+    assert np.all(m["f_e_hat_T"][res.trajectory.master["safe"] == 1.0] == 0.0)
     assert not res.diverged
     # off (the default): the same losses, no safe state
     off = run_reference(load_scenario(duration=20.0, overrides=sets[:2] + sets[3:]))
-    assert "slave_watchdog" not in off.faults and not any(off.safe_slave)
+    assert "slave_watchdog" not in off.faults and not off.trajectory.slave["safe"].any()

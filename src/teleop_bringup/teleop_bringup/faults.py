@@ -312,7 +312,8 @@ def link_outage() -> FaultRow:
     res = run_reference(_scenario(*sets))
     f = res.faults
     s, m = res.trajectory.slave, res.trajectory.master
-    safe_s, safe_m = np.array(res.safe_slave), np.array(res.safe_master)
+    safe_s = res.trajectory.slave["safe"] == 1.0
+    safe_m = res.trajectory.master["safe"] == 1.0
     tr = f["slave_watchdog"]["transitions"]
     holds, contacts = [], []
     for (k0, entered), (k1, _) in zip(tr[::2], tr[1::2]):

@@ -37,9 +37,7 @@ class RunResult:
     diverged_at: float | None     # s
     # what the channel and the receivers did: per direction the ImpairmentCounts and the
     # receiver's stale count; per side the watchdog's entries, safe steps and transitions
-    faults: dict = field(default_factory=dict)
-    safe_master: list = field(default_factory=list, repr=False)   # per step: safe state
-    safe_slave: list = field(default_factory=list, repr=False)
+    faults: dict = field(default_factory=dict)   # (the per-step safe state: telemetry `safe`)
 
 
 def run_reference(scenario: Scenario, steps: int | None = None,
@@ -57,7 +55,7 @@ def run_reference(scenario: Scenario, steps: int | None = None,
     watch = scenario.watchdog_in_lockstep
     wd_m = Watchdog.for_lockstep(scenario.watchdog_timeout, scenario.dt, scenario.d2)
     wd_s = Watchdog.for_lockstep(scenario.watchdog_timeout, scenario.dt, scenario.d1)
-    m_rows, s_rows, safe_m, safe_s = [], [], [], []
+    m_rows, s_rows = [], []
     diverged_at = None
     for k in range(n):
         remote = master_inbox.take(k)
@@ -70,8 +68,6 @@ def run_reference(scenario: Scenario, steps: int | None = None,
         master_inbox.extend(to_master.send(s_sample))
         m_rows.append(m_tel)
         s_rows.append(s_tel)
-        safe_m.append(m_safe)
-        safe_s.append(s_safe)
         if diverging(m_tel.x_m, m_tel.v_m, s_tel.x_s, s_tel.v_s, m_tel.tau_m, s_tel.tau_s):
             diverged_at = m_tel.t
             break
@@ -87,4 +83,4 @@ def run_reference(scenario: Scenario, steps: int | None = None,
                 "entries": wd.entries, "safe_steps": wd.safe_steps,
                 "transitions": [(int(t.time), t.safe) for t in wd.transitions]}
     return RunResult(Trajectory.from_rows(m_rows, s_rows), diverged_at is not None, diverged_at,
-                     faults, safe_m, safe_s)
+                     faults)

@@ -58,6 +58,9 @@ class MasterTelemetry(NamedTuple):
     switching: float
     lateness: float
     remote_delay: float
+    safe: float = 0.0          # 1 while the link-loss watchdog holds the safe state
+    rx_rejected: float = 0.0   # remote messages/rows refused so far (malformed, guard)
+    rx_stale: float = 0.0      # remote samples ignored so far as stale or duplicate
 
 
 class SlaveTelemetry(NamedTuple):
@@ -81,6 +84,9 @@ class SlaveTelemetry(NamedTuple):
     switching: float
     lateness: float
     remote_delay: float
+    safe: float = 0.0          # 1 while the link-loss watchdog holds the safe state
+    rx_rejected: float = 0.0   # remote messages/rows refused so far (malformed, guard)
+    rx_stale: float = 0.0      # remote samples ignored so far as stale or duplicate
 
 
 Sample = Union[MasterSample, SlaveSample]

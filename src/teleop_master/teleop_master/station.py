@@ -96,7 +96,8 @@ class MasterStation:
             k=float(k), t=t, x_d=x_d, v_d=v_d, x_m=x, v_m=v, f_h=f_h, f_h_hat=f_h_hat,
             f_e_hat_T=f_e_hat_T, x_s_T=remote.x_s, v_s_T=remote.v_s, remote_k=remote.k,
             tau_m=tau, s_m=s, switching=switching, lateness=0.0,
-            remote_delay=(k - remote.k) * p.dt if remote.k >= 0 else float("nan"))
+            remote_delay=(k - remote.k) * p.dt if remote.k >= 0 else float("nan"),
+            safe=1.0 if safe else 0.0)
 
         self.obs = observer_update(p.observer, self.obs, p.dt, v, tau)
         self.integral += p.dt * master_sliding_rate(p.impedance, p.kf, x, v, f_h_hat, f_e_hat_T)

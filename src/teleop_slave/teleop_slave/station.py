@@ -106,7 +106,8 @@ class SlaveStation:
             x_m_T=x_m_T, v_m_T=v_m_T, f_h_hat_T=f_h_hat_T,
             f_e_hat_TT=f_e_hat_TT, remote_k=remote.k, a_m_T=a_m_T, x_tilde=x_tilde,
             tau_s=tau, s_s=s, switching=switching, lateness=0.0,
-            remote_delay=(k - remote.k) * p.dt if remote.k >= 0 else float("nan"))
+            remote_delay=(k - remote.k) * p.dt if remote.k >= 0 else float("nan"),
+            safe=1.0 if safe else 0.0)
 
         self.obs = observer_update(p.observer, self.obs, p.dt, v, tau)
         if not safe:
