@@ -14,6 +14,7 @@ import pytest
 
 from helpers import wait_for
 from teleop_bringup.bag_reader import message_counts, read_trajectory
+from teleop_channel import topics
 
 PY = sys.executable
 
@@ -60,7 +61,7 @@ def test_launch_end_to_end_is_lossless_and_bit_exact(tmp_path):
     assert proc.returncode == 0, err
     assert bag.exists()
     table = published_table(out)
-    assert len(table) == 6
+    assert len(table) == len(topics.ALL_TOPICS)
     counts = message_counts(bag)
     for topic, (published, recorded) in table.items():
         assert published == recorded == counts[topic] > 0, topic

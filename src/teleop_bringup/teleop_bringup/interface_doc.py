@@ -22,6 +22,7 @@ TOPICS = [  # topic, publisher, subscribers, layout
     (topics.CHANNEL_TO_MASTER, "teleop_channel", "teleop_master", layouts.SLAVE_DELIVERY),
     (topics.MASTER_TELEMETRY, "teleop_master", "—", layouts.MASTER_TELEMETRY),
     (topics.SLAVE_TELEMETRY, "teleop_slave", "—", layouts.SLAVE_TELEMETRY),
+    (topics.CHANNEL_TELEMETRY, "teleop_channel", "—", layouts.CHANNEL_TELEMETRY),
 ]
 
 

@@ -12,6 +12,9 @@ Parameters (declared once, validated at construction):
   "payload_bytes": n}``.
 * ``chunk_size`` (int, bytes, default 512 KiB) and ``compression``
   (``zstd`` | ``lz4`` | ``none``, default ``zstd``).
+* ``flush_period`` (float, s, default 1.0): the chunk in progress is closed and handed
+  to the OS at least this often while messages arrive, so a SIGKILL loses at most about
+  this much of the recording (``teleop-bag recover`` restores the rest).
 
 Environment: ``TELEOP_RECORDER_PRIORITY=N`` (N > 0): ``main()`` gives the DDS
 receive threads (not the thread that writes the bag) SCHED_FIFO priority N, if
@@ -147,6 +150,7 @@ class RecorderNode(Node):
         summary_path = self.declare_parameter('summary_path', '').value
         chunk_size = self.declare_parameter('chunk_size', DEFAULT_CHUNK_SIZE).value
         compression = self.declare_parameter('compression', 'zstd').value
+        self._flush_period = self.declare_parameter('flush_period', 1.0).value
         self.scheduling = None
 
         topics = self._string_array('topics')
@@ -166,6 +170,9 @@ class RecorderNode(Node):
         if not isinstance(chunk_size, int) or chunk_size <= 0:
             raise ValueError("parameter 'chunk_size' must be a positive integer (bytes), got %r"
                              % (chunk_size,))
+        if not isinstance(self._flush_period, (int, float)) or not self._flush_period > 0:
+            raise ValueError("parameter 'flush_period' must be > 0 s, got %r"
+                             % (self._flush_period,))
         if str(compression).lower() not in ('zstd', 'lz4', 'none', ''):
             raise ValueError("parameter 'compression' must be zstd, lz4 or none, got %r"
                              % (compression,))
@@ -206,6 +213,7 @@ class RecorderNode(Node):
         self._counts: Dict[str, int] = {t: 0 for t in resolved_topics}
         self._payload_bytes = 0
         self._last_receive = time.monotonic()
+        self._last_flush = self._last_receive
         self._clock = self.get_clock()
         self._clock_kind = self._clock.clock_type
         self._writer = Ros2McapWriter(
@@ -318,7 +326,10 @@ class RecorderNode(Node):
             writer.write(topic, data, log_time, publish_time)
             self._counts[topic] += 1
             self._payload_bytes += len(data)
-            self._last_receive = time.monotonic()
+            now = self._last_receive = time.monotonic()
+            if now - self._last_flush >= self._flush_period:   # bounded loss on SIGKILL
+                writer.flush()
+                self._last_flush = now
 
     def _add_channel(self, topic: str, *, receiving: bool = True) -> None:
         type_name = self._types[topic]

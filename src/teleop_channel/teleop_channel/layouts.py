@@ -89,6 +89,30 @@ class SlaveTelemetry(NamedTuple):
     rx_stale: float = 0.0      # remote samples ignored so far as stale or duplicate
 
 
+class ChannelTelemetry(NamedTuple):
+    """The relay's counters, per direction (m2s: master to slave, s2m: slave to master),
+    cumulative since the start: samples received, forwarded (delivered, copies included),
+    lost, jittered (delivered late), reordered (overtaken), duplicated (copies made) and
+    rejected (malformed messages and refused step indices)."""
+
+    m2s_last_k: float
+    s2m_last_k: float
+    m2s_received: float
+    m2s_forwarded: float
+    m2s_lost: float
+    m2s_jittered: float
+    m2s_reordered: float
+    m2s_duplicated: float
+    m2s_rejected: float
+    s2m_received: float
+    s2m_forwarded: float
+    s2m_lost: float
+    s2m_jittered: float
+    s2m_reordered: float
+    s2m_duplicated: float
+    s2m_rejected: float
+
+
 Sample = Union[MasterSample, SlaveSample]
 
 
@@ -132,9 +156,11 @@ MASTER_DELIVERY = Layout("master_delivery", MasterSample, delivered=True)
 SLAVE_DELIVERY = Layout("slave_delivery", SlaveSample, delivered=True)
 MASTER_TELEMETRY = Layout("master_telemetry", MasterTelemetry)
 SLAVE_TELEMETRY = Layout("slave_telemetry", SlaveTelemetry)
+CHANNEL_TELEMETRY = Layout("channel_telemetry", ChannelTelemetry)
 
 LAYOUTS = {lay.name: lay for lay in (MASTER_SAMPLE, SLAVE_SAMPLE, MASTER_DELIVERY,
-                                     SLAVE_DELIVERY, MASTER_TELEMETRY, SLAVE_TELEMETRY)}
+                                     SLAVE_DELIVERY, MASTER_TELEMETRY, SLAVE_TELEMETRY,
+                                     CHANNEL_TELEMETRY)}
 
 
 def rest_master_sample() -> MasterSample:

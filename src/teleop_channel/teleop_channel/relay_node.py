@@ -1,11 +1,17 @@
 """teleop-channel: the delay-injecting relay between master and slave.
 
-lock-step mode: each sample is forwarded at once, stamped by :class:`DelayLine` with the
-step it is delivered at (k + D1 towards the slave, k + D2 towards the master); the channel
-opens with one tick per direction covering steps 0 .. D - 1.
+lock-step mode: each sample is forwarded at once, stamped by :class:`ImpairedLine` with the
+step it is delivered at (k + D1 towards the slave, k + D2 towards the master, plus any
+jitter; a lost sample becomes a tick); the channel opens with one tick per direction
+covering steps 0 .. D - 1. With every impairment off the line is exactly a DelayLine.
 real-time mode: each sample is released T after it was sent (:class:`ReleaseQueue`) by a
 real-time thread (node_tools.realtime_thread) that waits until the next release time (a
-sample due earlier wakes it) and publishes everything due then, one message per direction.
+sample due earlier wakes it) and publishes everything due then, one message per direction;
+:class:`RealtimeImpairer` drops, delays or duplicates samples with the same seeded decisions.
+
+Every received sample passes a :class:`SampleGuard` (stale, duplicate or out-of-sequence
+indices are dropped and counted); the counters go to ``/teleop/channel/telemetry``
+(:class:`ChannelTelemetry`) every ``telemetry_every`` received samples and at the end.
 """
 from __future__ import annotations
 
@@ -18,7 +24,8 @@ from rclpy.node import Node
 from teleop_scenario.ros_params import declare_scenario
 
 from . import codec, layouts, topics
-from .delay import DelayLine
+from .guard import SampleGuard
+from .impairments import ImpairedLine, RealtimeImpairer
 from .node_tools import (EXIT_OK, IO_PRIORITY, LOOP_PRIORITY, REALTIME_SPIN, gate_open,
                          owns_process,
                          realtime_process, realtime_thread, run_node, sleep_until,
@@ -30,20 +37,33 @@ from .station_node import MODES, codec_msg_type
 class Direction:
     """One direction of the channel: its topics, layouts, delay and counters."""
 
-    def __init__(self, node: Node, name: str, in_topic: str, out_topic: str,
+    def __init__(self, node: Node, index: int, name: str, in_topic: str, out_topic: str,
                  in_layout: layouts.Layout, out_layout: layouts.Layout, rest, delay: float,
-                 steps: int, qos):
+                 steps: int, qos, scenario, lockstep: bool):
         self.name, self.in_topic, self.out_topic = name, in_topic, out_topic
         self.in_layout, self.out_layout, self.rest = in_layout, out_layout, rest
-        self.line = DelayLine(steps)
+        params = scenario.impairments
+        self.line = ImpairedLine(steps, params, index, rest)
+        self.impairer = RealtimeImpairer(params, index, scenario.dt, delay)
+        self.guard = SampleGuard(sequential=lockstep, max_ahead=int(round(1.0 / scenario.dt)))
         self.queue = ReleaseQueue(delay)
         self.pub = node.create_publisher(codec_msg_type(), out_topic, qos)
         self.sub = None
         self.received = 0      # samples
         self.forwarded = 0     # samples
         self.sent = 0          # messages
-        self.rejected = 0
+        self.rejected = 0      # malformed messages (the guard counts refused indices)
         self.last_k = -1
+
+    @property
+    def counts(self):
+        return self.line.counts if self.lockstep else self.impairer.counts
+
+    def stats(self) -> tuple[float, ...]:
+        c = self.counts
+        return (float(self.received), float(self.forwarded), float(c.lost),
+                float(c.jittered), float(c.reordered), float(c.duplicated),
+                float(self.rejected + self.guard.rejected))
 
 
 class RelayNode(Node):
@@ -59,20 +79,31 @@ class RelayNode(Node):
             "slave_in_topic": topics.SLAVE_TO_CHANNEL, "master_out_topic": topics.CHANNEL_TO_MASTER,
         }.items()}
         self.recorders = self.declare_parameter("recorders", 0).value
+        self.telemetry_every = self.declare_parameter("telemetry_every", 1000).value
+        telemetry_topic = self.declare_parameter("telemetry_topic",
+                                                 topics.CHANNEL_TELEMETRY).value
         self.summary_path = self.declare_parameter("summary_path", "").value
         self.realtime_spin = REALTIME_SPIN
         self.scheduling: dict = {}
         self.steps = sc.steps
         qos = topics.teleop_qos()
         values = sc.values["channel"]
+        lockstep = self.mode == "lockstep"
         self.dirs = [
-            Direction(self, "master_to_slave", p["master_in_topic"], p["slave_out_topic"],
+            Direction(self, 0, "master_to_slave", p["master_in_topic"], p["slave_out_topic"],
                       layouts.MASTER_SAMPLE, layouts.MASTER_DELIVERY,
-                      layouts.rest_master_sample(), values["T1"], sc.d1, qos),
-            Direction(self, "slave_to_master", p["slave_in_topic"], p["master_out_topic"],
+                      layouts.rest_master_sample(), values["T1"], sc.d1, qos, sc, lockstep),
+            Direction(self, 1, "slave_to_master", p["slave_in_topic"], p["master_out_topic"],
                       layouts.SLAVE_SAMPLE, layouts.SLAVE_DELIVERY,
-                      layouts.rest_slave_sample(), values["T2"], sc.d2, qos),
+                      layouts.rest_slave_sample(), values["T2"], sc.d2, qos, sc, lockstep),
         ]
+        for d in self.dirs:
+            d.lockstep = lockstep
+        self.telemetry_topic = telemetry_topic
+        self.pub_tel = self.create_publisher(codec_msg_type(), telemetry_topic, qos)
+        self.telemetry_sent = 0
+        self._tel_lock = threading.Lock()
+        self._received_since_telemetry = 0
         for d in self.dirs:
             d.sub = self.create_subscription(codec_msg_type(), d.in_topic,
                                              lambda msg, d=d: self._on_sample(d, msg), qos,
@@ -87,14 +118,15 @@ class RelayNode(Node):
         self._gate_timer = self.create_timer(0.01, self._check_gate)
 
     def _check_gate(self) -> None:
-        if self._open or not gate_open([(d.pub, 1 + self.recorders) for d in self.dirs],
+        if self._open or not gate_open([(d.pub, 1 + self.recorders) for d in self.dirs]
+                                       + [(self.pub_tel, self.recorders)],
                                        [d.sub for d in self.dirs]):
             return
         self._open = True
         self._gate_timer.cancel()
         if self.mode == "lockstep":
             for d in self.dirs:
-                d.pub.publish(wire_encode_rows(d.out_layout, [d.line.opening(d.rest)]))
+                d.pub.publish(wire_encode_rows(d.out_layout, d.line.opening(d.rest)))
                 d.sent += 1
         else:
             if owns_process():      # not when sharing a process (in-process runs, tests)
@@ -111,19 +143,30 @@ class RelayNode(Node):
             self.get_logger().warning(f"{d.in_topic}: dropped a message: {err}",
                                       throttle_duration_sec=1.0)
             return
-        d.received += len(samples)
-        if samples:
-            d.last_k = max(d.last_k, int(samples[-1].k))
+        admitted = [s for s in samples if d.guard.admit(s)]
+        if len(admitted) != len(samples):
+            self.get_logger().warning(f"{d.in_topic}: dropped {len(samples) - len(admitted)} "
+                                      f"sample(s): stale, duplicate or out-of-sequence step "
+                                      f"index", throttle_duration_sec=1.0)
+        d.received += len(admitted)
+        if admitted:
+            d.last_k = max(d.last_k, int(admitted[-1].k))
         if self.mode == "lockstep":
-            d.pub.publish(wire_encode_rows(d.out_layout, [d.line.send(s) for s in samples]))
-            d.sent += 1
-            d.forwarded += len(samples)
+            rows = [row for s in admitted for row in d.line.send(s)]
+            if rows:
+                d.pub.publish(wire_encode_rows(d.out_layout, rows))
+                d.sent += 1
+                d.forwarded += sum(1 for r in rows if r.valid)
         else:
             now = time.time()
             with self._cv:
-                first = min(d.queue.push(s, now) for s in samples) if samples else now
+                first = float("inf")
+                for s in admitted:
+                    for extra in d.impairer.decide(s).extra_delays:
+                        first = min(first, d.queue.push(s, now, extra))
                 if first < self._waiting_for:     # due before what the thread waits for
                     self._cv.notify()
+        self._count_for_telemetry(len(admitted))
         if all(x.last_k >= self.steps - 1 for x in self.dirs) and self.mode == "lockstep":
             self.done = True
 
@@ -161,6 +204,23 @@ class RelayNode(Node):
                         d.out_layout, [layouts.Delivery(-1, True, s) for s in due]))
                     d.sent += 1
                     d.forwarded += len(due)
+                    for s in due:
+                        d.impairer.released(s.k)
+
+    def _count_for_telemetry(self, n: int) -> None:
+        self._received_since_telemetry += n
+        if self._received_since_telemetry >= self.telemetry_every:
+            self._received_since_telemetry = 0
+            self._publish_telemetry()
+
+    def _publish_telemetry(self) -> None:
+        """The counters as one ChannelTelemetry row (the recorder keeps them with the run)."""
+        m, s = self.dirs
+        row = layouts.ChannelTelemetry(float(m.last_k), float(s.last_k), *m.stats(),
+                                       *s.stats())
+        with self._tel_lock:
+            self.pub_tel.publish(wire_encode_rows(layouts.CHANNEL_TELEMETRY, [row]))
+            self.telemetry_sent += 1
 
     def finish(self) -> None:
         if self._finished:
@@ -172,15 +232,19 @@ class RelayNode(Node):
                 self._cv.notify()
             self._thread.join(timeout=5.0)
         try:
-            wait_acked([d.pub for d in self.dirs])
+            self._publish_telemetry()
+            wait_acked([d.pub for d in self.dirs] + [self.pub_tel])
         except Exception:   # interrupted: the context may be gone, nothing to wait for
             pass
         write_summary(self.summary_path, self.summary())
 
     def summary(self) -> dict:
         return {"node": self.get_name(), "mode": self.mode,
-                "sent": {d.out_topic: d.sent for d in self.dirs},
+                "sent": {**{d.out_topic: d.sent for d in self.dirs},
+                         self.telemetry_topic: self.telemetry_sent},
                 "forwarded": {d.name: d.forwarded for d in self.dirs},
+                "impairments": {d.name: d.counts.as_dict() for d in self.dirs},
+                "guard": {d.name: dict(d.guard.counts) for d in self.dirs},
                 "rejected": sum(d.rejected for d in self.dirs), "exit_code": self.exit_code,
                 **({"scheduling": dict(self.scheduling)} if self.scheduling else {})}
 

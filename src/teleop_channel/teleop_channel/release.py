@@ -17,9 +17,10 @@ class ReleaseQueue:
         self._heap: list[tuple[float, int, Any]] = []
         self._seq = itertools.count()
 
-    def push(self, sample: Any, arrival: float) -> float:
-        """Queue ``sample``; returns its release time (s, the clock of ``arrival``)."""
-        release = max(arrival, sample.stamp + self.delay)
+    def push(self, sample: Any, arrival: float, extra: float = 0.0) -> float:
+        """Queue ``sample`` to be released ``extra`` s after its due time (impairments);
+        returns its release time (s, the clock of ``arrival``)."""
+        release = max(arrival, sample.stamp + self.delay + extra)
         heapq.heappush(self._heap, (release, next(self._seq), sample))
         return release
 

@@ -15,6 +15,14 @@ sample, publishes each sample at once and telemetry in batches; telemetry record
 step's lateness and the measured delay of the held sample. The thread is SCHED_FIFO and the
 node process's other threads too, where permitted (node_tools.realtime_thread/_process).
 
+Faults (docs/faults.md): every delivery passes the codec's checks and a
+:class:`~teleop_channel.guard.DeliveryGuard` (stale, duplicate, out-of-order, far-future or
+inconsistent step indices are dropped, counted and warned about at most once a second), and
+a :class:`~teleop_channel.watchdog.Watchdog` puts the station into its safe state when no new
+remote sample arrived for ``watchdog.timeout`` (real time; in lock-step only if
+``watchdog.in_lockstep``), publishing the change in the telemetry's ``safe`` column and the
+log, and leaving it at the first new sample.
+
 Both modes publish serialized bytes and take raw bytes (node_tools.wire_encode/_decode):
 the same Float64MultiArray messages, without building Python message objects.
 """
@@ -31,6 +39,7 @@ from teleop_scenario.ros_params import declare_scenario
 
 from . import codec
 from .delay import Inbox
+from .guard import DeliveryGuard, lockstep_guard
 from .layouts import Layout
 from .node_tools import (EXIT_DIVERGED, EXIT_OK, EXIT_STALLED, IO_PRIORITY, LOOP_PRIORITY,
                          REALTIME_SPIN, gate_open, owns_process, progress_line,
@@ -38,6 +47,7 @@ from .node_tools import (EXIT_DIVERGED, EXIT_OK, EXIT_STALLED, IO_PRIORITY, LOOP
                          realtime_thread, sleep_until, wait_acked, wire_decode,
                          wire_encode_rows, write_summary)
 from .topics import teleop_qos
+from .watchdog import Watchdog
 
 MODES = ("lockstep", "realtime")
 # lock-step: telemetry is off the critical path: publish it every this many steps (fewer,
@@ -50,8 +60,10 @@ class StationNode(Node):
 
     def __init__(self, name: str, *, make_station: Callable[[Any], Any], sample_layout: Layout,
                  delivery_layout: Layout, telemetry_layout: Layout, rest_sample: Any,
-                 default_topics: dict[str, str], watched: tuple[str, ...], **kwargs):
-        """``watched``: telemetry fields whose divergence stops the run (exit status 4)."""
+                 default_topics: dict[str, str], watched: tuple[str, ...], side: str,
+                 **kwargs):
+        """``watched``: telemetry fields whose divergence stops the run (exit status 4);
+        ``side``: "master" (receives over T2, sends over T1) or "slave" (the reverse)."""
         super().__init__(name, **kwargs)
         self.scenario = declare_scenario(self)
         self.mode = self.declare_parameter("mode", "lockstep").value
@@ -79,6 +91,16 @@ class StationNode(Node):
         self.batch_cap = (lookahead if self.max_batch == 0 else
                           self.max_batch if self.max_batch > 0 else self.steps)
 
+        sc = self.scenario
+        self.d_in, self.d_out = (sc.d2, sc.d1) if side == "master" else (sc.d1, sc.d2)
+        extra = sc.impairments.max_extra_steps
+        self.guard = (lockstep_guard(self.d_in, self.d_out, extra) if self.mode == "lockstep"
+                      else DeliveryGuard(self.d_in, max_ahead=int(round(1.0 / sc.dt)),
+                                         max_extra_steps=extra, mode="realtime"))
+        self.decode_errors = 0
+        # lock-step: on the step clock, only if asked (it changes the run); real time: always
+        self.watchdog = (Watchdog.for_lockstep(sc.watchdog_timeout, sc.dt, self.d_in)
+                         if self.mode == "lockstep" and sc.watchdog_in_lockstep else None)
         self.station = make_station(self.scenario)
         self._watched = watched
         self.sample_layout, self.delivery_layout = sample_layout, delivery_layout
@@ -148,9 +170,14 @@ class StationNode(Node):
         write_summary(self.summary_path, self.summary())
 
     def summary(self) -> dict:
+        wd = self.watchdog
         return {"node": self.get_name(), "mode": self.mode, "steps": self.k,
                 "sent": dict(self.sent), "rejected": self.rejected,
+                "decode_errors": self.decode_errors, "guard": dict(self.guard.counts),
                 "stale": self.inbox.stale, "exit_code": self.exit_code,
+                "watchdog": None if wd is None else {
+                    "entries": wd.entries, "safe_steps": wd.safe_steps,
+                    "transitions": [list(t) for t in wd.transitions[:200]]},
                 **({"scheduling": dict(self.scheduling)} if self.scheduling else {})}
 
     # -- data in ------------------------------------------------------------------------
@@ -158,17 +185,26 @@ class StationNode(Node):
         try:
             deliveries = wire_decode(self.delivery_layout, msg)
         except codec.DecodeError as err:
+            self.decode_errors += 1
             self.rejected += 1
             self.get_logger().warning(f"{self.topics['in_topic']}: dropped a message: {err}",
                                       throttle_duration_sec=1.0)
             return
+        with self._lock:
+            admitted = self.guard.filter(deliveries, self.k)
+        if len(admitted) != len(deliveries):
+            reasons = self.guard.last_reasons
+            self.rejected += len(reasons)
+            self.get_logger().warning(
+                f"{self.topics['in_topic']}: dropped {len(reasons)} row(s): "
+                f"{', '.join(sorted(set(reasons)))} step index", throttle_duration_sec=1.0)
         if self.mode == "lockstep":
-            self.inbox.extend(deliveries)
+            self.inbox.extend(admitted)
             self._advance()
         else:
             now = time.time()
             with self._lock:
-                for d in deliveries:
+                for d in admitted:
                     before = self.inbox.held
                     self.inbox.offer(d.sample)
                     if self.inbox.held is not before:
@@ -181,8 +217,15 @@ class StationNode(Node):
         samples, telemetry = [], []
         cap = self.batch_cap
         inbox, station = self.inbox, self.station
+        wd = self.watchdog
         while self.k < self.steps and inbox.ready(self.k):
-            sample, tel = station.step(self.k, inbox.take(self.k))
+            remote = inbox.take(self.k)
+            safe = False
+            if wd is not None:
+                safe = wd.observe(self.k, remote.k)
+                self._log_link(wd, safe)
+            sample, tel = station.step(self.k, remote, safe)
+            tel = self._counted(tel)
             samples.append(sample)
             telemetry.append(tel)
             self.k += 1
@@ -195,6 +238,12 @@ class StationNode(Node):
             self._publish(samples, telemetry)
         if self.k >= self.steps:
             self.done = True
+
+    def _counted(self, tel):
+        """The telemetry row with this receiver's counters filled in."""
+        g = self.guard.counts
+        return tel._replace(rx_rejected=float(self.rejected - g["stale"] - g["duplicate"]),
+                            rx_stale=float(g["stale"] + g["duplicate"] + self.inbox.stale))
 
     def _diverged(self, tel) -> bool:
         if not diverging(*(getattr(tel, f) for f in self._watched)):
@@ -235,6 +284,9 @@ class StationNode(Node):
         spin = self.realtime_spin
         dt = self.scenario.dt
         t0 = time.monotonic() + 0.05
+        # armed when the first remote sample can arrive: one channel delay after the start
+        wd = self.watchdog = Watchdog(self.scenario.watchdog_timeout,
+                                      start=t0 + self.d_in * dt)
         telemetry = []
         out_topic = self.topics["out_topic"]
         try:
@@ -244,7 +296,10 @@ class StationNode(Node):
                 lateness = time.monotonic() - deadline
                 with self._lock:
                     remote, delay = self.inbox.held, self._remote_delay
-                sample, tel = self.station.step(k, remote)
+                safe = wd.observe(time.monotonic(), remote.k)
+                self._log_link(wd, safe)
+                sample, tel = self.station.step(k, remote, safe)
+                tel = self._counted(tel)
                 sample = sample._replace(stamp=time.time())
                 self.pub_out.publish(wire_encode_rows(self.sample_layout, [sample]))
                 self.sent[out_topic] += 1
@@ -262,6 +317,19 @@ class StationNode(Node):
         finally:
             if telemetry:
                 self._publish_realtime_telemetry(telemetry)
+
+    def _log_link(self, wd: Watchdog, safe: bool) -> None:
+        """Log each change of the link state (the telemetry's ``safe`` column records it)."""
+        if safe == getattr(self, "_was_safe", False):
+            return
+        self._was_safe = safe
+        if safe:
+            self.get_logger().warning(
+                f"no new sample on {self.topics['in_topic']} for "
+                f"{self.scenario.watchdog_timeout * 1e3:g} ms: entering the safe state")
+        else:
+            self.get_logger().info(f"{self.topics['in_topic']}: samples again; leaving the "
+                                   f"safe state")
 
     def _publish_realtime_telemetry(self, rows) -> None:
         try:

@@ -12,9 +12,10 @@ SLAVE_TO_CHANNEL = "/teleop/slave/to_channel"
 CHANNEL_TO_MASTER = "/teleop/channel/to_master"
 MASTER_TELEMETRY = "/teleop/master/telemetry"
 SLAVE_TELEMETRY = "/teleop/slave/telemetry"
+CHANNEL_TELEMETRY = "/teleop/channel/telemetry"
 
 ALL_TOPICS = (MASTER_TO_CHANNEL, CHANNEL_TO_SLAVE, SLAVE_TO_CHANNEL, CHANNEL_TO_MASTER,
-              MASTER_TELEMETRY, SLAVE_TELEMETRY)
+              MASTER_TELEMETRY, SLAVE_TELEMETRY, CHANNEL_TELEMETRY)
 
 QOS_DEPTH = 5000
 

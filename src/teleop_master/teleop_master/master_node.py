@@ -21,7 +21,8 @@ class MasterNode(StationNode):
                          delivery_layout=layouts.SLAVE_DELIVERY,
                          telemetry_layout=layouts.MASTER_TELEMETRY,
                          rest_sample=layouts.rest_slave_sample(),
-                         default_topics=DEFAULT_TOPICS, watched=("x_m", "v_m", "tau_m"), **kwargs)
+                         default_topics=DEFAULT_TOPICS, watched=("x_m", "v_m", "tau_m"),
+                         side="master", **kwargs)
 
 
 def main(args: list[str] | None = None) -> int:

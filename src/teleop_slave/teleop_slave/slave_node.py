@@ -21,7 +21,8 @@ class SlaveNode(StationNode):
                          delivery_layout=layouts.MASTER_DELIVERY,
                          telemetry_layout=layouts.SLAVE_TELEMETRY,
                          rest_sample=layouts.rest_master_sample(),
-                         default_topics=DEFAULT_TOPICS, watched=("x_s", "v_s", "tau_s"), **kwargs)
+                         default_topics=DEFAULT_TOPICS, watched=("x_s", "v_s", "tau_s"),
+                         side="slave", **kwargs)
 
 
 def main(args: list[str] | None = None) -> int:
