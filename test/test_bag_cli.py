@@ -59,7 +59,7 @@ def test_info_describes_every_topic(bag, capsys):
     for lay in ("master_telemetry", "slave_telemetry", "master_delivery", "slave_sample"):
         assert f"Layout: {lay}, {LAYOUTS[lay].width} fields: " \
                f"{', '.join(LAYOUTS[lay].fields)}" in out
-    assert out.count("QoS: reliability reliable, durability volatile") == len(topics.ALL_TOPICS)
+    assert out.count("QoS: reliability reliable, durability transient_local") == len(topics.ALL_TOPICS)
     assert "Type: std_msgs/msg/Float64MultiArray | Count: " in out and "msg/s" in out
 
 

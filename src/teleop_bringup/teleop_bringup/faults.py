@@ -432,6 +432,12 @@ FAULTS: dict[str, Callable[[], FaultRow]] = {
 }
 
 
+def all_faults() -> dict[str, Callable[[], FaultRow]]:
+    """The rows of the pure parts (here) and of the live nodes (faults_live), in order."""
+    from .faults_live import LIVE_FAULTS
+    return {**FAULTS, **LIVE_FAULTS}
+
+
 def markdown(rows: list[FaultRow]) -> str:
     def cell(text: str) -> str:
         return text.replace("|", "\\|").replace("\n", " ")
@@ -462,9 +468,15 @@ def main(argv: list[str] | None = None) -> int:
                                 description="Run the fault scenarios and print (or update) "
                                             "the fault matrix of docs/faults.md.")
     p.add_argument("--update", metavar="FILE", help="rewrite the table in FILE")
-    p.add_argument("names", nargs="*", help=f"rows to run (default: all of {', '.join(FAULTS)})")
+    every = all_faults()
+    p.add_argument("names", nargs="*", help=f"rows to run (default: all of {', '.join(every)})")
     args = p.parse_args(argv)
-    rows = [FAULTS[n]() for n in (args.names or FAULTS)]
+    if args.update and args.names:
+        p.error("--update rewrites the whole table: run it without row names")
+    unknown = [n for n in args.names if n not in every]
+    if unknown:
+        p.error(f"unknown row(s): {', '.join(unknown)}")
+    rows = [every[n]() for n in (args.names or every)]
     if args.update:
         changed = update(Path(args.update), rows)
         print(f"{args.update}: {'updated' if changed else 'already current'}")

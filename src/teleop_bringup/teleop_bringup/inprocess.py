@@ -8,6 +8,7 @@ from __future__ import annotations
 import time
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any, Callable
 
 from teleop_channel import topics
 from teleop_scenario.config import Scenario
@@ -19,6 +20,7 @@ class InProcessRun:
     sent: dict[str, int]
     received: dict[str, int]
     wall_time: float
+    summaries: dict = None    # each node's summary() at the end (counters, guards, ...)
 
 
 def scenario_parameters(scenario: Scenario):
@@ -27,7 +29,10 @@ def scenario_parameters(scenario: Scenario):
 
 
 def run_inprocess(scenario: Scenario, bag: str | Path, *, mode: str = "lockstep",
-                  timeout: float = 120.0, record: bool = True) -> InProcessRun:
+                  timeout: float = 120.0, record: bool = True,
+                  extra_nodes: Callable[[Any], list] | None = None) -> InProcessRun:
+    """Run the scenario; ``extra_nodes(context)`` may add nodes to the same executor (tests
+    inject faults with them; each must have a ``sent`` dict of messages per topic)."""
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
     from rclpy.parameter import Parameter
@@ -52,8 +57,11 @@ def run_inprocess(scenario: Scenario, bag: str | Path, *, mode: str = "lockstep"
         if record:
             recorder = RecorderNode(context=ctx, parameter_overrides=[
                 Parameter("bag_path", value=str(bag)),
-                Parameter("topics", value=list(topics.ALL_TOPICS))])
+                Parameter("topics", value=list(topics.ALL_TOPICS)),
+                Parameter("durability", value="transient_local")])
             nodes.append(recorder)
+        extras = list(extra_nodes(ctx)) if extra_nodes is not None else []
+        nodes += extras
         executor = SingleThreadedExecutor(context=ctx)
         for n in nodes:
             executor.add_node(n)
@@ -68,17 +76,33 @@ def run_inprocess(scenario: Scenario, bag: str | Path, *, mode: str = "lockstep"
                                    f"(master at step {master.k}, slave at {slave.k})")
             executor.spin_once(timeout_sec=0.05)
         wall = time.monotonic() - start
-        sent: dict[str, int] = {}
-        for n in (master, slave, relay):
-            sent.update(n.summary()["sent"])
+        for n in extras:                   # the run is over: they publish no more
+            executor.remove_node(n)
+        for n in (master, slave, relay):   # final telemetry, acknowledged, as in a process
+            n.finish()
+        def published() -> dict[str, int]:
+            # recomputed while waiting: a callback already taken by the executor may still
+            # publish after its node left it
+            out: dict[str, int] = {}
+            for n in (master, slave, relay):
+                out.update(n.summary()["sent"])
+            for n in extras:
+                for topic, count in n.sent.items():
+                    out[topic] = out.get(topic, 0) + count
+            return out
+        sent = published()
         received: dict[str, int] = {}
         if recorder is not None:
-            want = dict(sent)
-            while recorder.received_counts() != want and time.monotonic() < deadline:
+            while recorder.received_counts() != sent and time.monotonic() < deadline:
                 executor.spin_once(timeout_sec=0.05)
+                sent = published()
             received = dict(recorder.received_counts())
             recorder.finish()
-        return InProcessRun(Path(bag), sent, received, wall)
+        settle = time.monotonic() + 0.2    # let the nodes take what is still in flight
+        while time.monotonic() < settle:
+            executor.spin_once(timeout_sec=0.02)
+        summaries = {n.get_name(): n.summary() for n in (master, slave, relay)}
+        return InProcessRun(Path(bag), sent, received, wall, summaries)
     finally:
         for n in nodes:
             n.destroy_node()

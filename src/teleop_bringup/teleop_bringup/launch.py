@@ -69,7 +69,25 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--timeout", type=float, metavar="S",
                    help="give up after S wall seconds (default: generous for the mode)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.add_argument("--node-param", dest="node_params", action="append", default=[],
+                   metavar="NODE:NAME=VALUE",
+                   help="an extra ROS parameter for one node (master, slave, channel or "
+                        "recorder), e.g. master:stall_timeout=5 or recorder:flush_period=0.5 "
+                        "(repeatable; the node validates it)")
     return p
+
+
+def parse_node_params(items: list[str]) -> dict[str, dict]:
+    """``NODE:NAME=VALUE`` items as {ROS node name: {parameter: value}} (values as YAML)."""
+    out: dict[str, dict] = {}
+    for item in items:
+        node, sep, rest = item.partition(":")
+        name, eq, text = rest.partition("=")
+        if not sep or not eq or not name or node not in NODES:
+            raise ValueError(f"--node-param {item!r}: expected NODE:NAME=VALUE with NODE one "
+                             f"of {', '.join(NODES)}")
+        out.setdefault(NODES[node][1], {})[name.strip()] = yaml.safe_load(text)
+    return out
 
 
 def default_bag_path(case: str, controller: str, mode: str) -> Path:
@@ -86,7 +104,8 @@ def ros_environment(env: dict[str, str]) -> dict[str, str]:
     return env
 
 
-def write_params(path: Path, scenario, mode: str, bag: Path, run_dir: Path) -> None:
+def write_params(path: Path, scenario, mode: str, bag: Path, run_dir: Path,
+                 extra: dict[str, dict] | None = None) -> None:
     values = {k: v for k, v in scenario.values.items() if k != "cases"}
     common = dict(values, mode=mode, recorders=1)
     params = {
@@ -98,8 +117,11 @@ def write_params(path: Path, scenario, mode: str, bag: Path, run_dir: Path) -> N
                                                    summary_path=str(run_dir / "channel.json"))},
         "teleop_recorder": {"ros__parameters": {
             "bag_path": str(bag), "topics": list(topics.ALL_TOPICS),
+            "durability": "transient_local",
             "summary_path": str(run_dir / "recorder.json")}},
     }
+    for node, values in (extra or {}).items():
+        params[node]["ros__parameters"].update(values)
     path.write_text(yaml.dump(params, Dumper=_NoAliasDumper, sort_keys=False))
 
 
@@ -151,8 +173,10 @@ def _pump(child: Child, echo) -> None:
 
 
 class Launcher:
-    def __init__(self, scenario, mode: str, bag: Path, timeout: float, quiet: bool):
+    def __init__(self, scenario, mode: str, bag: Path, timeout: float, quiet: bool,
+                 node_params: dict[str, dict] | None = None):
         self.scenario, self.mode, self.bag = scenario, mode, bag
+        self.node_params = node_params or {}
         self.timeout, self.quiet = timeout, quiet
         self.children: dict[str, Child] = {}
         self._bar_shown = False
@@ -231,7 +255,7 @@ class Launcher:
         with tempfile.TemporaryDirectory(prefix="teleop-launch-") as tmp:
             run_dir = Path(tmp)
             params = run_dir / "params.yaml"
-            write_params(params, self.scenario, self.mode, self.bag, run_dir)
+            write_params(params, self.scenario, self.mode, self.bag, run_dir, self.node_params)
             self.echo(f"{PROG}: {self.scenario.case} case, {self.scenario.controller} "
                       f"controller, {self.mode} mode, {self.scenario.duration:g} s; "
                       f"ROS_DOMAIN_ID={env['ROS_DOMAIN_ID']}")
@@ -356,6 +380,11 @@ def realtime_summary(traj, scenario) -> str:
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     scenario = scenario_from_args(PROG, args)
+    try:
+        node_params = parse_node_params(args.node_params)
+    except (ValueError, yaml.YAMLError) as err:
+        print(f"{PROG}: error: {err}", file=sys.stderr)
+        return EXIT_CONFIG
     bag = Path(args.bag) if args.bag else default_bag_path(scenario.case, scenario.controller,
                                                            args.mode)
     if bag.exists():
@@ -364,7 +393,7 @@ def main(argv: list[str] | None = None) -> int:
         return EXIT_CONFIG
     timeout = args.timeout or (120.0 + (2.0 if args.mode == "realtime" else 1.0)
                                * scenario.duration)
-    return Launcher(scenario, args.mode, bag, timeout, args.quiet).run()
+    return Launcher(scenario, args.mode, bag, timeout, args.quiet, node_params).run()
 
 
 if __name__ == "__main__":

@@ -12,6 +12,9 @@ Parameters (declared once, validated at construction):
   "payload_bytes": n}``.
 * ``chunk_size`` (int, bytes, default 512 KiB) and ``compression``
   (``zstd`` | ``lz4`` | ``none``, default ``zstd``).
+* ``durability`` (``volatile`` | ``transient_local``, default ``volatile``): the
+  subscriptions' durability; ``transient_local`` (what teleop-launch uses, matching the
+  teleop topics' publishers) also receives what was published before this reader matched.
 * ``flush_period`` (float, s, default 1.0): the chunk in progress is closed and handed
   to the OS at least this often while messages arrive, so a SIGKILL loses at most about
   this much of the recording (``teleop-bag recover`` restores the rest).
@@ -151,6 +154,14 @@ class RecorderNode(Node):
         chunk_size = self.declare_parameter('chunk_size', DEFAULT_CHUNK_SIZE).value
         compression = self.declare_parameter('compression', 'zstd').value
         self._flush_period = self.declare_parameter('flush_period', 1.0).value
+        durability = self.declare_parameter('durability', 'volatile').value
+        if durability not in ('volatile', 'transient_local'):
+            raise ValueError("parameter 'durability' must be volatile or transient_local, got %r"
+                             % (durability,))
+        self._qos = QoSProfile(
+            history=SUBSCRIPTION_QOS.history, reliability=SUBSCRIPTION_QOS.reliability,
+            durability=(DurabilityPolicy.TRANSIENT_LOCAL if durability == 'transient_local'
+                        else DurabilityPolicy.VOLATILE))
         self.scheduling = None
 
         topics = self._string_array('topics')
@@ -222,7 +233,7 @@ class RecorderNode(Node):
         try:
             for topic, type_name in self._types.items():
                 sub = self.create_subscription(
-                    classes[type_name], topic, self._make_callback(topic), SUBSCRIPTION_QOS,
+                    classes[type_name], topic, self._make_callback(topic), self._qos,
                     raw=True)
                 self._taken_from.append((topic, sub))
         except BaseException:

@@ -1,6 +1,7 @@
 """Topic names and the QoS of every teleop topic (one place; nodes take names as parameters).
 
-Lock-step determinism needs every sample delivered, once, in order: reliable, deep history.
+Lock-step determinism needs every sample delivered, once, in order: reliable, deep history,
+and transient-local durability so that a reader matching late still gets the first messages.
 Samples travel in batches (up to D steps per message, the lookahead), so a depth of a few
 thousand messages covers far more than anything in flight.
 """
@@ -21,8 +22,14 @@ QOS_DEPTH = 5000
 
 
 def teleop_qos(depth: int = QOS_DEPTH):
-    """Reliable, keep-last ``depth``, volatile: nothing dropped or reordered in practice."""
+    """Reliable, keep-last ``depth``, transient-local: nothing dropped or reordered.
+
+    Transient-local because discovery is not symmetric: a writer can see a reader matched
+    (the start gate's check) before the reader has matched the writer, and a volatile reader
+    then drops what came first (the channel's opening tick, a recorder's first messages).
+    A transient-local writer keeps its last ``depth`` messages for readers that match late.
+    """
     from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
     return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=depth,
                       reliability=ReliabilityPolicy.RELIABLE,
-                      durability=DurabilityPolicy.VOLATILE)
+                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
