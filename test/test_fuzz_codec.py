@@ -106,7 +106,8 @@ def check_rows(lay, rows, msg):
                 last = r.deliver_k
         else:
             assert isinstance(r, lay.row)
-            assert float(r.k).is_integer() and 0 <= r.k < 2 ** 53
+            if "k" in lay.row._fields:      # layouts without a step index (channel counters)
+                assert float(r.k).is_integer() and 0 <= r.k < 2 ** 53
 
 
 @settings(max_examples=1500, deadline=None, suppress_health_check=[HealthCheck.too_slow])
