@@ -1,0 +1,111 @@
+"""Lock-step distributed run: three nodes and the recorder as separate processes.
+
+Each repeat runs ``teleop-launch --mode lockstep`` on the 50 s paper scenario exactly as a
+user does, then reads the bag: the recorder's receive times split the wall time into
+startup (processes, imports, discovery, until the first message is recorded), stepping
+(first to last recorded message) and the rest (the bag's close and the launcher's report).
+The real-time factor is simulated seconds per stepping second; the end-to-end factor
+counts the whole wall time. Each run is checked bit-exact against the reference simulator.
+"""
+from __future__ import annotations
+
+import tempfile
+import time
+from pathlib import Path
+
+from _common import PY, median, ros_env, run as run_cmd
+
+DURATION = 50.0
+
+
+def bag_span(path: Path) -> tuple[float, float, int]:
+    """(first, last) log time in s and the message count, from the bag's statistics."""
+    from mcap.reader import make_reader
+    with open(path, "rb") as fh:
+        st = make_reader(fh).get_summary().statistics
+    return st.message_start_time / 1e9, st.message_end_time / 1e9, st.message_count
+
+
+def bit_exact(bag: Path, reference) -> bool:
+    from teleop_bringup.bag_reader import read_trajectory
+    from teleop_bringup.trajectory import columns_equal
+    got = read_trajectory(bag)
+    return (len(got) == len(reference) and columns_equal(got.master, reference.master) == 0.0
+            and columns_equal(got.slave, reference.slave) == 0.0)
+
+
+def bit_exact_with(tree: Path, bag: Path, duration: float) -> bool | None:
+    """bit_exact with another tree's code (its layouts and reference simulator)."""
+    proc = run_cmd([PY, str(Path(__file__).with_name("_bagcheck.py")), "bitexact", str(bag),
+                    f"{duration:g}"], ros_env(None, tree), 300)
+    return {"true": True, "false": False}.get(proc.stdout.strip())
+
+
+def reference_trajectory(duration: float = DURATION):
+    from teleop_bringup.sim import run_reference
+    from teleop_scenario.config import load_scenario
+    return run_reference(load_scenario(duration=duration)).trajectory
+
+
+def one_run(duration: float = DURATION, env_extra: dict | None = None, tree=None,
+            reference=None, timeout: float = 300.0) -> dict:
+    with tempfile.TemporaryDirectory(prefix="bench-lockstep-") as tmp:
+        bag = Path(tmp) / "run.mcap"
+        env = ros_env(env_extra, tree)
+        t0 = time.time()
+        proc = run_cmd([PY, "-m", "teleop_bringup.launch", "--quiet", "--mode", "lockstep",
+                    "--duration", f"{duration:g}", "--bag", str(bag)], env, timeout)
+        wall = time.time() - t0
+        if proc.returncode != 0:
+            raise RuntimeError(f"teleop-launch failed ({proc.returncode}): {proc.stderr[-2000:]}")
+        first, last, count = bag_span(bag)
+        out = {"wall_s": wall, "startup_s": first - t0, "stepping_s": last - first,
+               "after_s": t0 + wall - last, "messages": count,
+               "realtime_factor": duration / (last - first),
+               "end_to_end_factor": duration / wall}
+        if tree is not None:
+            out["bit_exact"] = bit_exact_with(tree, bag, duration)
+        elif reference is not None:
+            out["bit_exact"] = bit_exact(bag, reference)
+        return out
+
+
+def summarise(runs: list[dict]) -> dict:
+    keys = ("wall_s", "startup_s", "stepping_s", "after_s", "realtime_factor",
+            "end_to_end_factor", "messages")
+    s = {k: median([r[k] for r in runs]) for k in keys}
+    s["repeats"] = len(runs)
+    if any("bit_exact" in r for r in runs):
+        s["bit_exact"] = all(r.get("bit_exact", False) for r in runs)
+    return s
+
+
+def run(repeats: int = 3, duration: float = DURATION, variants: dict | None = None) -> dict:
+    """Median over ``repeats`` runs of each variant ({name: (env_extra, tree)}), interleaved
+    so that every variant sees the same machine load."""
+    variants = variants or {"current": ({}, None)}
+    reference = reference_trajectory(duration)
+    runs = {name: [] for name in variants}
+    for _ in range(repeats):
+        for name, (env_extra, tree) in variants.items():
+            runs[name].append(one_run(duration, env_extra, tree, reference))
+    return {name: summarise(r) for name, r in runs.items()}
+
+
+if __name__ == "__main__":
+    import argparse
+    import json
+    p = argparse.ArgumentParser()
+    p.add_argument("--repeats", type=int, default=3)
+    p.add_argument("--duration", type=float, default=DURATION)
+    p.add_argument("--baseline-tree", help="also run this source tree (same run, interleaved)")
+    p.add_argument("--env", action="append", default=[], metavar="NAME:K=V,K=V",
+                   help="a variant of the current tree with extra environment variables")
+    a = p.parse_args()
+    variants = {"current": ({}, None)}
+    if a.baseline_tree:
+        variants["baseline"] = ({}, Path(a.baseline_tree))
+    for spec in a.env:
+        name, _, kvs = spec.partition(":")
+        variants[name] = (dict(kv.split("=", 1) for kv in kvs.split(",") if kv), None)
+    print(json.dumps(run(a.repeats, a.duration, variants), indent=1))

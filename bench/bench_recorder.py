@@ -1,0 +1,116 @@
+"""Recorder: the sustained lossless rate for this system's messages.
+
+For each offered rate (messages/s) a load process (recorder_load.py) publishes the six
+topics' messages in the real-time mix for a few seconds to a recorder process started as
+teleop-launch starts it; the recorder is stopped with SIGINT after the publisher has every
+message acknowledged, and its summary tells what it wrote. A rate is sustained when no
+message is lost and the recorder kept pace: its receive times span no more than the
+publishing time plus a small backlog allowance (so a rate is not credited to buffering).
+The figure is the highest rate sustained; its achieved rate is received / receive span.
+"""
+from __future__ import annotations
+
+import json
+import signal
+import subprocess
+import tempfile
+import time
+from pathlib import Path
+
+from _common import PY, ROOT, median, ros_env
+
+RATES = (5000, 10000, 15000, 20000, 25000, 30000, 40000)
+SECONDS = 4.0
+BACKLOG_S = 0.25
+
+
+def one_rate(rate: float, seconds: float = SECONDS, env_extra=None, tree=None) -> dict:
+    from teleop_channel import topics
+    env = ros_env(env_extra, tree)          # the recorder under test
+    load_env = ros_env(env_extra)            # the load is always this tree's
+    with tempfile.TemporaryDirectory(prefix="bench-recorder-") as tmp:
+        bag, summary = Path(tmp) / "rec.mcap", Path(tmp) / "rec.json"
+        rec = subprocess.Popen(
+            [PY, "-m", "teleop_bringup.recorder_node", "--ros-args",
+             "-p", f"bag_path:={bag}", "-p", f"topics:=[{','.join(topics.ALL_TOPICS)}]",
+             "-p", f"summary_path:={summary}"],
+            env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        try:
+            load = subprocess.run([PY, str(ROOT / "bench" / "recorder_load.py"), str(rate),
+                                   str(seconds)], env=load_env, capture_output=True, text=True,
+                                  timeout=120)
+            lines = load.stdout.strip().splitlines()
+            pub = json.loads(lines[-1]) if lines else {"error": load.stderr[-500:]}
+            rec.send_signal(signal.SIGINT)
+            rec.wait(timeout=60)
+        finally:
+            if rec.poll() is None:
+                rec.kill()
+                rec.wait()
+        if "error" in pub:
+            return {"rate": rate, "error": pub["error"], "lost": None, "kept_pace": False}
+        s = json.loads(summary.read_text())
+        from mcap.reader import make_reader
+        with open(bag, "rb") as fh:
+            st = make_reader(fh).get_summary().statistics
+        span = (st.message_end_time - st.message_start_time) / 1e9
+        received = sum(s["received"].values())
+        lost = sum(max(0, n - s["received"].get(t, 0)) for t, n in pub["sent"].items())
+        return {"rate": rate, "offered_per_s": pub["offered_per_s"], "sent": pub["total"],
+                "received": received, "lost": lost, "receive_span_s": span,
+                "publish_s": pub["wall_s"], "achieved_per_s": received / span if span else 0.0,
+                "kept_pace": span <= pub["wall_s"] + BACKLOG_S, "bytes": s["bytes"],
+                "payload_bytes": s["payload_bytes"]}
+
+
+def sweep(rates=RATES, seconds=SECONDS, env_extra=None, tree=None) -> dict:
+    """Rates in increasing order until one fails twice in a row."""
+    rows, best, fails = [], None, 0
+    for rate in rates:
+        r = one_rate(rate, seconds, env_extra, tree)
+        rows.append(r)
+        ok = r.get("lost") == 0 and r["kept_pace"]
+        if ok:
+            best, fails = r, 0
+        else:
+            fails += 1
+            if fails >= 2:
+                break
+    return {"rows": rows, "best": best}
+
+
+def run(repeats: int = 3, variants=None, rates=RATES, seconds=SECONDS) -> dict:
+    variants = variants or {"current": ({}, None)}
+    out = {}
+    sweeps = {name: [] for name in variants}
+    for _ in range(repeats):
+        for name, (env_extra, tree) in variants.items():
+            sweeps[name].append(sweep(rates, seconds, env_extra, tree))
+    for name, ss in sweeps.items():
+        bests = [s["best"] for s in ss]
+        out[name] = {
+            "lossless_rate_per_s": median([b["rate"] if b else 0 for b in bests]),
+            "achieved_per_s": median([b["achieved_per_s"] if b else 0 for b in bests]),
+            "bytes_at_best": median([b["bytes"] if b else 0 for b in bests]),
+            "sweeps": ss, "repeats": repeats}
+    return out
+
+
+if __name__ == "__main__":
+    import argparse
+    p = argparse.ArgumentParser()
+    p.add_argument("--repeats", type=int, default=1)
+    p.add_argument("--rates", default=",".join(map(str, RATES)))
+    p.add_argument("--seconds", type=float, default=SECONDS)
+    p.add_argument("--baseline-tree")
+    a = p.parse_args()
+    variants = {"current": ({}, None)}
+    if a.baseline_tree:
+        variants["baseline"] = ({}, Path(a.baseline_tree))
+    res = run(a.repeats, variants, [float(x) for x in a.rates.split(",")], a.seconds)
+    for name, r in res.items():
+        print(name, "lossless", r["lossless_rate_per_s"], "achieved", round(r["achieved_per_s"]))
+        for s in r["sweeps"]:
+            for row in s["rows"]:
+                print("   ", {k: (round(v, 3) if isinstance(v, float) else v)
+                             for k, v in row.items()})
