@@ -208,9 +208,10 @@ class Launcher:
 
     # -- processes ------------------------------------------------------------------------
     def child_env(self, name: str, env: dict[str, str]) -> dict[str, str]:
-        """Real-time mode: the recorder's DDS receive threads get a SCHED_FIFO priority
-        (where permitted): one preempted while holding a shared-memory port lock that the
-        plant loops' sends also take stalled both loops for up to 100 ms under load.
+        """Real-time mode: the recorder's threads get a SCHED_FIFO priority (where
+        permitted): a receive thread preempted while holding a shared-memory port lock that
+        the plant loops' sends also take stalled both loops for up to 100 ms under load, and
+        a starved writing thread fell behind the publishers' history and lost messages.
         The station and relay nodes raise their own threads (teleop_channel.node_tools)."""
         if name == "recorder" and self.mode == "realtime":
             env = dict(env)

@@ -19,9 +19,11 @@ Parameters (declared once, validated at construction):
   to the OS at least this often while messages arrive, so a SIGKILL loses at most about
   this much of the recording (``teleop-bag recover`` restores the rest).
 
-Environment: ``TELEOP_RECORDER_PRIORITY=N`` (N > 0): ``main()`` gives the DDS
-receive threads (not the thread that writes the bag) SCHED_FIFO priority N, if
-permitted; teleop-launch sets it in real-time mode (see teleop_channel.node_tools).
+Environment: ``TELEOP_RECORDER_PRIORITY=N`` (N > 0): ``main()`` gives all its
+threads (DDS receive threads and the one that writes the bag) SCHED_FIFO priority
+N, if permitted; teleop-launch sets it in real-time mode (see
+teleop_channel.node_tools): under load a normal-priority recorder fell more than the
+publishers' 5000-message history behind and lost messages.
 
 Throughput: ``main()`` does not spin an executor per message: it waits on the
 subscriptions and takes everything queued on each (``record_pending``), and
@@ -472,7 +474,7 @@ def main(args: Optional[List[str]] = None) -> int:
         priority = _env_priority()
         if priority > 0:
             from teleop_channel.node_tools import realtime_process
-            node.scheduling = realtime_process(priority, include_main=False)
+            node.scheduling = realtime_process(priority)
         # Record from the subscriptions directly (record_pending); spin the executor for
         # the node's services (parameters, type descriptions) every SERVICES_EVERY_S.
         next_spin = 0.0

@@ -120,13 +120,16 @@ def wait_acked(publishers: Iterable[Any], timeout: float = 5.0) -> bool:
 # SCHED_FIFO thread preempts normal ones at once. The stepping thread (and the relay's
 # release thread) get LOOP_PRIORITY; every other thread of the process (the executor and
 # Fast DDS's receive and event threads, which carry the samples in) IO_PRIORITY, so a
-# sample is taken in as soon as it arrives. The recorder's Fast DDS threads (not its main
-# thread, which writes and compresses the bag) get RECORDER_PRIORITY: a publisher's
-# shared-memory send takes a lock on the reader's port that the reader's receive thread
-# also takes, and a normal receive thread preempted while holding it stalled both plant
-# loops for up to 100 ms (a priority inversion) under load. All of them block between steps
-# (a few percent of a core each), and the kernel's RT throttling (sched_rt_runtime_us)
-# bounds them anyway.
+# sample is taken in as soon as it arrives. The recorder's threads get RECORDER_PRIORITY:
+# a publisher's shared-memory send takes a lock on the reader's port that the reader's
+# receive thread also takes, and a normal receive thread preempted while holding it
+# stalled both plant loops for up to 100 ms (a priority inversion) under load; and a
+# normal writing thread fell behind by more than the publishers' history (5000 messages,
+# 5 s) and lost messages. Every one of them blocks between messages, so their use of the
+# CPU is bounded by the message rate (about 1.1 cores in all at 1 kHz on this machine); a
+# stepping loop that falls behind rests as long as each step takes (<= 50 % of a core) and
+# returns to normal scheduling DEMOTE_AFTER s behind; the kernel's RT throttling
+# (sched_rt_runtime_us) bounds all of it anyway.
 # Without the permission (no CAP_SYS_NICE / RLIMIT_RTPRIO) nothing changes but the timer
 # slack; TELEOP_RT_PRIORITY=0 turns it off.
 LOOP_PRIORITY, IO_PRIORITY, RECORDER_PRIORITY = 20, 10, 5
@@ -137,6 +140,9 @@ REALTIME_SPIN = 0.0
 # teleop-launch sets this variable in the recorder's environment in real-time mode
 RECORDER_PRIORITY_ENV = "TELEOP_RECORDER_PRIORITY"
 PR_SET_TIMERSLACK = 29
+# A SCHED_FIFO loop this many seconds behind its schedule goes back to normal scheduling.
+# While catching up it rests as long as each step took (<= 50 % of a core per loop).
+DEMOTE_AFTER = 0.5
 
 
 def realtime_allowed() -> bool:
@@ -164,6 +170,16 @@ def realtime_thread(priority: int = LOOP_PRIORITY) -> str:
         return f"SCHED_FIFO {priority}"
     except (OSError, PermissionError) as err:
         return f"normal (SCHED_FIFO refused: {err.strerror or err})"
+
+
+def demote_thread(k: int, lateness: float) -> str:
+    """Back to normal scheduling for the calling thread (a real-time loop that fell
+    DEMOTE_AFTER s behind: the machine cannot hold the schedule, so stop preempting it)."""
+    try:
+        os.sched_setscheduler(0, os.SCHED_OTHER, os.sched_param(0))
+    except (OSError, AttributeError):
+        pass
+    return f"normal (demoted at step {k}, {lateness:.2f} s late)"
 
 
 def realtime_process(priority: int = IO_PRIORITY, *, include_main: bool = True) -> str:

@@ -44,7 +44,8 @@ from .layouts import Layout
 from .node_tools import (EXIT_DIVERGED, EXIT_OK, EXIT_STALLED, IO_PRIORITY, LOOP_PRIORITY,
                          REALTIME_SPIN, gate_open, owns_process, progress_line,
                          realtime_process,
-                         realtime_thread, sleep_until, wait_acked, wire_decode,
+                         DEMOTE_AFTER, demote_thread, realtime_thread, sleep_until,
+                         wait_acked, wire_decode,
                          wire_encode_rows, write_summary)
 from .topics import teleop_qos
 from .watchdog import Watchdog
@@ -289,11 +290,20 @@ class StationNode(Node):
                                       start=t0 + self.d_in * dt)
         telemetry = []
         out_topic = self.topics["out_topic"]
+        not_before = 0.0
         try:
             for k in range(self.steps):
                 deadline = t0 + k * dt
-                sleep_until(deadline, spin)
-                lateness = time.monotonic() - deadline
+                # late: rest as long as the last step took (at most half a core while
+                # catching up, so a SCHED_FIFO loop never starves the machine)
+                sleep_until(max(deadline, not_before), spin)
+                started = time.monotonic()
+                lateness = started - deadline
+                if lateness > DEMOTE_AFTER and self.scheduling["loop"].startswith("SCHED"):
+                    self.scheduling["loop"] = demote_thread(k, lateness)
+                    self.get_logger().warning(
+                        f"step {k} is {lateness:.2f} s late: the machine cannot hold the "
+                        f"real-time schedule; the loop continues at normal priority")
                 with self._lock:
                     remote, delay = self.inbox.held, self._remote_delay
                 safe = wd.observe(time.monotonic(), remote.k)
@@ -313,6 +323,8 @@ class StationNode(Node):
                     telemetry = []
                 if self.done:      # stalled, or finish() (interrupted)
                     return
+                now = time.monotonic()
+                not_before = now + (now - started)
             self.done = True
         finally:
             if telemetry:
