@@ -93,8 +93,10 @@ def test_killed_node_stops_the_run_and_leaves_no_process(tmp_path):
     assert proc.returncode != 0
     assert "node 'slave'" in err and "SIGKILL" in err
     wait_for(lambda: not any(alive(p) for p in kids), timeout=10)
-    rows = read_trajectory(bag)          # the bag is finished and readable
-    assert len(rows) > 0
+    from teleop_bringup.bag_reader import read_rows
+    assert message_counts(bag)           # finished: the summary's statistics are there
+    rows = read_rows(bag)                # and every message decodes
+    assert sum(map(len, rows.values())) > 0
 
 
 @pytest.mark.slow
