@@ -19,7 +19,7 @@ from pathlib import Path
 
 from _common import PY, ROOT, median, ros_env
 
-RATES = (5000, 10000, 15000, 20000, 25000, 30000, 40000)
+RATES = (10000, 20000, 30000, 40000, 50000, 60000)
 SECONDS = 4.0
 BACKLOG_S = 0.25
 
@@ -88,7 +88,14 @@ def run(repeats: int = 3, variants=None, rates=RATES, seconds=SECONDS) -> dict:
             sweeps[name].append(sweep(rates, seconds, env_extra, tree))
     for name, ss in sweeps.items():
         bests = [s["best"] for s in ss]
+        tops = [s["rows"][-1] for s in ss if s["rows"]]
         out[name] = {
+            # the highest rate tried was sustained: the figure is a lower bound
+            "lower_bound": any(b is not None and b is t for b, t in zip(bests, tops)),
+            # the load process could not offer the rate asked (it shares the 2 cores)
+            "generator_limited_above_per_s": median([
+                next((r["rate"] for r in s["rows"] if r.get("offered_per_s", 0)
+                      < 0.95 * r["rate"]), None) for s in ss]),
             "lossless_rate_per_s": median([b["rate"] if b else 0 for b in bests]),
             "achieved_per_s": median([b["achieved_per_s"] if b else 0 for b in bests]),
             "bytes_at_best": median([b["bytes"] if b else 0 for b in bests]),

@@ -163,6 +163,9 @@ def table(res: dict) -> str:
          verdict("recorder_msgs_per_s", h["recorder_msgs_per_s"])),
         ("  achieved at that rate / bag bytes", f"{fmt(g('recorder', 'achieved_per_s'))} / "
          f"{fmt(g('recorder', 'bytes_at_best'))}", "msgs/s / B", ""),
+        ("  load generator short of the rate asked from", fmt(
+            g("recorder", "generator_limited_above_per_s")), "msgs/s",
+         "(the figure is a lower bound)" if g("recorder", "lower_bound") else ""),
         ("stability check, 1e5 frequencies", fmt(h["stability_check_s"]), "s",
          "" if h["stability_check_s"] is not None else "missing"),
         ("max-delay bisection", fmt(h["max_delay_bisection_s"]), "s",
