@@ -22,7 +22,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-CONTROLLERS = ("impedance", "smc")
+from teleop_scenario.config import CONTROLLERS  # noqa: F401  (the one definition)
 
 
 @dataclass(frozen=True)
