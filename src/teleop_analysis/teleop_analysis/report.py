@@ -39,7 +39,7 @@ import numpy as np
 
 PROG = "teleop-report"
 CASES = ("nominal", "over", "under")
-from teleop_scenario.config import CONTROLLERS  # noqa: E402  (the one definition)
+CONTROLLERS = ("impedance", "smc")
 DEFAULT_DELAYS_MS = (1.0, 10.0, 50.0, 100.0, 200.0)
 # the boundary-layer sweep (rad/s, both sides); 0.3 and 0.4 bracket the transition that the
 # reference simulator shows for config/paper.yaml

@@ -22,7 +22,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from teleop_scenario.config import CONTROLLERS  # noqa: F401  (the one definition)
+CONTROLLERS = ("impedance", "smc")
 
 
 @dataclass(frozen=True)
