@@ -96,3 +96,21 @@ def test_small_study_end_to_end(tmp_path, capsys):
     for name in ("overlay_rt20ms.png", "energy.png", "bode.png", "max_delay.csv", "bode.csv"):
         assert (out / "comparison" / name).stat().st_size > 0, name
     assert not list((tmp_path / "bags").glob("*.mcap")), "bags are deleted unless kept"
+
+
+def test_the_cases_are_the_scenario_files(tmp_path):
+    """Renamed Table 2 cases are planned by their names in the file, the exact model first."""
+    text = (cli.Path(__file__).parents[1] / "config" / "paper.yaml").read_text()
+    renamed = (text.replace("  nominal: {m_hat_scale: 1.0", "  exact: {m_hat_scale: 1.0")
+               .replace("case: nominal ", "case: exact ")
+               .replace("  over: {m_hat", "  heavy: {m_hat").replace("  under: {m_hat", "  light: {m_hat"))
+    assert renamed != text
+    cfg = tmp_path / "renamed.yaml"
+    cfg.write_text(renamed)
+    args = cli.build_parser().parse_args(["--config", str(cfg), "--controllers", "pd",
+                                          "--delays", "20", "--no-impaired"])
+    ref, others = cli.file_cases(args)
+    assert (ref, others) == ("exact", ("heavy", "light"))
+    plan = cli._plan(args, ref, others)
+    assert [(s.case, s.round_trip_ms) for s in plan] == [("exact", 20.0), ("heavy", 100.0),
+                                                          ("light", 100.0)]

@@ -24,6 +24,7 @@ from teleop_control import registry
 from teleop_scenario.cli import ArgumentParser, Exit, add_scenario_arguments, command
 from teleop_scenario.config import ConfigError, load_scenario
 
+from ..cases import reference_case
 from . import document, figures
 from .bode import measure_bode
 from .markdown import Study, write_markdown
@@ -74,24 +75,27 @@ def _say(msg: str) -> None:
     print(f"{PROG}: {msg}", file=sys.stderr, flush=True)
 
 
-def _plan(args) -> list[RunSpec]:
-    specs = [RunSpec(c, "nominal", d) for d in args.delays for c in args.controllers]
+def file_cases(args) -> tuple[str, tuple[str, ...]]:
+    """The scenario file's Table 2 cases: (the exact-model one, the others in file order)."""
+    cases = load_scenario(args.config, controller=args.controllers[0],
+                          overrides=args.overrides).values["cases"]
+    ref = reference_case(cases)
+    return ref, tuple(c for c in cases if c != ref)
+
+
+def _plan(args, ref: str, others: tuple[str, ...]) -> list[RunSpec]:
+    specs = [RunSpec(c, ref, d) for d in args.delays for c in args.controllers]
     if not args.no_cases:
         specs += [RunSpec(c, case, args.case_delay) for c in args.controllers
-                  for case in ("over", "under")]
+                  for case in others]
     if not args.no_impaired:
-        specs += [RunSpec(c, "nominal", args.impaired_delay, impaired=True)
+        specs += [RunSpec(c, ref, args.impaired_delay, impaired=True)
                   for c in args.controllers]
     return specs
 
 
-def _validate(args) -> tuple[list[RunSpec], dict]:
+def _validate(args, ref: str, others: tuple[str, ...]) -> tuple[list[RunSpec], dict]:
     """Every run's scenario, loaded before anything runs (ConfigError: exit 2)."""
-    known = registry.names()
-    for c in args.controllers:
-        if c not in known:
-            raise ConfigError(f"--controllers {c!r}: unknown controller (known: "
-                              f"{', '.join(known)})")
     for name, values in (("--delays", args.delays), ("--bode-delays", args.bode_delays),
                          ("--case-delay", [args.case_delay]),
                          ("--impaired-delay", [args.impaired_delay]),
@@ -99,9 +103,9 @@ def _validate(args) -> tuple[list[RunSpec], dict]:
         for v in values:
             if not v >= 0.0 or v == float("inf"):
                 raise ConfigError(f"{name} {v!r}: must be a finite round trip >= 0 ms")
-    specs = _plan(args)
+    specs = _plan(args, ref, others)
     scenarios = {}
-    for spec in specs + [RunSpec(c, "nominal", d) for c in args.controllers
+    for spec in specs + [RunSpec(c, ref, d) for c in args.controllers
                          for d in args.bode_delays]:
         if spec not in scenarios:
             scenarios[spec] = build_scenario(spec, args.config, args.overrides, args.duration)
@@ -126,7 +130,7 @@ def _run_matrix(args, specs, scenarios, st: Study) -> bool:
              f"({time.monotonic() - start:.0f} s elapsed)")
         if spec.impaired:
             st.impaired[spec.controller] = r
-        elif spec.case != "nominal":
+        elif spec.case != st.reference:
             st.cases[(spec.controller, spec.case)] = r
         else:
             st.sweep[(spec.controller, spec.round_trip_ms)] = r
@@ -166,7 +170,7 @@ def _analyses(args, scenarios, st: Study) -> None:
     for d in args.bode_delays:
         for c in args.controllers:
             _say(f"transparency Bode: {c} at {d:g} ms")
-            st.bodes.append(measure_bode(scenarios[RunSpec(c, "nominal", d)][0]))
+            st.bodes.append(measure_bode(scenarios[RunSpec(c, st.reference, d)][0]))
     st.timings["bode"] = time.monotonic() - start
 
 
@@ -178,7 +182,7 @@ def _write(args, st: Study) -> None:
     for d in st.delays:
         res = [st.sweep[(c, d)] for c in st.controllers if (c, d) in st.sweep]
         name = f"overlay_rt{d:g}ms.png"
-        figures.overlay(res, sub / name, f"paper scenario, nominal case, round trip "
+        figures.overlay(res, sub / name, f"paper scenario, {st.reference} case, round trip "
                         f"{figures.rt_label(d)}", x_w)
         st.figures[f"overlay_{d:g}"] = f"comparison/{name}"
     if st.impaired:
@@ -188,7 +192,7 @@ def _write(args, st: Study) -> None:
     if len(st.delays) > 1:
         figures.metrics_vs_delay(st.sweep, st.controllers, st.delays, sub / "metrics.png")
         st.figures["metrics"] = "comparison/metrics.png"
-    panels = [(f"nominal, round trip {figures.rt_label(d)}",
+    panels = [(f"{st.reference}, round trip {figures.rt_label(d)}",
                [st.sweep[(c, d)] for c in st.controllers if (c, d) in st.sweep])
               for d in dict.fromkeys((st.case_rt, max(st.delays)))
               if any((c, d) in st.sweep for c in st.controllers)]
@@ -214,13 +218,19 @@ def _write(args, st: Study) -> None:
 @command(PROG)
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
-    specs, scenarios = _validate(args)              # ConfigError: one line, exit 2
-    base = build_scenario(RunSpec(args.controllers[0], "nominal", args.case_delay),
+    known = registry.names()
+    for c in args.controllers:
+        if c not in known:
+            raise ConfigError(f"--controllers {c!r}: unknown controller (known: "
+                              f"{', '.join(known)})")
+    ref, others = file_cases(args)
+    specs, scenarios = _validate(args, ref, others)  # ConfigError: one line, exit 2
+    base = build_scenario(RunSpec(args.controllers[0], ref, args.case_delay),
                           args.config, args.overrides, args.duration)[0]
     command = " ".join([PROG] + [shlex.quote(a) for a in (sys.argv[1:] if argv is None
                                                             else argv)])
     st = Study(command, list(args.controllers), list(args.delays), args.case_delay,
-               args.impaired_delay, base)
+               args.impaired_delay, base, reference=ref, other_cases=others)
     _say(f"{len(specs)} launches, then {'' if args.no_bisect else 'the bisection and '}"
          f"the Bode runs; output {args.out}/COMPARISON.md")
     try:

@@ -20,7 +20,9 @@ class Study:
     delays: list[float]                  # round trips, ms (0: one sample each way)
     case_rt: float                       # ms: the round trip of the Table 2 runs
     impaired_rt: float
-    base: object                         # the nominal scenario (parameters, paths)
+    base: object                         # the reference case's scenario (parameters, paths)
+    reference: str                       # the file's exact-model case (teleop_analysis.cases)
+    other_cases: tuple                   # the file's other Table 2 cases, in file order
     sweep: dict = field(default_factory=dict)      # (controller, rt ms) -> RunResult
     cases: dict = field(default_factory=dict)      # (controller, case) -> RunResult
     impaired: dict = field(default_factory=dict)   # controller -> RunResult
@@ -125,8 +127,9 @@ def _method(st: Study) -> list[str]:
         f"- **Delays.** Round trips T1 + T2 ∈ {{{', '.join(f'{d:g}' for d in st.delays)}}} ms "
         f'with T1 = T2. A sampled channel delays at least one sample, so **"0" is one '
         f"sample each way** (T1 = T2 = dt = {sc.dt * 1e3:g} ms, a {2 * sc.dt * 1e3:g} ms "
-        f"round trip). Table 2's other cases (over, under) run at {st.case_rt:g} ms for every "
-        f"controller (the nominal case is the delay matrix's run); wave, tdpa and pd use no "
+        f"round trip). Table 2's other cases ({', '.join(st.other_cases)}) run at "
+        f"{st.case_rt:g} ms for every controller (the {st.reference} case is the delay "
+        f"matrix's run); wave, tdpa and pd use no "
         f"model of the slave, so for them the case changes only the unused observer.",
         ("- **Impaired channel.** not run (`--no-impaired`)." if not st.impaired else
         f"- **Impaired channel.** {st.impaired_rt:g} ms round trip with "
@@ -200,7 +203,7 @@ def write_markdown(path: Path, st: Study) -> None:
          f"`{st.command}`. The derivations of the three baselines are in "
          "[docs/derivation.md](../derivation.md) §10-12, the paper's laws in §1-6.", "",
          "## Summary", "", _summary_table(st), "",
-         f'(first columns: the nominal case at a {st.case_rt:g} ms round trip; "theory": '
+         f'(first columns: the {st.reference} case at a {st.case_rt:g} ms round trip; "theory": '
          "what the analysis certifies, see the max-delay table.)", "",
          "In plain words (each sentence computed from the tables below):", ""]
     energy_rows = [((c, d), r) for (c, d), r in st.sweep.items()]
@@ -214,7 +217,7 @@ def write_markdown(path: Path, st: Study) -> None:
     if st.warnings:
         L += ["Load-time warnings (pd's damping condition, `pd.damping_check: warn`):", ""]
         L += [f"- {w}" for w in st.warnings] + [""]
-    L += ["## Delay matrix (nominal case)", ""]
+    L += [f"## Delay matrix ({st.reference} case)", ""]
     rows = [(f"{c} @ {rt_label(d)}", st.sweep.get((c, d))) for c in ctl for d in st.delays]
     L += [doc.metrics_table(rows), ""]
     if "metrics" in st.figures:
@@ -223,7 +226,7 @@ def write_markdown(path: Path, st: Study) -> None:
         L += [f"## Table 2's cases at {st.case_rt:g} ms", ""]
         rows = []
         for c in ctl:
-            rows.append((f"{c}, nominal", st.sweep.get((c, st.case_rt))))
+            rows.append((f"{c}, {st.reference}", st.sweep.get((c, st.case_rt))))
             rows += [(f"{c}, {case}", r) for (cc, case), r in st.cases.items() if cc == c]
         L += [doc.metrics_table(rows), ""]
     if st.impaired:
