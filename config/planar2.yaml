@@ -5,7 +5,7 @@
 # N·m·s/rad, N·m/rad. Every value here is assumed (the paper has no n-DOF experiment).
 dt: 0.001            # s, sample time (MuJoCo steps at dt too)
 duration: 50.0       # s
-controller: smc      # impedance | smc | pd (every controller with an n-joint form)
+controller: smc      # impedance | smc | pd | wave | tdpa (every one has an n-joint form)
 case: nominal        # one of `cases` below
 
 robots:
@@ -87,7 +87,20 @@ path:                # the operator's target: minimum-jerk moves between waypoin
   phases: [start, reach, pause, contact, hold, release, return]
 
 pd: {k_m: [4.0, 2.0], b_m: [0.5, 0.2], k_s: [40.0, 20.0], b_s: [1.0, 0.5],   # per joint
-     damping_check: warn}   # the 1-DOF damping condition is not checked for arms
+     damping_check: warn}   # per joint 4 b_m b_s >= k_m k_s T², k_s = κ k_m (derivation §14.3)
+
+# `wave` per joint (teleop_control/wave_arm.py; docs/derivation.md §14): b the wave impedance
+# of each joint's channel (N·m·s/rad), k_s, b_s the slave's PD on its command q_sd (b_s := b
+# when matching), filter_hz the low-pass on each received wave (Hz, 0 = off). Gravity
+# compensated on both arms. Requires kp = kf = 1.
+wave: {b: [2.0, 1.0], k_s: [40.0, 20.0], b_s: [1.0, 0.5], matching: true,
+       filter_hz: [10.0, 10.0], integrals: true}
+
+# `tdpa` per joint (teleop_control/tdpa_arm.py): a passivity observer and controller on each
+# joint's port; k_s, b_s the slave's PD (N·m/rad, N·m·s/rad), b_m the master's damping,
+# drift_gain (1/s). Gravity compensated on both arms. Requires kp = kf = 1.
+tdpa: {k_s: [40.0, 20.0], b_s: [1.0, 0.5], b_m: [0.2, 0.1], pc: true, drift: true,
+       drift_gain: [2.0, 2.0]}
 
 cases:               # Table 2: scales on the slave's nominal model (m_scale, c_scale)
   nominal: {m_hat_scale: 1.0, c_hat_scale: 1.0}

@@ -40,7 +40,9 @@ arrays over the joints and the controller's model of the arm at the sample
     tau, held, sample_extra, telemetry_extra = law.step(k, q, v, f_e_hat, model, remote, safe)
 
 returning arrays (n,) (every extra field is per joint). None: the controller has no n-joint
-form, and an arm scenario refuses it.
+form, and an arm scenario refuses it. ``check_arm(values)``: the load-time cross-key checks
+of an arm scenario (its numeric parameters are lists, one per joint); ``check`` is not
+called for arms.
 """
 from __future__ import annotations
 
@@ -91,6 +93,7 @@ class ControllerSpec:
     linear: bool = False          # teleop_analysis.hybrid models it (Llewellyn analysis)
     make_master_arm: Callable[[Mapping[str, Any], float], Any] | None = None   # n joints
     make_slave_arm: Callable[[Mapping[str, Any], float], Any] | None = None
+    check_arm: Callable[[Mapping[str, Any]], None] | None = None   # ``check`` for arms
 
     @property
     def layouts(self) -> LayoutSet:

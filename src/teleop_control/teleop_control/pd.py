@@ -19,7 +19,8 @@ a passive operator and environment is stable for every round-trip delay up to T�
 ``damping_check`` says what the load does when it fails: ``warn`` (one line on stderr, the
 run goes ahead: the condition is sufficient, not necessary) or ``refuse`` (ConfigError).
 With kp != 1 the condition is the same (the slave's equations in x_s / kp have the same
-gains). Safe states: the master drops the coupling
+gains). On n-joint arms (``check_arm``) it is checked per joint with the arm's gains,
+4 B_m,i B_s,i >= K_m,i K_s,i T̄², and needs K_s = κ K_m (docs/derivation.md §14.3). Safe states: the master drops the coupling
 (pure damping), the slave holds its position x_hold with its spring. Telemetry adds the
 coupling torque of each side (``coupling``; CSV columns coupling_m, coupling_s).
 """
@@ -72,6 +73,57 @@ def check(values: Mapping[str, Any]) -> None:
     print(f"warning: {msg}", file=sys.stderr)
 
 
+# ---- the condition on n-joint arms (docs/derivation.md §14.3) --------------------------------
+ROUNDING = 1e-12     # relative: a condition met with equality is met (4·0.2·0.5 vs 2·20·0.1²)
+
+
+def springs_proportional(values: Mapping[str, Any]) -> bool:
+    """Whether K_s = κ K_m with one κ for every joint (k_s,i k_m,j = k_s,j k_m,i): the
+    storage function of the arm derivation needs it (one weight per robot's kinetic energy
+    ½ q'ᵀ M(q) q', which couples the joints)."""
+    g = values["pd"]
+    ks, km = g["k_s"], g["k_m"]
+    return all(abs(ks[i] * km[j] - ks[j] * km[i])
+               <= ROUNDING * max(ks[i] * km[j], ks[j] * km[i])
+               for i in range(len(ks)) for j in range(i + 1, len(ks)))
+
+
+def arm_damping_margins(values: Mapping[str, Any]) -> list[tuple[float, float]]:
+    """Per joint (4 B_m,i B_s,i, K_m,i K_s,i T̄²) in (N·m·s/rad)²: the arm condition holds
+    if the first >= the second at every joint and the springs are proportional."""
+    g, t2 = values["pd"], delay_bound(values) ** 2
+    return [(4.0 * bm * bs, km * ks * t2)
+            for bm, bs, km, ks in zip(g["b_m"], g["b_s"], g["k_m"], g["k_s"])]
+
+
+def check_arm(values: Mapping[str, Any]) -> None:
+    """The damping condition of an n-joint arm scenario at load time (lists per joint):
+    per joint 4 B_m,i B_s,i >= K_m,i K_s,i T̄², with K_s = κ K_m; warn or refuse."""
+    g = values["pd"]
+    joints = values["robots"]["joints"]
+    if not springs_proportional(values):
+        msg = (f"pd: damping condition not established: k_s / k_m differs between joints "
+               f"(k_m = {list(g['k_m'])}, k_s = {list(g['k_s'])}); the arm condition needs "
+               f"k_s = κ k_m with one κ (docs/derivation.md §14.3)")
+    else:
+        T = delay_bound(values)
+        bad = [(j, lhs, rhs, bm, bs, km, ks) for j, (lhs, rhs), bm, bs, km, ks in zip(
+            joints, arm_damping_margins(values), g["b_m"], g["b_s"], g["k_m"], g["k_s"])
+            if lhs < rhs * (1.0 - ROUNDING)]
+        if not bad:
+            return
+        parts = []
+        for j, lhs, rhs, bm, bs, km, ks in bad:
+            t_max = float("inf") if km * ks == 0.0 else 2.0 * (bm * bs / (km * ks)) ** 0.5
+            parts.append(f"joint {j}: 4 b_m b_s = {lhs:.4g} < k_m k_s T² = {rhs:.4g} "
+                         f"(met up to {t_max:.4g} s)")
+        msg = (f"pd: damping condition fails at the round trip T = {T:.4g} s, "
+               f"{'; '.join(parts)} (docs/derivation.md §14.3)")
+    if g["damping_check"] == "refuse":
+        raise ConfigError(msg)
+    print(f"warning: {msg}", file=sys.stderr)
+
+
 class MasterPD:
     def __init__(self, values: Mapping[str, Any], dt: float):
         g = values["pd"]
@@ -107,5 +159,6 @@ CONTROLLERS = (
                    schema=SCHEMA, make_master=MasterPD, make_slave=SlavePD, check=check,
                    master_telemetry_fields=("coupling",),
                    slave_telemetry_fields=("coupling",),
-                   make_master_arm=MasterArmPD, make_slave_arm=SlaveArmPD),
+                   make_master_arm=MasterArmPD, make_slave_arm=SlaveArmPD,
+                   check_arm=check_arm),
 )

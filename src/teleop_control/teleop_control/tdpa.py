@@ -152,6 +152,16 @@ def check(values: Mapping[str, Any]) -> None:
     require_unit_scale(values, "tdpa")
 
 
+def _master_arm(values: Mapping[str, Any], dt: float):
+    from .tdpa_arm import MasterArmTDPA      # (tdpa_arm imports this module's PCs)
+    return MasterArmTDPA(values, dt)
+
+
+def _slave_arm(values: Mapping[str, Any], dt: float):
+    from .tdpa_arm import SlaveArmTDPA
+    return SlaveArmTDPA(values, dt)
+
+
 CONTROLLERS = (
     ControllerSpec(
         name="tdpa", summary="time-domain passivity approach, time-delay power network "
@@ -160,5 +170,6 @@ CONTROLLERS = (
         master_sample_fields=("e_in", "e_out"), slave_sample_fields=("f_c", "e_in", "e_out"),
         master_telemetry_fields=("f_disp", "e_in", "e_out", "e_obs", "alpha", "e_pc"),
         slave_telemetry_fields=("f_c", "x_sd", "v_sd", "drift", "e_in", "e_out", "e_obs",
-                                "beta", "e_pc")),
+                                "beta", "e_pc"),
+        make_master_arm=_master_arm, make_slave_arm=_slave_arm, check_arm=check),
 )

@@ -181,6 +181,16 @@ def require_unit_scale(values: Mapping[str, Any], name: str) -> None:
                               f"set scale.{key}=1")
 
 
+def _master_arm(values: Mapping[str, Any], dt: float):
+    from .wave_arm import MasterArmWave      # (wave_arm imports this module's transforms)
+    return MasterArmWave(values, dt)
+
+
+def _slave_arm(values: Mapping[str, Any], dt: float):
+    from .wave_arm import SlaveArmWave
+    return SlaveArmWave(values, dt)
+
+
 CONTROLLERS = (
     ControllerSpec(
         name="wave", summary="wave variables (Niemeyer & Slotine 1991, 2004): matching, "
@@ -188,5 +198,6 @@ CONTROLLERS = (
         make_slave=SlaveWave, check=check,
         master_sample_fields=("u_w", "u_int"), slave_sample_fields=("v_w",),
         master_telemetry_fields=("u_w", "v_w", "f_disp", "e_sent", "e_recv"),
-        slave_telemetry_fields=("u_w", "v_w", "f_w", "x_sd", "v_sd", "e_sent", "e_recv")),
+        slave_telemetry_fields=("u_w", "v_w", "f_w", "x_sd", "v_sd", "e_sent", "e_recv"),
+        make_master_arm=_master_arm, make_slave_arm=_slave_arm, check_arm=check),
 )

@@ -12,6 +12,8 @@ Units: rad, rad/s, N·m, kg·m², N·m·s/rad.
 """
 from __future__ import annotations
 
+import math
+
 from .joint_layouts import block, split_field
 
 
@@ -65,3 +67,41 @@ def sat(y: float) -> float:
 def mat_vec(M, x) -> list[float]:
     """M x for M as rows (sums in column order)."""
     return [sum([m * a for m, a in zip(row, x)]) for row in M]
+
+
+class PlanarGravity:
+    """ĝ(q) of an n-link planar arm in a vertical plane (gravity along -y), as plain floats.
+
+    The passive schemes (wave, tdpa on arms) compensate gravity only, not the Coriolis
+    torques: with u = tau - g the robot M q'' + C q' + D q' = u + sigma f stays passive
+    (q'ᵀ(M' - 2C) q' = 0), which it is not with C q' cancelled too (docs/derivation.md §14).
+    With θ_j = q_0 + ... + q_j the absolute link angles and
+    w_j = m_j c_j + l_j Σ_{i>j} m_i (kg·m), g_k = scale · gravity · Σ_{j>=k} w_j cos θ_j (N·m),
+    the sum of m_i gravity ∂y_ci/∂q_k over the links (teleop_plants.arm.gravity_torque).
+
+    Parameters
+    ----------
+    length, mass, com : sequences of float
+        Per link: length (m), mass (kg), centre of mass from the joint (m).
+    gravity : float
+        m/s² along -y.
+    scale : float
+        The model's scale of every inertial parameter (``nominal.m_scale``).
+    """
+
+    def __init__(self, length, mass, com, gravity: float, scale: float = 1.0):
+        n = len(length)
+        self.w = [scale * gravity * (float(mass[j]) * float(com[j]) + float(length[j])
+                                     * sum(float(m) for m in mass[j + 1:])) for j in range(n)]
+
+    def torque(self, q) -> list[float]:
+        """ĝ(q) (n, N·m) at the joint angles q (rad)."""
+        th, terms = 0.0, []
+        for x, w in zip(q, self.w):
+            th += x
+            terms.append(w * math.cos(th))
+        out, acc = [0.0] * len(terms), 0.0
+        for k in range(len(terms) - 1, -1, -1):
+            acc += terms[k]
+            out[k] = acc
+        return out

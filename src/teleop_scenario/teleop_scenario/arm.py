@@ -192,7 +192,7 @@ def _resolve(values: dict[str, Any]) -> dict[str, Any]:
 
 def _finish(values: dict[str, Any], delay_steps) -> dict[str, Any]:
     """Cross-key checks: whole-sample delays and duration, the path, the wall, a controller
-    with an n-joint form."""
+    with an n-joint form and its arm checks (``ControllerSpec.check_arm``)."""
     dt = values["dt"]
     for name in ("T1", "T2"):
         try:
@@ -223,6 +223,8 @@ def _finish(values: dict[str, Any], delay_steps) -> dict[str, Any]:
     if spec.make_master_arm is None or spec.make_slave_arm is None:
         raise ConfigError(f"controller = {values['controller']!r}: has no n-joint form "
                           f"(for arms: {', '.join(arm_controllers())})")
+    if spec.check_arm is not None:
+        spec.check_arm(values)
     return values
 
 
