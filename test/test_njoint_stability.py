@@ -47,7 +47,7 @@ def _one_joint(gravity: float = 0.0):
             elif isinstance(v, list) and k not in ("times", "x", "y", "phases", "solref",
                                                     "solimp"):
                 node[k] = first(v)
-    for sec in ("master", "slave", "pd", "robots"):
+    for sec in ("master", "slave", "pd", "wave", "tdpa", "robots"):
         shrink(data[sec])
     data["robots"]["joints"] = ["hinge"]
     data["robots"]["q0"] = [0.3]

@@ -20,9 +20,10 @@ a passive operator and environment is stable for every round-trip delay up to T�
 run goes ahead: the condition is sufficient, not necessary) or ``refuse`` (ConfigError).
 With kp != 1 the condition is the same (the slave's equations in x_s / kp have the same
 gains). On n-joint arms (``check_arm``) it is checked per joint with the arm's gains,
-4 B_m,i B_s,i >= K_m,i K_s,i T̄², and needs K_s = κ K_m (docs/derivation.md §14.3). Safe states: the master drops the coupling
-(pure damping), the slave holds its position x_hold with its spring. Telemetry adds the
-coupling torque of each side (``coupling``; CSV columns coupling_m, coupling_s).
+4 B_m,i B_s,i >= K_m,i K_s,i T̄², and needs K_s = κ K_m (docs/derivation.md §14.3).
+Safe states: the master drops the coupling (pure damping), the slave holds its position
+x_hold with its spring. Telemetry adds the coupling torque of each side (``coupling``;
+CSV columns coupling_m, coupling_s).
 """
 from __future__ import annotations
 

@@ -39,54 +39,18 @@ entered the safe state (ẋ_sd = 0). Energies keep their meaning throughout.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
 from typing import Any
 from collections.abc import Mapping
 
 from teleop_plants.schema import boolean, nonnegative, positive
 
 from .base import ControllerSpec
+from .tdpa_arm import MasterArmTDPA, SlaveArmTDPA
+from .tdpa_core import PortEnergy, admittance_pc, impedance_pc  # noqa: F401
 from .wave import require_unit_scale
 
 SCHEMA = {"tdpa": {"k_s": positive, "b_s": nonnegative, "b_m": nonnegative, "pc": boolean,
                    "drift": boolean, "drift_gain": nonnegative}}
-
-
-@dataclass
-class PortEnergy:
-    """One port's cumulative energies (J = N·m·rad): into and out of the network, and
-    what its passivity controller dissipated."""
-
-    e_in: float = 0.0
-    e_out: float = 0.0
-    e_pc: float = 0.0
-
-    def add(self, q: float) -> None:
-        """Book the step's energy increment q (> 0: into the network)."""
-        if q >= 0.0:
-            self.e_in += q
-        else:
-            self.e_out -= q
-
-
-def impedance_pc(f: float, v: float, w_pre: float, dt: float) -> tuple[float, float]:
-    """(F', α): the master's force after its impedance-type PC, F' = F + α v, α >= 0 the
-    smallest damping that keeps the step's output energy -F' v dt within ``w_pre`` (J)."""
-    out = -f * v * dt
-    if out <= w_pre or v == 0.0:
-        return f, 0.0
-    alpha = (out - w_pre) / (v * v * dt)
-    return f + alpha * v, alpha
-
-
-def admittance_pc(f: float, v: float, w_pre: float, dt: float) -> tuple[float, float]:
-    """(v', β): the slave's velocity command after its admittance-type PC, v' = v - β F,
-    β >= 0 the smallest that keeps the step's output energy F v' dt within ``w_pre`` (J)."""
-    out = f * v * dt
-    if out <= w_pre or f == 0.0:
-        return v, 0.0
-    beta = (out - w_pre) / (f * f * dt)
-    return v - beta * f, beta
 
 
 class MasterTDPA:
@@ -152,16 +116,6 @@ def check(values: Mapping[str, Any]) -> None:
     require_unit_scale(values, "tdpa")
 
 
-def _master_arm(values: Mapping[str, Any], dt: float):
-    from .tdpa_arm import MasterArmTDPA      # (tdpa_arm imports this module's PCs)
-    return MasterArmTDPA(values, dt)
-
-
-def _slave_arm(values: Mapping[str, Any], dt: float):
-    from .tdpa_arm import SlaveArmTDPA
-    return SlaveArmTDPA(values, dt)
-
-
 CONTROLLERS = (
     ControllerSpec(
         name="tdpa", summary="time-domain passivity approach, time-delay power network "
@@ -171,5 +125,5 @@ CONTROLLERS = (
         master_telemetry_fields=("f_disp", "e_in", "e_out", "e_obs", "alpha", "e_pc"),
         slave_telemetry_fields=("f_c", "x_sd", "v_sd", "drift", "e_in", "e_out", "e_obs",
                                 "beta", "e_pc"),
-        make_master_arm=_master_arm, make_slave_arm=_slave_arm, check_arm=check),
+        make_master_arm=MasterArmTDPA, make_slave_arm=SlaveArmTDPA, check_arm=check),
 )

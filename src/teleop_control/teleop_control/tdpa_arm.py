@@ -25,7 +25,7 @@ from __future__ import annotations
 from typing import Any
 from collections.abc import Mapping
 
-from .tdpa import PortEnergy, admittance_pc, impedance_pc
+from .tdpa_core import PortEnergy, admittance_pc, impedance_pc
 from .wave_arm import gravity_model
 
 

@@ -42,58 +42,12 @@ from collections.abc import Mapping
 from teleop_plants.schema import ConfigError, boolean, nonnegative, positive
 
 from .base import ControllerSpec
+from .wave_arm import MasterArmWave, SlaveArmWave
+from .wave_core import (WaveFilter, master_transform, slave_force,  # noqa: F401
+                        slave_transform, wave_params, wave_power)
 
 SCHEMA = {"wave": {"b": positive, "k_s": nonnegative, "b_s": nonnegative,
                    "matching": boolean, "filter_hz": nonnegative, "integrals": boolean}}
-
-
-# ---- the transforms (pure) -----------------------------------------------------------------
-def master_transform(b: float, v_m: float, v_in: float) -> tuple[float, float]:
-    """(F_m, u_m): the master's force toward the channel (N·m) and the wave it sends,
-    from its velocity ẋ_m (rad/s) and the received wave v_in (√(N·m·rad/s))."""
-    r = math.sqrt(2.0 * b)
-    return b * v_m - r * v_in, r * v_m - v_in
-
-
-def slave_force(b: float, k_s: float, b_s: float, u_in: float, x_sd: float, x_s: float,
-                v_s: float) -> float:
-    """F_s (N·m) of the slave's PD on the command (x_sd, ẋ_sd) that the transform gives
-    for the received wave u_in: the solution of F = k_s e + b_s (ẋ_sd - ẋ_s),
-    ẋ_sd = (√(2b) u_in - F)/b."""
-    return b * (k_s * (x_sd - x_s) + b_s * (math.sqrt(2.0 / b) * u_in - v_s)) / (b + b_s)
-
-
-def slave_transform(b: float, u_in: float, f_s: float) -> tuple[float, float]:
-    """(ẋ_sd, v_s): the velocity command (rad/s) and the returned wave for the received wave
-    u_in and the slave's force F_s."""
-    return (math.sqrt(2.0 * b) * u_in - f_s) / b, u_in - math.sqrt(2.0 / b) * f_s
-
-
-def wave_power(u: float, v: float) -> float:
-    """Power through a wave port, (u² - v²)/2 = ẋ F (W = N·m·rad/s)."""
-    return 0.5 * (u * u - v * v)
-
-
-class WaveFilter:
-    """First-order low-pass on a received wave, unity DC gain; ``hz`` = 0: pass-through."""
-
-    def __init__(self, hz: float, dt: float):
-        self.a = math.exp(-2.0 * math.pi * hz * dt) if hz > 0.0 else 0.0
-        self.on = hz > 0.0
-        self.y = 0.0
-
-    def __call__(self, x: float) -> float:
-        if not self.on:
-            return x
-        self.y = self.a * self.y + (1.0 - self.a) * x
-        return self.y
-
-
-def _params(values: Mapping[str, Any]) -> dict[str, Any]:
-    w = dict(values["wave"])
-    if w["matching"]:
-        w["b_s"] = w["b"]
-    return w
 
 
 # ---- the laws --------------------------------------------------------------------------------
@@ -101,7 +55,7 @@ class MasterWave:
     """Master side. State: the wave filter, the wave integral U_m, the wave energies."""
 
     def __init__(self, values: Mapping[str, Any], dt: float):
-        self.p = _params(values)
+        self.p = wave_params(values)
         self.dt = dt
         self.filter = WaveFilter(self.p["filter_hz"], dt)
         self.u_int = 0.0            # Σ_{j<k} u_m[j] dt
@@ -124,7 +78,7 @@ class SlaveWave:
     """Slave side. State: the position command x_sd, the filters, P_s, the wave energies."""
 
     def __init__(self, values: Mapping[str, Any], dt: float):
-        self.p = _params(values)
+        self.p = wave_params(values)
         self.dt = dt
         self.filter = WaveFilter(self.p["filter_hz"], dt)
         self.int_filter = WaveFilter(self.p["filter_hz"], dt)
@@ -181,16 +135,6 @@ def require_unit_scale(values: Mapping[str, Any], name: str) -> None:
                               f"set scale.{key}=1")
 
 
-def _master_arm(values: Mapping[str, Any], dt: float):
-    from .wave_arm import MasterArmWave      # (wave_arm imports this module's transforms)
-    return MasterArmWave(values, dt)
-
-
-def _slave_arm(values: Mapping[str, Any], dt: float):
-    from .wave_arm import SlaveArmWave
-    return SlaveArmWave(values, dt)
-
-
 CONTROLLERS = (
     ControllerSpec(
         name="wave", summary="wave variables (Niemeyer & Slotine 1991, 2004): matching, "
@@ -199,5 +143,5 @@ CONTROLLERS = (
         master_sample_fields=("u_w", "u_int"), slave_sample_fields=("v_w",),
         master_telemetry_fields=("u_w", "v_w", "f_disp", "e_sent", "e_recv"),
         slave_telemetry_fields=("u_w", "v_w", "f_w", "x_sd", "v_sd", "e_sent", "e_recv"),
-        make_master_arm=_master_arm, make_slave_arm=_slave_arm, check_arm=check),
+        make_master_arm=MasterArmWave, make_slave_arm=SlaveArmWave, check_arm=check),
 )

@@ -32,7 +32,8 @@ from collections.abc import Mapping
 
 from teleop_plants.joint_laws import PlanarGravity
 
-from .wave import WaveFilter, _params, master_transform, slave_force, slave_transform
+from .wave_core import (WaveFilter, master_transform, slave_force, slave_transform,
+                        wave_params)
 
 
 def gravity_model(values: Mapping[str, Any], side: str) -> PlanarGravity:
@@ -51,7 +52,7 @@ class MasterArmWave:
     """Master side, per joint. State: the wave filters, U_m and the wave energies."""
 
     def __init__(self, values: Mapping[str, Any], dt: float):
-        p = _params(values)
+        p = wave_params(values)
         self.b = _floats(p, "b")
         self.dt = float(dt)
         self.filters = [WaveFilter(float(hz), dt) for hz in p["filter_hz"]]
@@ -85,7 +86,7 @@ class SlaveArmWave:
     """Slave side, per joint. State: the commands q_sd, the filters, P_s, the energies."""
 
     def __init__(self, values: Mapping[str, Any], dt: float):
-        p = _params(values)
+        p = wave_params(values)
         self.b, self.k_s, self.b_s = _floats(p, "b"), _floats(p, "k_s"), _floats(p, "b_s")
         self.integrals = bool(p["integrals"])
         self.dt = float(dt)
