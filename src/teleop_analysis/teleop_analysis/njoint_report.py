@@ -26,7 +26,7 @@ import numpy as np
 
 PROG = "njoint_report"
 CONFIG = "planar2.yaml"
-CONTROLLERS = ("impedance", "smc", "pd")
+CONTROLLERS = ("impedance", "smc", "pd", "wave", "tdpa")
 CASE_CONTROLLERS = ("impedance", "smc")
 # the criterion, fixed before the runs (see _verdict)
 FORCE_LIMIT = 0.10        # hold-phase RMS tip-force error / mean normal force
