@@ -191,7 +191,7 @@ def test_tdpa_arm_observed_energy_never_negative_and_negative_without_the_pc():
         assert w_on.sum(axis=0).min() >= -1e-12          # the total port energy
         assert sum(getattr(on, side)[f"e_pc__{j}"][-1] for j in JOINTS) > 1e-4
         w_off = np.stack([getattr(off, side)[f"e_obs__{j}"] for j in JOINTS])
-        assert w_off.min() < -1e-3                       # without the PC: a deficit
+        assert w_off.min() < -0.1                        # without the PC: a deficit
     s = on.slave                                         # the PC pays exactly the deficit
     for j in JOINTS:
         acted = np.diff(s[f"e_pc__{j}"], prepend=0.0) > 0.0
