@@ -46,6 +46,7 @@ class Run:
     bit_exact: bool | None = None
     note: str = ""
     diverged_at: float | None = None
+    divergence: object = None      # teleop_bringup.divergence.Divergence: no run to read back
 
     @property
     def name(self) -> str:
@@ -96,9 +97,15 @@ def launch(run: Run, bags: Path, echo) -> Run:
     try:
         traj = read_trajectory(bag)
     except Exception as err:          # no readable trajectory: reported as such
-        run.note = (f"diverged at t = {run.diverged_at:.3f} s, before any telemetry was "
-                    f"recorded" if run.diverged_at is not None else f"no readable bag ({err})")
-        echo(f"{run.name}: {run.note}")
+        if run.diverged_at is not None:   # diverged before both sides' telemetry was out
+            from teleop_bringup.divergence import find
+            run.divergence = div = find(bag, run.diverged_at, launcher.run_id)
+            run.note = (f"DIVERGED at {run.diverged_at:.3f} s ({div.what}), before the "
+                        f"telemetry of both sides was recorded (rows: "
+                        + ", ".join(f"{k} {v}" for k, v in div.rows.items()) + ")")
+        else:
+            run.note = f"no readable bag ({err})"
+        echo(f"{run.name}: status {run.status}, {run.note}")
         return run
     run.cols = traj.table()
     run.metrics = compute_metrics(run.cols, sc, diverged=run.diverged_at is not None)
@@ -395,6 +402,11 @@ def cases_text(runs: list[Run]) -> list[str]:
     return lines + [""]
 
 
+def failed_runs(runs: list[Run]) -> list[str]:
+    """The runs that failed (not bounded-and-bit-exact, and not a measured divergence)."""
+    return [r.name for r in runs if r.diverged_at is None and (not r.ok or not r.bit_exact)]
+
+
 def build_parser():
     from teleop_scenario.cli import ArgumentParser, add_scenario_arguments
     p = ArgumentParser(
@@ -423,8 +435,7 @@ def main(argv: list[str] | None = None) -> int:
         section = run(out, args.duration, not args.no_max_delay)
         (out / "NJOINT.md").write_text("# " + section.markdown.lstrip("# ") + "\n")
         print(f"{PROG}: wrote {out / 'NJOINT.md'}")
-        failed = [r.name for r in section.runs
-                  if r.diverged_at is None and (not r.ok or not r.bit_exact)]
+        failed = failed_runs(section.runs)
         if failed:
             print(f"{PROG}: {len(failed)} run(s) failed or not bit-exact: {', '.join(failed)}",
                   file=sys.stderr)

@@ -38,6 +38,7 @@ from teleop_scenario.cli import (ArgumentParser, BadInput, Exit, add_scenario_ar
                                  command, scenario_from_args)
 
 from . import domain as domains
+from .divergence import describe as describe_divergence, find as find_divergence
 from .launch_params import (NODES, bag_destination, check_foxglove, parse_node_params,
                             view_params, write_params)
 from .live_view import DEFAULT_ADDRESS, parse_address
@@ -377,6 +378,9 @@ class Launcher:
                              late_bound=self.late_bound, late_warn=self.late_warn,
                              diverged=diverged)
         except BadInput as err:           # a BagError: the recorder left no readable bag
+            if diverged:                  # diverged before every side's telemetry was out
+                return self.fail(Exit.FAILED, describe_divergence(
+                    find_divergence(self.bag, self.diverged_at, self.run_id), Exit.FAILED))
             return self.fail(Exit.FAILED, f"cannot read the bag back: {err}")
         self.result.readback, self.result.metrics = back, back.metrics
         view = summaries["recorder"].get("view") or {}
