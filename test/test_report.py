@@ -336,6 +336,11 @@ def test_bad_configuration_is_refused_before_any_run(tmp_path, capsys):
     assert "sliding.phi = 0.0: must be > 0" in capsys.readouterr().err
     assert report_main(["--out", str(tmp_path / "r"), "--set", "excitation.periods=1"]) == 2
     assert "excitation.periods" in capsys.readouterr().err
+    assert report_main(["--out", str(tmp_path / "r"), "--njoint-duration", "0"]) == 2
+    assert "--njoint-duration 0.0: must be > 0 s" in capsys.readouterr().err
+    assert report_main(["--out", str(tmp_path / "r"), "--njoint-set",
+                        "robots.joints=[a, a]"]) == 2
+    assert "robots.joints" in capsys.readouterr().err
     assert not (tmp_path / "r" / "bags").exists()
 
 
@@ -348,6 +353,12 @@ SHORT = ["--duration", "2", "--delays", "10", "50", "--phis", "0.05", "0.5",
          "--set", "excitation.t_start=1.0", "--set", "excitation.omega_min=5",
          "--set", "excitation.omega_max=60", "--set", "excitation.lines=6",
          "--set", "excitation.periods=3"]
+# the 2-DOF experiment on 4 s arm runs that reach the wall, push, hold and let go (m, s), no
+# max-delay bisection
+NJOINT = ["--njoint-duration", "4", "--no-njoint-max-delay", "--njoint-set",
+          "path.times=[0.0, 0.3, 1.3, 2.3, 2.8, 3.5]", "path.x=[0.25, 0.25, 0.46, 0.46, 0.30, 0.25]",
+          "path.y=[0.15, 0.15, 0.20, 0.20, 0.20, 0.15]",
+          "path.phases=[start, contact, hold, release, return]"]
 FIGURES = ["fig3.png", "fig4.png", "fig5.png", "fig6.png", "contact.png", "sweep.png",
            "phi_sweep.png", "transparency.png"]
 TABLES = ["REPORT.md"] + [f"{n}.{x}" for n in ("metrics", "windows", "contact", "impedance",
@@ -359,7 +370,7 @@ TABLES = ["REPORT.md"] + [f"{n}.{x}" for n in ("metrics", "windows", "contact", 
 @pytest.fixture(scope="module")
 def generated(tmp_path_factory):
     out = tmp_path_factory.mktemp("report")
-    return report_main(["--out", str(out)] + SHORT), out
+    return report_main(["--out", str(out)] + SHORT + NJOINT), out
 
 
 @pytest.mark.slow
@@ -369,7 +380,8 @@ def test_report_writes_every_file_and_every_figure_is_an_image(generated):
     assert rc == 0
     for name in TABLES + FIGURES:
         assert (out / name).is_file() and (out / name).stat().st_size > 0, name
-    bags = sorted(p.name for p in (out / "bags").glob("*.mcap"))
+    bags = sorted(p.name for p in (out / "bags").glob("*.mcap")
+                  if not p.name.startswith("planar2_"))       # the 2-DOF ones: below
     # 6 Table 2, 2 sweep (10 ms), 1 φ (0.05), 2 stability (2 and 58 ms), 4 transparency
     assert len(bags) == 15, bags
     assert "nominal_smc_T50ms_exc_wall.mcap" in bags and "nominal_smc_T58ms.mcap" in bags
@@ -412,3 +424,28 @@ def test_report_tables_name_the_windows_and_judge_every_claim(generated):
                                        "cannot be judged")), line
     assert "ratio" in section and "T1 = T2 = 58 ms" in section
     assert "## Absolute stability (Llewellyn)" in text and "## Transparency" in text
+
+
+@pytest.mark.slow
+def test_report_includes_the_2dof_experiment_with_measured_numbers(generated):
+    rc, out = generated
+    assert rc == 0
+    arm_bags = sorted(p.name for p in (out / "bags").glob("planar2_*.mcap"))
+    assert len(arm_bags) == 7, arm_bags        # 3 nominal, impedance and smc over and under
+    for name in ("njoint_paths.png", "njoint_forces.png"):
+        assert (out / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n", name
+    text = (out / "REPORT.md").read_text()
+    section = text.split("## The 2-DOF experiment", 1)[1].split("## Definitions", 1)[0]
+    assert "](njoint_paths.png)" in section and "](njoint_forces.png)" in section
+    rows = {line.split("|")[1].strip(): [c.strip() for c in line.split("|")[2:-1]]
+            for line in section.splitlines() if line.startswith("| ") and ", " in line[:30]}
+    for ctrl in ("impedance", "smc", "pd"):
+        cells = rows[f"{ctrl}, nominal"]
+        assert cells[0] == "yes", cells                     # bit-exact against teleop-sim
+        assert 0.0 < float(cells[1]) < 0.1, cells            # tracking RMS (rad), measured
+        mean = float(cells[4].split("±")[0])                 # hold force (N): it pushed
+        assert mean > 1.0, cells
+    for ctrl in ("impedance", "smc"):                        # Table 2's over case diverges
+        assert "DIVERGED at 0." in rows[f"{ctrl}, over"][1], rows[f"{ctrl}, over"]
+    assert "### Stability for n joints" in section and "### Verdict" in section
+    assert "The paper's n-DOF statement" in section and "(not run: --no-max-delay)" in section

@@ -64,10 +64,18 @@ class Section:
     runs: list[Run] = field(default_factory=list)
 
 
-def _scenario(controller: str, case: str, duration: float | None):
+def _scenario(controller: str, case: str, duration: float | None, overrides=()):
     from teleop_scenario.config import default_config_path, load_scenario
     return load_scenario(default_config_path(CONFIG), controller=controller, case=case,
-                         duration=duration)
+                         duration=duration, overrides=list(overrides))
+
+
+def plan_runs(duration: float | None = None, overrides=()) -> list[Run]:
+    """The runs of the experiment, every scenario validated (ConfigError if one is bad)."""
+    plan = [Run(c, "nominal", _scenario(c, "nominal", duration, overrides))
+            for c in CONTROLLERS]
+    return plan + [Run(c, case, _scenario(c, case, duration, overrides))
+                   for c in CASE_CONTROLLERS for case in ("over", "under")]
 
 
 def launch(run: Run, bags: Path, echo) -> Run:
@@ -270,16 +278,34 @@ def stability_text(scenario, max_delay: bool, echo) -> tuple[str, dict]:
 
 
 def run(out: Path, duration: float | None = None, max_delay: bool = True,
-        echo=lambda s: print(f"{PROG}: {s}", file=sys.stderr)) -> Section:
-    """Run the 2-DOF experiment, write its figures into ``out``; the markdown section."""
+        echo=lambda s: print(f"{PROG}: {s}", file=sys.stderr), overrides=(),
+        bags: Path | None = None) -> Section:
+    """Run the 2-DOF experiment, write its figures into ``out``; the markdown section.
+
+    Parameters
+    ----------
+    out : Path
+        Folder of the figures (and of ``bags/`` unless ``bags`` is given).
+    duration : float, optional
+        s, every run's simulated time (None: the scenario file's).
+    max_delay : bool
+        Run the time-domain max-delay bisection (about 20 reference runs).
+    echo : callable
+        Takes one progress line per run and per stability step.
+    overrides : sequence of str
+        ``section.key=value`` items applied to every run's scenario (teleop-sim's --set).
+    bags : Path, optional
+        Where the runs' bags go (default ``out/bags``).
+    """
     from teleop_scenario.arm import wall_spec
-    bags = out / "bags"
+    bags = bags if bags is not None else out / "bags"
     bags.mkdir(parents=True, exist_ok=True)
-    plan = [Run(c, "nominal", _scenario(c, "nominal", duration)) for c in CONTROLLERS]
-    plan += [Run(c, case, _scenario(c, case, duration)) for c in CASE_CONTROLLERS
-             for case in ("over", "under")]
+    plan = plan_runs(duration, overrides)
     start = time.monotonic()
-    runs = [launch(r, bags, echo) for r in plan]
+    runs = []
+    for i, r in enumerate(plan, 1):
+        echo(f"run {i}/{len(plan)}: {r.name}, {r.scenario.duration:g} s simulated")
+        runs.append(launch(r, bags, echo))
     nominal = [r for r in runs if r.case == "nominal" and r.cols is not None]
     base = plan[1].scenario if len(plan) > 1 else plan[0].scenario
     figures = []

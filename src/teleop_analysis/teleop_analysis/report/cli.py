@@ -2,6 +2,8 @@
 
 Plan (every configuration checked first), run (one bag per run), compute (metrics, verdicts),
 then write (tables, figures, REPORT.md). See docs/report/REPORT.md for what it produces.
+The 2-DOF experiment (teleop_analysis.njoint_report: config/planar2.yaml's arms, its figures
+beside the others, its section in REPORT.md) runs after the 1-DOF runs unless --no-njoint.
 """
 from __future__ import annotations
 
@@ -10,7 +12,7 @@ import sys
 import time
 from pathlib import Path
 
-from teleop_scenario.cli import ArgumentParser, Exit, add_scenario_arguments, command
+from teleop_scenario.cli import ArgumentParser, BadInput, Exit, add_scenario_arguments, command
 
 from .document import Document, write_report
 from .figures import draw_figures
@@ -30,7 +32,8 @@ def build_parser() -> ArgumentParser:
         "(lock-step, one bag per run) and write figures 3-6, the phase windows, contact "
         "events, target-impedance residuals, the verdict on each of the paper's claims "
         "(stability and transparency included), a delay sweep and a sweep of the "
-        "sliding-mode boundary layer φ into a report directory. Runs are "
+        "sliding-mode boundary layer φ, and the 2-DOF experiment on the arms of "
+        "config/planar2.yaml (unless --no-njoint), into a report directory. Runs are "
         "sequential; the full default report takes several minutes (the 1 ms runs are the "
         "slowest: the channel's lookahead is one step).")
     p.add_argument("--out", metavar="DIR", default=str(DEFAULT_OUT),
@@ -49,7 +52,41 @@ def build_parser() -> ArgumentParser:
     p.add_argument("--no-transparency", action="store_true",
                    help="skip the transparency experiment (its runs last the scenario's "
                         "excitation, about 4.6 min of simulated time each)")
+    nj = p.add_argument_group("the 2-DOF experiment (config/planar2.yaml, "
+                              "teleop_analysis.njoint_report)")
+    nj.add_argument("--no-njoint", action="store_true",
+                    help="skip the 2-DOF experiment (7 arm runs through the distributed "
+                         "system and the n-joint stability analysis)")
+    nj.add_argument("--njoint-duration", type=float, metavar="S",
+                    help="the arm runs' simulated time (default: planar2.yaml's, 50 s)")
+    nj.add_argument("--njoint-set", dest="njoint_overrides", nargs="+", action="extend",
+                    default=[], metavar="SECTION.KEY=VALUE",
+                    help="override planar2.yaml values for the arm runs (as --set)")
+    nj.add_argument("--no-njoint-max-delay", action="store_true",
+                    help="skip the arms' time-domain max-delay bisection (about 20 runs)")
     return p
+
+
+def _njoint_plan(args):
+    """The arm runs, validated now (ConfigError: exit 2 before any run); None: skipped."""
+    if args.no_njoint:
+        return None
+    from .. import njoint_report
+    if args.njoint_duration is not None and not args.njoint_duration > 0:
+        raise BadInput(f"--njoint-duration {args.njoint_duration!r}: must be > 0 s")
+    return njoint_report.plan_runs(args.njoint_duration, args.njoint_overrides)
+
+
+def _run_njoint(args, out: Path, bags: Path):
+    """The 2-DOF experiment's section (progress lines on stderr)."""
+    from .. import njoint_report
+    print(f"{PROG}: the 2-DOF experiment (config/planar2.yaml): 7 runs"
+          + ("" if args.no_njoint_max_delay else " and the max-delay bisection"),
+          file=sys.stderr, flush=True)
+    return njoint_report.run(out, args.njoint_duration, not args.no_njoint_max_delay,
+                             echo=lambda line: print(f"{PROG}: 2-DOF: {line}",
+                                                     file=sys.stderr, flush=True),
+                             overrides=args.njoint_overrides, bags=bags)
 
 
 def _prepare(out: Path) -> Path:
@@ -71,30 +108,37 @@ def main(argv: list[str] | None = None) -> int:
     # every configuration is checked before the first run starts (ConfigError: exit 2)
     plan = make_plan(args.config, args.overrides, args.duration, args.delays, args.phis,
                      transparency=not args.no_transparency)
+    njoint_plan = _njoint_plan(args)
     bags = _prepare(out)
     start = time.monotonic()
     progress = Progress(plan.runs_to_make())
     try:
         runs = run_plan(plan, bags, progress)
+        progress.close()
+        njoint = _run_njoint(args, out, bags) if njoint_plan is not None else None
     except KeyboardInterrupt:
         progress.close()
         print(f"{PROG}: interrupted; no report written", file=sys.stderr)
         return Exit.INTERRUPTED
-    progress.close()
     print(f"{PROG}: runs done in {time.monotonic() - start:.0f} s; writing the report",
           file=sys.stderr)
     comps = comparisons(runs.excitation)
     figures = draw_figures(plan, runs, out, comps)
-    doc = Document(plan, runs, [], figures, argv, 0.0, comps)
+    doc = Document(plan, runs, [], figures, argv, 0.0, comps,
+                   njoint.markdown if njoint is not None else "")
     doc.claims = judge(runs, plan.base.wall.x_w, doc.default_label, plan.findings, comps)
     write_tables(out, plan, runs, comps, doc.default_label)
     doc.total_wall = time.monotonic() - start
     write_report(out, doc)
-    print(f"{PROG}: wrote {out / 'REPORT.md'} ({len(runs.order)} runs, "
+    arm_runs = f" + {len(njoint.runs)} 2-DOF" if njoint is not None else ""
+    print(f"{PROG}: wrote {out / 'REPORT.md'} ({len(runs.order)}{arm_runs} runs, "
           f"{doc.total_wall:.0f} s wall)")
     for i, c in enumerate(doc.claims, 1):
         print(f"  claim {i}: {c.title}: {c.verdict.replace('**', '')}")
     failed = runs.failed()
+    if njoint is not None:
+        from ..njoint_report import failed_runs
+        failed += failed_runs(njoint.runs)
     if failed:
         print(f"{PROG}: {len(failed)} run(s) failed: {', '.join(failed)}", file=sys.stderr)
         return Exit.FAILED

@@ -97,7 +97,7 @@ Delays ${delays} ms, both controllers; also in [sweep.md](sweep.md) and [sweep.c
 
 ${sweep_figure}${sweep_table}
 
-${phi_section}## Definitions
+${phi_section}${njoint}## Definitions
 
 - *tracking RMS, free motion*: RMS of x_s(t) − kp·x_m(t − T1) over the free-motion window (t ≥ T1), rad;
 - *contact onsets*: starts of contact (f_e > 0) before the path withdraws; *re-contacts at release*: those after it;
@@ -138,6 +138,7 @@ class Document:
     argv: list[str]
     total_wall: float
     comparisons: dict = field(default_factory=dict)
+    njoint: str = ""     # the 2-DOF experiment's section (teleop_analysis.njoint_report)
 
     @property
     def default_label(self) -> str:
@@ -300,6 +301,7 @@ def template_values(doc: Document) -> dict:
         sweep_figure=(f"![{CAPTIONS['sweep']}]({doc.figures['sweep']})\n\n"
                       if "sweep" in doc.figures else ""),
         sweep_table=markdown_table(sweep, MD_SHORT), phi_section=phi_section(doc),
+        njoint=doc.njoint.rstrip("\n") + "\n\n" if doc.njoint else "",
         runs=run_rows(runs))
 
 
