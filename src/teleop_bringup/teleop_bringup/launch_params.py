@@ -30,7 +30,7 @@ NODES = {   # process name -> (module, ROS node name)
 RECORDER_PARAMS: dict[str, Any] = {
     "bag_path": "", "topics": [""], "types": [""], "summary_path": "",
     "chunk_size": DEFAULT_CHUNK_SIZE, "compression": "zstd", "flush_period": 1.0,
-    "durability": "volatile", "run_id": "", "view": "auto", "foxglove": "",
+    "durability": "volatile", "run_id": "", "view": "auto", "foxglove": "", "view_arm": "",
 }
 STATION_TOPICS = ("in_topic", "out_topic", "telemetry_topic")
 PARAMS = {
@@ -118,6 +118,13 @@ def check_foxglove(address: str) -> tuple[str, int]:
     return host, port
 
 
+def _view_arm(scenario) -> dict:
+    """The recorder's ``view_arm`` of an arm scenario (joints, link lengths), else none."""
+    from .arm_view import ArmView
+    arm = ArmView.of_scenario(scenario)
+    return {"view_arm": arm.to_json()} if arm is not None else {}
+
+
 def write_params(path: Path, scenario, mode: str, bag: Path, run_dir: Path,
                  extra: dict[str, dict] | None = None, run_id: str = "",
                  view: dict | None = None) -> None:
@@ -135,7 +142,8 @@ def write_params(path: Path, scenario, mode: str, bag: Path, run_dir: Path,
         "teleop_recorder": {"ros__parameters": {
             "bag_path": str(bag), "topics": list(topics.ALL_TOPICS),
             "durability": "transient_local", "run_id": run_id,
-            "summary_path": str(run_dir / "recorder.json"), **(view or view_params(mode))}},
+            "summary_path": str(run_dir / "recorder.json"), **(view or view_params(mode)),
+            **_view_arm(scenario)}},
     }
     for node, values in (extra or {}).items():
         params[node]["ros__parameters"].update(values)

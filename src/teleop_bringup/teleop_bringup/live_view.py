@@ -17,7 +17,7 @@ the run loses the oldest messages (the SDK's per-client backlog of 1024).
 from __future__ import annotations
 
 from .mcap_writer import message_definition
-from .view import VIEW_TOPICS, ViewBatch
+from .view import VIEW_TOPICS, ViewBatch, ViewTopic
 
 __all__ = ["DEFAULT_ADDRESS", "LiveView", "parse_address"]
 
@@ -49,22 +49,35 @@ class LiveView:
         Where to listen (port 0: any free port, see :attr:`port`).
     name : str
         The server name clients show.
+    topics : tuple of ViewTopic
+        The channels advertised from the start (the run's view topics: the 1-DOF ones by
+        default, an arm run's from teleop_bringup.arm_view); a batch of another topic
+        advertises its channel when it comes.
     """
 
     def __init__(self, host: str = DEFAULT_HOST, port: int = DEFAULT_PORT,
-                 name: str = "teleop"):
+                 name: str = "teleop", topics: tuple[ViewTopic, ...] = VIEW_TOPICS):
         import foxglove
+        self._foxglove = foxglove
         self._context = foxglove.Context()
         self._server = foxglove.start_server(name=name, host=host, port=port,
                                              context=self._context)
         self.host, self._port = host, self._server.port
         self.published = 0
         self._channels = {}
-        for vt in VIEW_TOPICS:
-            schema = foxglove.Schema(name=vt.type_name, encoding="ros2msg",
-                                     data=message_definition(vt.type_name).encode())
-            self._channels[vt.topic] = foxglove.Channel(
+        for vt in topics:
+            self._channel(vt)
+
+    def _channel(self, vt: ViewTopic):
+        """The channel of ``vt`` (advertised now if it is new)."""
+        channel = self._channels.get(vt.topic)
+        if channel is None:
+            fg = self._foxglove
+            schema = fg.Schema(name=vt.type_name, encoding="ros2msg",
+                               data=message_definition(vt.type_name).encode())
+            channel = self._channels[vt.topic] = fg.Channel(
                 vt.topic, schema=schema, message_encoding="cdr", context=self._context)
+        return channel
 
     @property
     def port(self) -> int:
@@ -77,7 +90,7 @@ class LiveView:
     def publish(self, batch: ViewBatch) -> None:
         """Send the batch's messages on the channels someone subscribed to."""
         for vt, values in batch.values:
-            channel = self._channels[vt.topic]
+            channel = self._channel(vt)
             if not channel.has_sinks():
                 continue
             data = vt.template.encode(batch.stamps_ns, **values)

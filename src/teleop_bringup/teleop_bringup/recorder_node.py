@@ -24,6 +24,9 @@ Parameters (declared once, validated at construction):
   built from the telemetry batches received; ``none``: the raw topics only.
 * ``foxglove`` (``[HOST:]PORT``, default ``''`` = none): serve the view live on a Foxglove
   WebSocket server there (teleop_bringup.live_view), until the recorder stops.
+* ``view_arm`` (string, default ''): an n-joint arm run's joints and link lengths, as
+  teleop_bringup.arm_view.ArmView.to_json writes them (teleop-launch sets it for arm
+  scenarios): the view's arm topics, tip forces included; '' the view from the telemetry.
 * ``run_id`` (string, default ''): record only the Float64MultiArray messages of this run
   (their layout's ``run=<id>`` dimension, teleop_channel.codec); every other message on
   the topics is dropped and counted (``foreign`` in the summary). '' records everything.
@@ -164,6 +167,7 @@ class RecorderNode(DescribedNode):
         self.error: Optional[str] = None      # why the recording stopped early (a bag error)
         view_mode = self.declare_parameter("view", spec["view"]).value
         foxglove = self.declare_parameter("foxglove", spec["foxglove"]).value
+        view_arm = self.declare_parameter("view_arm", spec["view_arm"]).value
         topics = self._string_array("topics")
         types = check_parameters(bag_path, topics, self._string_array("types"), chunk_size,
                                  self._flush_period, compression, durability, view_mode)
@@ -204,17 +208,23 @@ class RecorderNode(DescribedNode):
         self._clock = self.get_clock()
         self._clock_kind = self._clock.clock_type
         self._view_errors = 0
-        self._open(path, chunk_size, compression, view_mode, foxglove)
+        self._open(path, chunk_size, compression, view_mode, foxglove, view_arm)
         self._subscribe(classes, path, view_mode)
 
     def _open(self, path: Path, chunk_size: int, compression: str, view_mode: str,
-              foxglove: str) -> None:
+              foxglove: str, view_arm: str = "") -> None:
         """The bag writer, the view recorder and the live server."""
+        from teleop_bringup.arm_view import ArmView
+        from teleop_bringup.view import view_topics
         self._view = self._live = None
+        try:
+            arm = ArmView.from_json(view_arm)
+        except ValueError as exc:
+            raise ValueError("parameter 'view_arm': %s" % exc) from None
         if foxglove:
             from teleop_bringup.live_view import LiveView, parse_address
             try:
-                self._live = LiveView(*parse_address(foxglove))
+                self._live = LiveView(*parse_address(foxglove), topics=view_topics(arm))
             except Exception as exc:   # a bad address, the port in use
                 raise ValueError("parameter 'foxglove' = %r: %s" % (foxglove, exc)) from None
         self._writer = Ros2McapWriter(
@@ -224,7 +234,7 @@ class RecorderNode(DescribedNode):
             from teleop_bringup.view_recording import ViewRecorder
             self._view = ViewRecorder(self._writer if view_mode != "none" else None,
                                       "auto" if view_mode == "none" else view_mode,
-                                      live=self._live, chunk_bytes=chunk_size)
+                                      live=self._live, chunk_bytes=chunk_size, arm=arm)
 
     def _subscribe(self, classes: dict, path: Path, view_mode: str) -> None:
         """A raw subscription per topic (the writer is finished if one cannot be made)."""

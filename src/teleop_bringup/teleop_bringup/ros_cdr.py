@@ -1,7 +1,8 @@
-"""Batch CDR encoding of three standard ROS 2 messages, without ROS: numpy only.
+"""Batch CDR encoding of four standard ROS 2 messages, without ROS: numpy only.
 
-``sensor_msgs/msg/JointState`` (one joint), ``geometry_msgs/msg/WrenchStamped`` and
-``rosgraph_msgs/msg/Clock`` messages whose strings are fixed (joint name, frame id) all have
+``sensor_msgs/msg/JointState`` (one joint, or n named joints), ``geometry_msgs/msg/
+WrenchStamped``, ``geometry_msgs/msg/PointStamped`` and ``rosgraph_msgs/msg/Clock``
+messages whose strings are fixed (joint names, frame id) all have
 the same size and the same bytes but for the stamp and the float64 values. A
 :class:`CdrTemplate` holds those bytes once, with the offsets of the varying fields
 ("slots"); :meth:`CdrTemplate.encode` writes ``n`` messages at once as an ``(n, size)``
@@ -23,11 +24,13 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-__all__ = ["CLOCK", "JOINT_STATE", "WRENCH_STAMPED", "CdrTemplate", "clock_template",
-           "joint_state_template", "split_stamps", "wrench_template"]
+__all__ = ["CLOCK", "JOINT_STATE", "POINT_STAMPED", "WRENCH_STAMPED", "CdrTemplate",
+           "clock_template", "joint_state_template", "joint_states_template",
+           "point_template", "split_stamps", "wrench_template"]
 
 JOINT_STATE = "sensor_msgs/msg/JointState"
 WRENCH_STAMPED = "geometry_msgs/msg/WrenchStamped"
+POINT_STAMPED = "geometry_msgs/msg/PointStamped"
 CLOCK = "rosgraph_msgs/msg/Clock"
 
 _ENCAPSULATION = b"\x00\x01\x00\x00"      # CDR_LE, XCDR1
@@ -162,6 +165,35 @@ def joint_state_template(joint: str, frame_id: str = "", *, position: str = "pos
     b.float64_sequence(velocity)
     b.float64_sequence(effort)
     return CdrTemplate(JOINT_STATE, b.buf, b.slots, b.padding)
+
+
+def joint_states_template(joints: tuple[str, ...], frame_id: str = "") -> CdrTemplate:
+    """sensor_msgs/msg/JointState of the named ``joints`` (n): slots ``position_0`` ..
+    ``position_{n-1}``, ``velocity_i``, ``effort_i``. Every array has n values (a signal
+    a topic does not carry is NaN, as in the 1-DOF view): an empty float64 array before
+    another one is serialized without alignment padding by Fast CDR but not by every
+    decoder, so none is made."""
+    b = _Builder()
+    b.stamp()
+    b.string(frame_id)
+    b.uint32(len(joints))          # name: string[n]
+    for joint in joints:
+        b.string(joint)
+    for kind in ("position", "velocity", "effort"):
+        b.uint32(len(joints))
+        for i in range(len(joints)):
+            b.slot(f"{kind}_{i}", "<f8")
+    return CdrTemplate(JOINT_STATE, b.buf, b.slots, b.padding)
+
+
+def point_template(frame_id: str) -> CdrTemplate:
+    """geometry_msgs/msg/PointStamped in ``frame_id``: slots ``x``, ``y``, ``z``."""
+    b = _Builder()
+    b.stamp()
+    b.string(frame_id)
+    for axis in "xyz":
+        b.slot(axis, "<f8")
+    return CdrTemplate(POINT_STAMPED, b.buf, b.slots, b.padding)
 
 
 def wrench_template(frame_id: str) -> CdrTemplate:

@@ -20,6 +20,11 @@ Time of a sample (header stamp = the message's log time in the bag):
 
 ``/clock`` (``rosgraph_msgs/Clock``) carries, once per master step, that same time, as a
 simulator's clock would for nodes with ``use_sim_time``.
+
+An n-joint arm run has topics of its own (:mod:`arm_view`: JointStates with every joint by
+name, the tips as PointStamped, the tip forces as WrenchStamped): the builder takes them
+from its :class:`~teleop_bringup.arm_view.ArmView` or, without one, from the joints its
+first telemetry message names (then without the tip forces, which need the link lengths).
 """
 from __future__ import annotations
 
@@ -30,13 +35,12 @@ from functools import lru_cache
 import numpy as np
 
 from . import ros_cdr
+from .view_base import CLOCK_TOPIC, VIEW_PREFIX, ViewTopic
 
 __all__ = ["CLOCK_TOPIC", "VIEW_MODES", "VIEW_PREFIX", "VIEW_TOPICS", "ViewBatch",
            "ViewBuilder", "ViewTopic", "is_view_topic", "sim_stamps", "view_rows",
-           "view_topic"]
+           "view_topic", "view_topics"]
 
-VIEW_PREFIX = "/teleop/view"
-CLOCK_TOPIC = "/clock"
 MASTER_JOINT, SLAVE_JOINT = "master_joint", "slave_joint"
 VIEW_MODES = ("auto", "sim", "wall", "none")   # not "off": YAML reads -p view:=off as false
 SIDES = ("master", "slave")
@@ -44,27 +48,6 @@ _TELEMETRY = {"master_telemetry": "master", "slave_telemetry": "slave"}
 _SAMPLES = {"master_sample": "master", "slave_sample": "slave"}
 _NS = 1e9
 _unpack_f64 = struct.Struct("<d").unpack_from
-
-
-@dataclass(frozen=True)
-class ViewTopic:
-    """One view topic: its ROS type and the telemetry columns it carries.
-
-    ``fields``: JointState (position, velocity, effort) column names (None: NaN, no such
-    signal); WrenchStamped (torque_z,) the torque about the joint axis (frame ``frame``,
-    whose z axis is the joint axis; the force and the other torques are 0); Clock ().
-    """
-
-    topic: str
-    side: str
-    type_name: str
-    frame: str
-    fields: tuple[str | None, ...]
-    what: str
-
-    @property
-    def template(self) -> ros_cdr.CdrTemplate:
-        return _template(self.type_name, self.frame)
 
 
 def _joint(side: str, name: str, frame: str, fields, what: str) -> ViewTopic:
@@ -108,31 +91,42 @@ VIEW_TOPICS: tuple[ViewTopic, ...] = (
 _BY_TOPIC = {vt.topic: vt for vt in VIEW_TOPICS}
 
 
+def view_topics(arm=None) -> tuple[ViewTopic, ...]:
+    """The view topics of a run: :data:`VIEW_TOPICS` (1-DOF), or those of ``arm`` (an
+    :class:`~teleop_bringup.arm_view.ArmView`)."""
+    if arm is None:
+        return VIEW_TOPICS
+    from .arm_view import arm_view_topics
+    return arm_view_topics(arm)
+
+
 def view_topic(topic: str) -> ViewTopic | None:
-    """The view topic named ``topic``, or None."""
-    return _BY_TOPIC.get(topic)
+    """The view topic named ``topic`` (the 1-DOF one where both have it; an arm's with a
+    placeholder joint), or None."""
+    found = _BY_TOPIC.get(topic)
+    if found is None and topic.startswith(VIEW_PREFIX + "/"):
+        from .arm_view import ArmView, arm_view_topics
+        found = next((vt for vt in arm_view_topics(ArmView(("joint",), (1.0,), (1.0,)))
+                      if vt.topic == topic), None)
+    return found
 
 
 def is_view_topic(topic: str) -> bool:
-    return topic in _BY_TOPIC
+    if topic in _BY_TOPIC:
+        return True
+    from .arm_view import ARM_TOPIC_NAMES
+    return topic in ARM_TOPIC_NAMES
 
 
 @lru_cache(maxsize=None)
-def _template(type_name: str, frame: str) -> ros_cdr.CdrTemplate:
-    if type_name == ros_cdr.JOINT_STATE:
-        return ros_cdr.joint_state_template(frame)
-    if type_name == ros_cdr.WRENCH_STAMPED:
-        return ros_cdr.wrench_template(frame)
-    return ros_cdr.clock_template()
-
-
-@lru_cache(maxsize=None)
-def _needed(side: str) -> tuple[str, ...]:
+def _needed(side: str, topics: tuple[ViewTopic, ...] = VIEW_TOPICS) -> tuple[str, ...]:
     """The telemetry columns the view of ``side`` reads."""
+    from .arm_view import needed_columns
     cols = {"k", "t"}
-    for vt in VIEW_TOPICS:
+    for vt in topics:
         if vt.side == side:
-            cols.update(f for f in vt.fields if f is not None)
+            cols.update(needed_columns(vt) if vt.joints else
+                        (f for f in vt.fields if f is not None))
     return tuple(sorted(cols))
 
 
@@ -173,8 +167,8 @@ class ViewBatch:
 
 
 def view_rows(side: str, rows: np.ndarray, fields: tuple[str, ...],
-              stamps_ns: np.ndarray) -> ViewBatch:
-    """The view of telemetry ``rows`` ((n, len(fields)) float64) of ``side``.
+              stamps_ns: np.ndarray, topics: tuple[ViewTopic, ...] = VIEW_TOPICS) -> ViewBatch:
+    """The view of telemetry ``rows`` ((n, len(fields)) float64) of ``side`` on ``topics``.
 
     Raises ValueError if a column a view topic needs is not among ``fields``."""
     index = {name: i for i, name in enumerate(fields)}
@@ -189,10 +183,13 @@ def view_rows(side: str, rows: np.ndarray, fields: tuple[str, ...],
         return rows[:, index[name]]
 
     out = []
-    for vt in VIEW_TOPICS:
+    for vt in topics:
         if vt.side != side:
             continue
-        if vt.type_name == ros_cdr.JOINT_STATE:
+        if vt.joints:
+            from .arm_view import arm_values
+            values = arm_values(vt, col)
+        elif vt.type_name == ros_cdr.JOINT_STATE:
             values = dict(zip(("position", "velocity", "effort"), map(col, vt.fields)))
         elif vt.type_name == ros_cdr.WRENCH_STAMPED:   # force, torque x and y: 0
             values = {"torque_z": col(vt.fields[0])}
@@ -232,16 +229,47 @@ class ViewBuilder:
         ``auto``, ``sim`` or ``wall`` (module doc).
     epoch_ns : int, optional
         The sim-mode epoch (ns); None: the log time of the first message fed.
+    arm : ArmView, optional
+        An arm run's joints and link lengths (:mod:`arm_view`); None: the 1-DOF view, or
+        the arm view of the joints the telemetry names (no tip forces).
     """
 
-    def __init__(self, mode: str = "auto", epoch_ns: int | None = None):
+    def __init__(self, mode: str = "auto", epoch_ns: int | None = None, *, arm=None):
         if mode not in ("auto", "sim", "wall"):
             raise ValueError(f"view mode {mode!r}: must be auto, sim or wall")
         self.mode = mode
         self.epoch_ns = epoch_ns
+        self.arm = arm
         self.sides = {s: _Side() for s in SIDES}
         self._headers: dict[int, _Header] = {}       # message length -> its header
-        self.counts = {vt.topic: 0 for vt in VIEW_TOPICS}
+        # the topics: the arm's if given, else settled by the first telemetry message
+        self._topics: tuple[ViewTopic, ...] | None = view_topics(arm) if arm else None
+        self._counts: dict[str, int] = {}
+
+    @property
+    def topics(self) -> tuple[ViewTopic, ...]:
+        """The view topics of this run (the 1-DOF ones until telemetry says otherwise)."""
+        return self._topics if self._topics is not None else VIEW_TOPICS
+
+    @property
+    def counts(self) -> dict[str, int]:
+        """Messages made per view topic, in the topics' order."""
+        return {vt.topic: self._counts.get(vt.topic, 0) for vt in self.topics}
+
+    def _settle(self, name: str, fields: tuple[str, ...]) -> None:
+        """The topics of the run whose telemetry has ``fields`` (ValueError if they differ
+        from the arm given or settled before)."""
+        from teleop_plants.joint_layouts import joints_of
+        joints = joints_of(fields)
+        if self._topics is None:
+            if joints:
+                from .arm_view import ArmView
+                self.arm = ArmView(joints)
+            self._topics = view_topics(self.arm)
+        have = self.arm.joints if self.arm is not None else ()
+        if joints != have:
+            raise ValueError(f"{name} names the joints ({', '.join(joints) or 'none'}), the "
+                             f"view has ({', '.join(have) or 'none'})")
 
     @property
     def resolved(self) -> bool:
@@ -286,7 +314,10 @@ class ViewBuilder:
         if len(msg.data) != n * len(fields):
             raise ValueError(f"{name}: {len(msg.data)} values for {n} rows of "
                              f"{len(fields)} fields")
-        need = _needed(_TELEMETRY[name]) if name in _TELEMETRY else ("k", "stamp")
+        if name in _TELEMETRY:
+            self._settle(name, fields)
+        need = (_needed(_TELEMETRY[name], self.topics) if name in _TELEMETRY
+                else ("k", "stamp"))
         missing = [f for f in need if f not in fields]
         if missing:
             raise ValueError(f"{name} without the column(s) {', '.join(missing)}")
@@ -369,9 +400,9 @@ class ViewBuilder:
                 break
             done = len(stamps)
             if done:
-                batch = view_rows(side, rows[:done], fields, stamps)
+                batch = view_rows(side, rows[:done], fields, stamps, self.topics)
                 for vt, _ in batch.values:
-                    self.counts[vt.topic] += done
+                    self._counts[vt.topic] = self._counts.get(vt.topic, 0) + done
                 out.append(batch)
                 st.last = (float(rows[done - 1, fields.index("t")]), int(stamps[-1]))
             if done == len(rows):

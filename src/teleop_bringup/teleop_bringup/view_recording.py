@@ -5,13 +5,14 @@ a live sink (the Foxglove server of :mod:`live_view`). Used by the recorder node
 
 The bag says what it holds in a metadata record ``teleop_view``: ``time`` (``sim`` or
 ``wall``), ``epoch_ns`` (the sim-mode epoch: the log time of the bag's first message),
-``topics`` and ``source`` (``recorder`` or ``teleop-bag view``).
+``topics`` and ``source`` (``recorder`` or ``teleop-bag view``); an arm run's also
+``joints`` (comma-separated) and ``tip_forces`` (``yes``: the link lengths were known).
 """
 from __future__ import annotations
 
 from teleop_channel import topics
 
-from .view import SIDES, VIEW_TOPICS, ViewBatch, ViewBuilder
+from .view import SIDES, ViewBatch, ViewBuilder
 
 __all__ = ["METADATA_NAME", "SOURCE_TOPICS", "ViewRecorder"]
 
@@ -40,12 +41,15 @@ class ViewRecorder:
         Written into the metadata record.
     epoch_ns : int, optional
         The sim-mode epoch; None: the log time of the first message offered.
+    arm : ArmView, optional
+        An arm run's joints and link lengths (teleop_bringup.arm_view); None: from the
+        telemetry (ViewBuilder).
     """
 
     def __init__(self, writer, mode: str = "auto", *, live=None, chunk_bytes: int = 512 * 1024,
-                 source: str = "recorder", epoch_ns: int | None = None):
+                 source: str = "recorder", epoch_ns: int | None = None, arm=None):
         self.writer, self.live, self.source = writer, live, source
-        self.builder = ViewBuilder(mode, epoch_ns)
+        self.builder = ViewBuilder(mode, epoch_ns, arm=arm)
         self.chunk_bytes = chunk_bytes
         self._pending: list[ViewBatch] = []
         self._pending_bytes = 0
@@ -81,10 +85,14 @@ class ViewRecorder:
         self.flush()
         counts = {t: n for t, n in self.builder.counts.items() if n}
         if self.writer is not None and counts:
-            self.writer.add_metadata(METADATA_NAME, {
-                "version": METADATA_VERSION, "time": self.builder.mode,
-                "epoch_ns": str(self.builder.epoch_ns or 0), "source": self.source,
-                "topics": ",".join(counts)})
+            record = {"version": METADATA_VERSION, "time": self.builder.mode,
+                      "epoch_ns": str(self.builder.epoch_ns or 0), "source": self.source,
+                      "topics": ",".join(counts)}
+            arm = self.builder.arm
+            if arm is not None:
+                record["joints"] = ",".join(arm.joints)
+                record["tip_forces"] = "yes" if arm.master_links or arm.slave_links else "no"
+            self.writer.add_metadata(METADATA_NAME, record)
         return counts
 
     def _take(self, batches: list[ViewBatch]) -> None:
@@ -103,5 +111,5 @@ class ViewRecorder:
         if self._registered:
             return
         self._registered = True
-        for vt in VIEW_TOPICS:
+        for vt in self.builder.topics:
             self.writer.add_topic(vt.topic, vt.type_name, "[]")

@@ -42,6 +42,9 @@ NODE_PARAMETERS = {
             "clock) or none (docs/view.md)",
     "foxglove": "recorder: serve the view live on a Foxglove WebSocket server at [HOST:]PORT "
                 "('' none)",
+    "view_arm": "recorder: an n-joint arm run's joints and link lengths (JSON, set by "
+                "teleop-launch for arm scenarios): the view's arm topics with the tip forces; "
+                "'' the view from the telemetry",
 }
 _SCENARIO = None
 

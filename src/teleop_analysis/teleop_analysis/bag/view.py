@@ -6,13 +6,15 @@ times, channels, QoS and schemas) and the view built from its telemetry exactly 
 recorder builds it (teleop_bringup.view: same topics, messages, stamps, sim-mode epoch =
 the log time of the bag's first message). View topics already in OLD_BAG are dropped and
 made anew, so the view of a bag recorded with it comes out identical. OLD_BAG is never
-modified.
+modified. An arm bag's view (teleop_bringup.arm_view) names the joints its telemetry names;
+its tip forces need the arms' link lengths: ``--config`` (and ``--set``) the run's scenario.
 
 The verb is one module (``add_parser`` / ``run``) of teleop-bag (teleop_analysis.bag.cli).
 """
 from __future__ import annotations
 
 import argparse
+import sys
 from pathlib import Path
 
 from teleop_bringup.bag_reader import BagError, require_finished
@@ -34,12 +36,16 @@ def add_parser(sub) -> argparse.ArgumentParser:
         "from its telemetry as the recorder builds them; view topics OLD_BAG already has "
         "are made anew. Time: 'sim' (lock-step runs) stamps each step with the log time "
         "of the bag's first message + t, 'wall' (real-time runs) with the wall clock of its "
-        "sample, 'auto' (default) picks by the samples' stamps. See docs/view.md.")
+        "sample, 'auto' (default) picks by the samples' stamps. An arm bag (n joints) gets "
+        "JointStates with every joint, the tips as PointStamped and, given its --config, "
+        "the tip forces as WrenchStamped. See docs/view.md.")
     p.add_argument("bag", metavar="OLD_BAG", help="the .mcap file to read")
     p.add_argument("-o", "--out", required=True, metavar="NEW_BAG", help="the bag to write")
     p.add_argument("--time", choices=("auto", "sim", "wall"), default="auto",
                    help="the view's time axis (default: auto)")
     p.add_argument("--force", action="store_true", help="overwrite NEW_BAG if it exists")
+    from teleop_scenario.cli import add_scenario_arguments
+    add_scenario_arguments(p, options=("config", "set"), of_run=True)
     p.set_defaults(func=run)
     return p
 
@@ -50,18 +56,29 @@ def run(args: argparse.Namespace) -> int:
     if dst.exists() and (dst.resolve() == src.resolve() or not args.force):
         why = "is OLD_BAG" if dst.resolve() == src.resolve() else "exists (--force overwrites)"
         raise BagError(f"-o {dst}: {why}")
-    copied, counts, mode = copy_with_view(src, dst, args.time, overwrite=args.force)
+    arm = None
+    if args.config is not None or args.overrides:
+        from teleop_bringup.arm_view import ArmView
+        from teleop_scenario.cli import scenario_from_args
+        arm = ArmView.of_scenario(scenario_from_args(args))
+    copied, counts, mode, joints = copy_with_view(src, dst, args.time, overwrite=args.force,
+                                                  arm=arm)
     steps = sorted(set(counts.values()))
     print(f"{PROG}: wrote {dst}: {copied} message(s) of {src.name} and the view, "
           f"{len(counts)} topics of {'/'.join(map(str, steps)) or 0} message(s) "
           f"({mode} time)")
+    if joints and arm is None:
+        print(f"{PROG}: an arm bag (joints {', '.join(joints)}): no tip forces without the "
+              f"link lengths; give the run's --config to add them", file=sys.stderr)
     return 0
 
 
-def copy_with_view(src: Path, dst: Path, mode: str = "auto", *,
-                   overwrite: bool = False) -> tuple[int, dict[str, int], str]:
+def copy_with_view(src: Path, dst: Path, mode: str = "auto", *, overwrite: bool = False,
+                   arm=None) -> tuple[int, dict[str, int], str, tuple[str, ...]]:
     """Copy ``src`` to ``dst`` with the view; (messages copied, view messages per topic,
-    the time mode used)."""
+    the time mode used, the joints of an arm bag or ()). ``arm``: an arm run's
+    :class:`~teleop_bringup.arm_view.ArmView` (None: found from the telemetry, no tip
+    forces)."""
     from mcap.reader import make_reader
     from teleop_bringup.mcap_writer import Ros2McapWriter
     from teleop_bringup.view_recording import METADATA_NAME, ViewRecorder
@@ -79,7 +96,7 @@ def copy_with_view(src: Path, dst: Path, mode: str = "auto", *,
                                  ch.metadata.get("offered_qos_profiles", "[]"),
                                  ch.metadata.get("topic_type_hash", ""),
                                  definition=schema.data.decode())
-            view = ViewRecorder(writer, mode, source="teleop-bag view")
+            view = ViewRecorder(writer, mode, source="teleop-bag view", arm=arm)
             copied = 0
             for _schema, ch, msg in reader.iter_messages(log_time_order=True):
                 if is_view_topic(ch.topic):
@@ -90,7 +107,8 @@ def copy_with_view(src: Path, dst: Path, mode: str = "auto", *,
             counts = view.finish()
             for name, data in metadata:
                 writer.add_metadata(name, data)
-    return copied, counts, view.builder.mode
+    joints = view.builder.arm.joints if view.builder.arm is not None else ()
+    return copied, counts, view.builder.mode, joints
 
 
 def describe_topic(topic: str) -> str | None:
