@@ -203,6 +203,10 @@ def test_bag_view_of_an_arm_bag_with_its_config(run, tmp_path, capsys):
     assert bag_cli.main(args) == 0
     out = capsys.readouterr()
     assert "19 topics of 1500 message(s) (sim time)" in out.out and not out.err
+    assert bag_cli.main(["info", str(tmp_path / "b.mcap")]) == 0
+    info = capsys.readouterr().out
+    assert "arm joints shoulder, elbow, tip forces yes" in info
+    assert "View: the contact force at the slave's tip, J_s^-T tau_e" in info
     force = _decoded(tmp_path / "b.mcap")["/teleop/view/slave/environment_force"][1]
     np.testing.assert_allclose([m.wrench.force.x for m in force], tip_forces(tr.table(), sc)[0][:, 0],
                                rtol=1e-12, atol=1e-12)

@@ -100,14 +100,16 @@ def view_topics(arm=None) -> tuple[ViewTopic, ...]:
     return arm_view_topics(arm)
 
 
-def view_topic(topic: str) -> ViewTopic | None:
-    """The view topic named ``topic`` (the 1-DOF one where both have it; an arm's with a
-    placeholder joint), or None."""
-    found = _BY_TOPIC.get(topic)
+def view_topic(topic: str, arm: bool = False) -> ViewTopic | None:
+    """The view topic named ``topic``, or None: the 1-DOF one where both views have it
+    unless ``arm`` (an arm's, with a placeholder joint)."""
+    found = None if arm else _BY_TOPIC.get(topic)
     if found is None and topic.startswith(VIEW_PREFIX + "/"):
         from .arm_view import ArmView, arm_view_topics
         found = next((vt for vt in arm_view_topics(ArmView(("joint",), (1.0,), (1.0,)))
                       if vt.topic == topic), None)
+    if found is None and topic == CLOCK_TOPIC:
+        found = _BY_TOPIC[topic]
     return found
 
 

@@ -125,8 +125,8 @@ def run(args: argparse.Namespace) -> int:
                    f"Serialization Format: {t.encoding}")
         if t.layout is not None:
             out.append(f"    Layout: {t.layout}, {len(t.fields)} fields: {', '.join(t.fields)}")
-        elif view.describe_topic(t.topic):
-            out.append(f"    {view.describe_topic(t.topic)}")
+        elif view.describe_topic(t.topic, info):
+            out.append(f"    {view.describe_topic(t.topic, info)}")
         else:
             out.append("    Layout: - (no labelled message)")
         if t.qos:

@@ -111,9 +111,12 @@ def copy_with_view(src: Path, dst: Path, mode: str = "auto", *, overwrite: bool 
     return copied, counts, view.builder.mode, joints
 
 
-def describe_topic(topic: str) -> str | None:
-    """``teleop-bag info``'s line for a view topic (None for others)."""
-    vt = view_topic(topic)
+def describe_topic(topic: str, info=None) -> str | None:
+    """``teleop-bag info``'s line for a view topic (None for others); ``info``: the bag's
+    (an arm bag's view topics are described as the arm view's)."""
+    from teleop_bringup.view_recording import METADATA_NAME
+    meta = (info.metadata.get(METADATA_NAME) or {}) if info is not None else {}
+    vt = view_topic(topic, arm=bool(meta.get("joints")))
     if vt is None:
         return None
     return f"View: {vt.what} ({vt.side} telemetry; docs/view.md)"
@@ -136,7 +139,9 @@ def summary_line(info) -> str | None:
         axis = "wall clock of each step"
     else:
         axis = "time axis not recorded"
-    return f"{n} topics with messages ({axis}; written by {meta.get('source', '?')})"
+    arm = (f"; arm joints {meta['joints'].replace(',', ', ')}, tip forces "
+           f"{meta.get('tip_forces', '?')}") if meta.get("joints") else ""
+    return f"{n} topics with messages ({axis}; written by {meta.get('source', '?')}{arm})"
 
 
 def time_axes(info) -> str:
