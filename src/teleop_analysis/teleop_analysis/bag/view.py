@@ -68,8 +68,10 @@ def run(args: argparse.Namespace) -> int:
           f"{len(counts)} topics of {'/'.join(map(str, steps)) or 0} message(s) "
           f"({mode} time)")
     if joints and arm is None:
+        why = ("--config is not an arm scenario" if args.config is not None
+               else "give the run's --config to add them")
         print(f"{PROG}: an arm bag (joints {', '.join(joints)}): no tip forces without the "
-              f"link lengths; give the run's --config to add them", file=sys.stderr)
+              f"link lengths; {why}", file=sys.stderr)
     return 0
 
 
