@@ -46,6 +46,7 @@ class Run:
     bit_exact: bool | None = None
     note: str = ""
     diverged_at: float | None = None
+    divergence: object = None      # teleop_bringup.divergence.Divergence: no run to read back
 
     @property
     def name(self) -> str:
@@ -63,10 +64,18 @@ class Section:
     runs: list[Run] = field(default_factory=list)
 
 
-def _scenario(controller: str, case: str, duration: float | None):
+def _scenario(controller: str, case: str, duration: float | None, overrides=()):
     from teleop_scenario.config import default_config_path, load_scenario
     return load_scenario(default_config_path(CONFIG), controller=controller, case=case,
-                         duration=duration)
+                         duration=duration, overrides=list(overrides))
+
+
+def plan_runs(duration: float | None = None, overrides=()) -> list[Run]:
+    """The runs of the experiment, every scenario validated (ConfigError if one is bad)."""
+    plan = [Run(c, "nominal", _scenario(c, "nominal", duration, overrides))
+            for c in CONTROLLERS]
+    return plan + [Run(c, case, _scenario(c, case, duration, overrides))
+                   for c in CASE_CONTROLLERS for case in ("over", "under")]
 
 
 def launch(run: Run, bags: Path, echo) -> Run:
@@ -96,9 +105,15 @@ def launch(run: Run, bags: Path, echo) -> Run:
     try:
         traj = read_trajectory(bag)
     except Exception as err:          # no readable trajectory: reported as such
-        run.note = (f"diverged at t = {run.diverged_at:.3f} s, before any telemetry was "
-                    f"recorded" if run.diverged_at is not None else f"no readable bag ({err})")
-        echo(f"{run.name}: {run.note}")
+        if run.diverged_at is not None:   # diverged before both sides' telemetry was out
+            from teleop_bringup.divergence import find
+            run.divergence = div = find(bag, run.diverged_at, launcher.run_id)
+            run.note = (f"DIVERGED at {run.diverged_at:.3f} s ({div.what}), before the "
+                        f"telemetry of both sides was recorded (rows: "
+                        + ", ".join(f"{k} {v}" for k, v in div.rows.items()) + ")")
+        else:
+            run.note = f"no readable bag ({err})"
+        echo(f"{run.name}: status {run.status}, {run.note}")
         return run
     run.cols = traj.table()
     run.metrics = compute_metrics(run.cols, sc, diverged=run.diverged_at is not None)
@@ -263,16 +278,34 @@ def stability_text(scenario, max_delay: bool, echo) -> tuple[str, dict]:
 
 
 def run(out: Path, duration: float | None = None, max_delay: bool = True,
-        echo=lambda s: print(f"{PROG}: {s}", file=sys.stderr)) -> Section:
-    """Run the 2-DOF experiment, write its figures into ``out``; the markdown section."""
+        echo=lambda s: print(f"{PROG}: {s}", file=sys.stderr), overrides=(),
+        bags: Path | None = None) -> Section:
+    """Run the 2-DOF experiment, write its figures into ``out``; the markdown section.
+
+    Parameters
+    ----------
+    out : Path
+        Folder of the figures (and of ``bags/`` unless ``bags`` is given).
+    duration : float, optional
+        s, every run's simulated time (None: the scenario file's).
+    max_delay : bool
+        Run the time-domain max-delay bisection (about 20 reference runs).
+    echo : callable
+        Takes one progress line per run and per stability step.
+    overrides : sequence of str
+        ``section.key=value`` items applied to every run's scenario (teleop-sim's --set).
+    bags : Path, optional
+        Where the runs' bags go (default ``out/bags``).
+    """
     from teleop_scenario.arm import wall_spec
-    bags = out / "bags"
+    bags = bags if bags is not None else out / "bags"
     bags.mkdir(parents=True, exist_ok=True)
-    plan = [Run(c, "nominal", _scenario(c, "nominal", duration)) for c in CONTROLLERS]
-    plan += [Run(c, case, _scenario(c, case, duration)) for c in CASE_CONTROLLERS
-             for case in ("over", "under")]
+    plan = plan_runs(duration, overrides)
     start = time.monotonic()
-    runs = [launch(r, bags, echo) for r in plan]
+    runs = []
+    for i, r in enumerate(plan, 1):
+        echo(f"run {i}/{len(plan)}: {r.name}, {r.scenario.duration:g} s simulated")
+        runs.append(launch(r, bags, echo))
     nominal = [r for r in runs if r.case == "nominal" and r.cols is not None]
     base = plan[1].scenario if len(plan) > 1 else plan[0].scenario
     figures = []
@@ -395,6 +428,11 @@ def cases_text(runs: list[Run]) -> list[str]:
     return lines + [""]
 
 
+def failed_runs(runs: list[Run]) -> list[str]:
+    """The runs that failed (not bounded-and-bit-exact, and not a measured divergence)."""
+    return [r.name for r in runs if r.diverged_at is None and (not r.ok or not r.bit_exact)]
+
+
 def build_parser():
     from teleop_scenario.cli import ArgumentParser, add_scenario_arguments
     p = ArgumentParser(
@@ -423,8 +461,7 @@ def main(argv: list[str] | None = None) -> int:
         section = run(out, args.duration, not args.no_max_delay)
         (out / "NJOINT.md").write_text("# " + section.markdown.lstrip("# ") + "\n")
         print(f"{PROG}: wrote {out / 'NJOINT.md'}")
-        failed = [r.name for r in section.runs
-                  if r.diverged_at is None and (not r.ok or not r.bit_exact)]
+        failed = failed_runs(section.runs)
         if failed:
             print(f"{PROG}: {len(failed)} run(s) failed or not bit-exact: {', '.join(failed)}",
                   file=sys.stderr)
