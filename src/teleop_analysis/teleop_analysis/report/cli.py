@@ -77,10 +77,10 @@ def _njoint_plan(args):
     return njoint_report.plan_runs(args.njoint_duration, args.njoint_overrides)
 
 
-def _run_njoint(args, out: Path, bags: Path):
+def _run_njoint(args, out: Path, bags: Path, n_runs: int):
     """The 2-DOF experiment's section (progress lines on stderr)."""
     from .. import njoint_report
-    print(f"{PROG}: the 2-DOF experiment (config/planar2.yaml): 7 runs"
+    print(f"{PROG}: the 2-DOF experiment (config/planar2.yaml): {n_runs} runs"
           + ("" if args.no_njoint_max_delay else " and the max-delay bisection"),
           file=sys.stderr, flush=True)
     return njoint_report.run(out, args.njoint_duration, not args.no_njoint_max_delay,
@@ -115,7 +115,8 @@ def main(argv: list[str] | None = None) -> int:
     try:
         runs = run_plan(plan, bags, progress)
         progress.close()
-        njoint = _run_njoint(args, out, bags) if njoint_plan is not None else None
+        njoint = (_run_njoint(args, out, bags, len(njoint_plan)) if njoint_plan is not None
+                  else None)
     except KeyboardInterrupt:
         progress.close()
         print(f"{PROG}: interrupted; no report written", file=sys.stderr)
