@@ -431,7 +431,9 @@ def test_report_includes_the_2dof_experiment_with_measured_numbers(generated):
     rc, out = generated
     assert rc == 0
     arm_bags = sorted(p.name for p in (out / "bags").glob("planar2_*.mcap"))
-    assert len(arm_bags) == 7, arm_bags        # 3 nominal, impedance and smc over and under
+    from teleop_analysis import njoint_report
+    expected = {f"{r.name}.mcap" for r in njoint_report.plan_runs()}
+    assert len(expected) == 9 and set(arm_bags) == expected, arm_bags   # 5 nominal, 2 x 2 cases
     for name in ("njoint_paths.png", "njoint_forces.png"):
         assert (out / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n", name
     text = (out / "REPORT.md").read_text()
@@ -439,7 +441,7 @@ def test_report_includes_the_2dof_experiment_with_measured_numbers(generated):
     assert "](njoint_paths.png)" in section and "](njoint_forces.png)" in section
     rows = {line.split("|")[1].strip(): [c.strip() for c in line.split("|")[2:-1]]
             for line in section.splitlines() if line.startswith("| ") and ", " in line[:30]}
-    for ctrl in ("impedance", "smc", "pd"):
+    for ctrl in ("impedance", "smc", "pd", "wave", "tdpa"):
         cells = rows[f"{ctrl}, nominal"]
         assert cells[0] == "yes", cells                     # bit-exact against teleop-sim
         assert 0.0 < float(cells[1]) < 0.1, cells            # tracking RMS (rad), measured

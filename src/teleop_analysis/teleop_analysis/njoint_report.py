@@ -24,6 +24,8 @@ from pathlib import Path
 
 import numpy as np
 
+from .cases import heaviest_case, reference_case
+
 PROG = "njoint_report"
 CONFIG = "planar2.yaml"
 CONTROLLERS = ("impedance", "smc", "pd", "wave", "tdpa")
@@ -70,12 +72,26 @@ def _scenario(controller: str, case: str, duration: float | None, overrides=()):
                          duration=duration, overrides=list(overrides))
 
 
+def file_cases(config: str = CONFIG) -> dict[str, dict[str, float]]:
+    """Table 2's cases as the scenario file names them (teleop_analysis.cases)."""
+    from teleop_scenario.config import default_config_path, load_scenario
+    return dict(load_scenario(default_config_path(config), controller=CONTROLLERS[0])
+                .values["cases"])
+
+
+def reference(cases: dict) -> str:
+    """The exact-model case's name."""
+    return reference_case(cases)
+
+
 def plan_runs(duration: float | None = None, overrides=()) -> list[Run]:
-    """The runs of the experiment, every scenario validated (ConfigError if one is bad)."""
-    plan = [Run(c, "nominal", _scenario(c, "nominal", duration, overrides))
-            for c in CONTROLLERS]
+    """The runs of the experiment, every scenario validated (ConfigError if one is bad):
+    every controller in the exact-model case, the paper's two in the file's other cases."""
+    cases = file_cases()
+    ref = reference(cases)
+    plan = [Run(c, ref, _scenario(c, ref, duration, overrides)) for c in CONTROLLERS]
     return plan + [Run(c, case, _scenario(c, case, duration, overrides))
-                   for c in CASE_CONTROLLERS for case in ("over", "under")]
+                   for c in CASE_CONTROLLERS for case in cases if case != ref]
 
 
 def launch(run: Run, bags: Path, echo) -> Run:
@@ -237,7 +253,7 @@ def verdict(runs: list[Run]) -> tuple[str, list[str]]:  # noqa: C901 (one table 
     reference bit for bit."""
     rows, passed = [], []
     for r in runs:
-        if r.case != "nominal" or r.controller not in CASE_CONTROLLERS:
+        if r.case != reference(file_cases()) or r.controller not in CASE_CONTROLLERS:
             continue
         m = r.metrics
         if m is None:
@@ -306,7 +322,8 @@ def run(out: Path, duration: float | None = None, max_delay: bool = True,
     for i, r in enumerate(plan, 1):
         echo(f"run {i}/{len(plan)}: {r.name}, {r.scenario.duration:g} s simulated")
         runs.append(launch(r, bags, echo))
-    nominal = [r for r in runs if r.case == "nominal" and r.cols is not None]
+    ref = reference(file_cases())
+    nominal = [r for r in runs if r.case == ref and r.cols is not None]
     base = plan[1].scenario if len(plan) > 1 else plan[0].scenario
     figures = []
     if nominal:
@@ -317,7 +334,7 @@ def run(out: Path, duration: float | None = None, max_delay: bool = True,
     stab = {}
     stab_lines = []
     for ctrl in CASE_CONTROLLERS:
-        text, stab[ctrl] = stability_text(_scenario(ctrl, "nominal", None), max_delay, echo)
+        text, stab[ctrl] = stability_text(_scenario(ctrl, ref, None), max_delay, echo)
         stab_lines.append(f"`{ctrl}`:\n\n```\n{text}\n```\n")
     word, rows = verdict(runs)
     wall = time.monotonic() - start
@@ -326,7 +343,8 @@ def run(out: Path, duration: float | None = None, max_delay: bool = True,
 
 
 def _markdown(runs, base, figures, stab_lines, stab, word, rows, wall, max_delay) -> str:
-    nom = {r.controller: r for r in runs if r.case == "nominal" and r.metrics is not None}
+    ref = reference(file_cases())
+    nom = {r.controller: r for r in runs if r.case == ref and r.metrics is not None}
     v = base.values
     ch = v["channel"]
     parts = [
@@ -363,23 +381,18 @@ def _markdown(runs, base, figures, stab_lines, stab, word, rows, wall, max_delay
               "contact through the held push and comes to rest is given instead "
               + ("(run here)." if max_delay else "(not run: --no-max-delay)."), ""]
     parts += [*stab_lines, ""]
-    parts += cases_text(runs)
+    parts += cases_text(runs, stab)
     parts += ["### Verdict", "",
               f"Criterion (fixed before the runs): for both of the paper's controllers in the "
-              f"nominal case, the distributed run equals the reference bit for bit, stays "
+              f"{ref} case, the distributed run equals the reference bit for bit, stays "
               f"bounded, its hold-phase tip-force RMS error is at most {FORCE_LIMIT:.0%} of "
               f"the mean normal force, the tips track within {TRACK_LIMIT * 1e3:g} mm RMS in "
               f"free motion, and the slave penetrates the wall by at most "
               f"{PENETRATION_LIMIT * 1e3:g} mm.", ""]
     parts += [f"* {row}" for row in rows]
     parts += ["", f"The paper's n-DOF statement, as an implementation statement on this 2-DOF "
-              f"nonlinear arm (nominal model): {word}. With an "
-              "over-estimated model (Table 2's over case) neither controller stays bounded on "
-              "the arm (above). Its stability claim does not carry over as such: the "
-              "two-port (Llewellyn) argument of Sec. 4 is for a 1-DOF loop, and the 2-DOF loop "
-              "does not decouple per joint at the held push (above), so the absolute-stability "
-              "certificate is not available for n joints; the time-domain bound above is "
-              "evidence for this scenario only.", "",
+              f"nonlinear arm (exact model): {word}. {_cases_sentence(runs)} "
+              f"{_stability_sentence(stab)}", "",
               f"({len(runs)} runs, {wall:.0f} s wall; regenerate with "
               "`python -m teleop_analysis.njoint_report`.)", ""]
     return "\n".join(parts)
@@ -395,29 +408,91 @@ def _probe(controller: str, case: str, overrides: list[str], seconds: float = 3.
     return f"diverges at {r.diverged_at:.3f} s" if r.diverged else f"bounded for {seconds:g} s"
 
 
-def cases_text(runs: list[Run]) -> list[str]:
+def _cases_sentence(runs: list[Run]) -> str:
+    """What the model-error cases did, from the runs."""
+    ref = reference(file_cases())
+    out = []
+    for case in dict.fromkeys(r.case for r in runs if r.case != ref):
+        rs = [r for r in runs if r.case == case]
+        bad = [r.controller for r in rs if r.diverged_at is not None or not r.ok]
+        what = ("neither of the paper's controllers stays bounded" if len(bad) == len(rs)
+                else f"{', '.join(bad)} does not stay bounded" if bad
+                else "both of the paper's controllers stay bounded")
+        out.append(f"in the {case} case {what}")
+    return ("With Table 2's model errors on the arm: " + "; ".join(out) + " (above)."
+            if out else "")
+
+
+def _stability_sentence(stab: dict) -> str:
+    """Whether the two-port certificate applies, from the stability analysis."""
+    coupled = [c for c, r in stab.items() if not r["operating_point"]["decoupled"]]
+    if not coupled:
+        return ("The linearised loop decouples per joint at the held push, so the per-joint "
+                "Llewellyn results above apply joint by joint.")
+    return ("Its stability claim does not carry over as such: the two-port (Llewellyn) "
+            "argument of Sec. 4 is for a 1-DOF loop, and the 2-DOF loop does not decouple "
+            f"per joint at the held push ({', '.join(coupled)}; above), so the "
+            "absolute-stability certificate is not available for n joints; the time-domain "
+            "bound above is evidence for this scenario only.")
+
+
+def _signed(x: float) -> str:
+    """+0.5, −2 (a typographic minus, as in the rest of the text)."""
+    return f"{x:+g}".replace("-", "−")
+
+
+def _echo_gain(mu: float, kp: float, kf: float, m_slave: float, m_bar_master: float) -> float:
+    """Loop gain of the phantom force's echo: (μ − 1) · μ M_s · kp kf / m̄_m (the phantom
+    −(μ − 1) τ_s fed back as force, the slave's torque μ M_s times the commanded
+    acceleration, the master's target inertia turning force into acceleration)."""
+    return (mu - 1.0) * mu * m_slave * kp * kf / m_bar_master
+
+
+def _paper_echo_gain(mu: float) -> float:
+    """The same gain in the 1-DOF paper scenario (its plant mass and master target)."""
+    from teleop_scenario.config import default_config_path, load_scenario
+    v = load_scenario(default_config_path("paper.yaml")).values
+    return _echo_gain(mu, v["scale"]["kp"], v["scale"]["kf"], v["slave"]["plant"]["m"],
+                      v["master"]["impedance"]["m_bar"])
+
+
+def cases_text(runs: list[Run], stab: dict | None = None) -> list[str]:
     """Table 2's cases on the arms, and what makes the over-estimated model diverge."""
-    over = [r for r in runs if r.case == "over" and r.diverged_at is not None]
+    cases = file_cases()
+    ref, heavy = reference(cases), heaviest_case(cases)
+    mu = {name: c["m_hat_scale"] for name, c in cases.items()}
+    lighter = [c for c in cases if c not in (ref, heavy)]
+    over = [r for r in runs if r.case == heavy and r.diverged_at is not None]
     lines = ["### Table 2's cases on the arms", "",
              "The cases scale the slave's model, M̂ = μ M(q) and n̂ = μ n (gravity included), "
              "the observer's following it. With the observer's scale μ_o the estimate tends "
              "to f̂_e → μ_o f_e − (μ_o − 1) τ_s (derivation.md §13.2: the phantom force of "
              "§2.4, now proportional to the slave's whole torque, which holds the arm against "
-             "gravity). The under case (μ = 0.5) runs with its phantom force, +0.5 τ_s, in "
-             "the metrics above."]
+             "gravity)." + "".join(
+                 f" The {c} case (μ = {mu[c]:g}) runs with its phantom force, "
+                 f"{_signed(1.0 - mu[c])} τ_s, in the metrics above." for c in lighter)]
     if over:
         ctrl = over[0].controller
-        probes = {"kf = 0 (no force feedback)": _probe(ctrl, "over", ["scale.kf=0.0"]),
-                  "no gravity": _probe(ctrl, "over", ["robots.gravity=0.0"]),
-                  "T1 = T2 = 1 ms": _probe(ctrl, "over", ["channel.T1=0.001",
-                                                          "channel.T2=0.001"])}
+        m_h = mu[heavy]
+        sc = over[0].scenario
+        gain = ""
+        if stab and ctrl in stab:
+            m_s = stab[ctrl]["operating_point"]["sides"]["slave"]["M"][0][0]
+            m_bar = float(sc.values["master"]["impedance"]["m_bar"][0])
+            gain = (f" (≈ {_echo_gain(m_h, sc.kp, sc.kf, m_s, m_bar):.2g} at the shoulder "
+                    f"here, M_s,11(q*) = {m_s:.3g} kg·m², m̄_m = {m_bar:g}; "
+                    f"{_paper_echo_gain(m_h):.2g} in the 1-DOF scenario)")
+        probes = {"kf = 0 (no force feedback)": _probe(ctrl, heavy, ["scale.kf=0.0"]),
+                  "no gravity": _probe(ctrl, heavy, ["robots.gravity=0.0"]),
+                  "T1 = T2 = 1 ms": _probe(ctrl, heavy, ["channel.T1=0.001",
+                                                         "channel.T2=0.001"])}
         feedback = "bounded" in probes["kf = 0 (no force feedback)"]
         gravity = "diverges" in probes["no gravity"]
-        lines += ["", "The over case (μ = 3) diverges: " + ", ".join(
+        lines += ["", f"The {heavy} case (μ = {m_h:g}) diverges: " + ", ".join(
             f"{r.controller} at {r.diverged_at:.3f} s" for r in over) + ". Its phantom force "
-            "−2 τ_s returns to the slave through the master's echoed force in a_m^T "
-            "(eq. 26'), a loop of gain about 2 μ M_s/m̄_m (≈ 12 at the shoulder here, 1.5 "
-            f"in the 1-DOF scenario). Reference runs of the over case, {ctrl}: " + "; ".join(
+            f"{_signed(1.0 - m_h)} τ_s returns to the slave through the master's echoed force in "
+            f"a_m^T (eq. 26'), a loop of gain (μ − 1) μ M_s kp kf/m̄_m{gain}. Reference runs "
+            f"of the {heavy} case, {ctrl}: " + "; ".join(
                 f"{k}: {v}" for k, v in probes.items()) + "."
             + (" The divergence needs the force feedback" if feedback else "")
             + (", not gravity (which makes the phantom force larger and the divergence "
