@@ -1,31 +1,40 @@
-"""Real-time mode: the 1 kHz loop's period jitter against a plain rclpy timer loop, and the
-channel's delay accuracy, in the same run.
+"""Real-time mode, like for like: the system's 1 kHz loops, a plain rclpy timer loop and a
+lone SCHED_FIFO sleeper, each ALONE on the machine, interleaved; the channel's delay
+accuracy; the old side-by-side figure as a labelled extra.
 
-Each repeat starts, at the same time, ``teleop-launch --mode realtime`` (the three nodes
-and the recorder as processes, the paper scenario for SECONDS) and the baseline
-(rt_baseline_timer.py: a create_timer loop at 1 kHz), so both see the same machine load.
-From the bag: each step's start = its deadline + its recorded lateness, so the period of
-step k is dt + lateness[k] - lateness[k-1] (master and slave loops pooled); the baseline's
-periods are the differences of its callback times. Jitter is |period - 1 ms|. Beside the
-system the baseline also suffers that system's load (its SCHED_FIFO threads preempt it), so
-the baseline is also measured alone (before each repeat) for reference. A missed
-deadline is a period longer than 2 ms (a whole tick without a step). Delay accuracy:
-delivered delay (sample arrival at the receiver minus its sender's stamp, as the
-receivers record it) minus the requested T1 / T2.
+Runs (``interleaved``): for each pair, ``teleop-launch --mode realtime`` (the three nodes
+and the recorder as processes, the paper scenario for SECONDS), then the baseline
+(rt_baseline_timer.py: a node's create_timer(0.001) spun by the SingleThreadedExecutor,
+normal scheduling), then the floor (rt_floor.py: one SCHED_FIFO thread sleeping to
+absolute deadlines, nothing else), each with nothing else of ours running, so that
+machine load drifting during the benchmark is shared out evenly.
+
+Figures: the period of step k is dt + lateness[k] - lateness[k-1] (from the telemetry
+for the loops, master and slave pooled; from the recorded lateness for the floor; the
+differences of the callback times for the baseline); jitter = |period - dt|; a missed
+deadline is a period longer than 2 dt. Lateness = start of a step minus its deadline.
+Delay accuracy: delivered delay (arrival at the receiver minus the sender's stamp, as
+the receivers record it) minus the requested T1 / T2. Messages lost: published minus
+recorded, from teleop-launch's table (a loss is counted, not an error).
+
+``concurrent``: the system and the baseline at the same moment (what issue 7 measured):
+the baseline then also suffers the system's SCHED_FIFO threads, so it is an extra only.
 """
 from __future__ import annotations
 
+import re
 import subprocess
 import tempfile
-import time
 from pathlib import Path
 
 import numpy as np
 
 from _common import PY, ROOT, median, ros_env
+from _load import machine_load
 
 SECONDS = 60.0
 DT = 0.001
+LATE_LIMIT_S = 0.005        # "a step more than 5 ms late"
 
 
 def period_stats(periods: np.ndarray, dt: float = DT) -> dict:
@@ -36,26 +45,65 @@ def period_stats(periods: np.ndarray, dt: float = DT) -> dict:
             "periods": int(periods.size)}
 
 
-def baseline_alone(seconds: float = 20.0) -> dict:
-    """The baseline timer loop with nothing else of ours running (not the same run: for
-    reference, since beside the real-time system it also suffers that system's load)."""
-    with tempfile.TemporaryDirectory(prefix="bench-rt-") as tmp:
+def lateness_stats(late_s: np.ndarray) -> dict:
+    us = late_s * 1e6
+    q = lambda p: float(np.percentile(us, p))
+    n_over = int(np.sum(late_s > LATE_LIMIT_S))
+    return {"lateness_p50_us": q(50), "lateness_p99_us": q(99), "lateness_p999_us": q(99.9),
+            "lateness_max_us": float(us.max()), "steps_over_5ms": n_over,
+            "steps_over_5ms_fraction": n_over / us.size, "steps": int(us.size)}
+
+
+def floor_run(seconds: float, load: str | None = None) -> dict:
+    """The lone SCHED_FIFO sleeper for ``seconds``."""
+    with tempfile.TemporaryDirectory(prefix="bench-rt-") as tmp, machine_load(load):
+        out = Path(tmp) / "floor.npy"
+        proc = subprocess.run([PY, str(ROOT / "bench" / "rt_floor.py"), f"{seconds:g}",
+                               str(out)], env=ros_env(), capture_output=True, text=True,
+                              timeout=seconds + 60)
+        if proc.returncode != 0:
+            raise RuntimeError(f"rt_floor.py failed: {proc.stderr[-1000:]}")
+        late = np.load(out)
+    return {**period_stats(DT + np.diff(late)), **lateness_stats(late),
+            "scheduling": proc.stdout.strip()}
+
+
+def baseline_run(seconds: float, load: str | None = None) -> dict:
+    """The plain create_timer loop for ``seconds`` (+ 1 s start-up, not counted)."""
+    with tempfile.TemporaryDirectory(prefix="bench-rt-") as tmp, machine_load(load):
         stamps = Path(tmp) / "baseline.npy"
         subprocess.run([PY, str(ROOT / "bench" / "rt_baseline_timer.py"), f"{seconds + 1:g}",
-                        str(stamps)], env=ros_env(), capture_output=True, timeout=seconds + 60,
-                       check=True)
-        t = np.load(stamps)
-        return period_stats(np.diff(t[t > t[0] + 1.0]))
+                        str(stamps)], env=ros_env(), capture_output=True,
+                       timeout=seconds + 60, check=True)
+        return _baseline_stats(np.load(stamps), seconds)
 
 
-def one_run(seconds: float = SECONDS, env_extra=None, tree=None, baseline: bool = True) -> dict:
+def _baseline_stats(t: np.ndarray, seconds: float) -> dict:
+    t = t[t > t[0] + 1.0]                  # skip the first second (start-up)
+    t = t[: int(seconds / DT) + 1]
+    return period_stats(np.diff(t))
+
+
+def lost_from_table(stdout: str) -> tuple[int, int]:
+    """(messages lost, messages published) from teleop-launch's table."""
+    lost = published = 0
+    for _, pub, rec in re.findall(r"^(/teleop/\S+)\s+(\d+)\s+(\d+)", stdout, re.M):
+        published += int(pub)
+        lost += max(0, int(pub) - int(rec))
+    return lost, published
+
+
+def system_run(seconds: float = SECONDS, env_extra=None, tree=None, load: str | None = None,
+               baseline_beside: bool = False) -> dict:
+    """teleop-launch --mode realtime for ``seconds``, under ``load``; with
+    ``baseline_beside`` the baseline runs at the same moment (the concurrent extra)."""
     from teleop_scenario.config import load_scenario
     sc = load_scenario(duration=seconds)
-    with tempfile.TemporaryDirectory(prefix="bench-rt-") as tmp:
+    with tempfile.TemporaryDirectory(prefix="bench-rt-") as tmp, machine_load(load):
         bag, stamps = Path(tmp) / "rt.mcap", Path(tmp) / "baseline.npy"
         env = ros_env(env_extra, tree)
         base = None
-        if baseline:
+        if baseline_beside:
             base = subprocess.Popen([PY, str(ROOT / "bench" / "rt_baseline_timer.py"),
                                      f"{seconds + 2:g}", str(stamps)], env=ros_env(),
                                     stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
@@ -64,7 +112,8 @@ def one_run(seconds: float = SECONDS, env_extra=None, tree=None, baseline: bool 
                               env=env, capture_output=True, text=True, timeout=seconds + 240)
         if base is not None:
             base.wait(timeout=seconds + 60)
-        if proc.returncode != 0:
+        lost, published = lost_from_table(proc.stdout)
+        if proc.returncode != 0 and not (lost and "lost" in proc.stderr):
             raise RuntimeError(f"teleop-launch failed ({proc.returncode}): {proc.stderr[-2000:]}")
         arrays = Path(tmp) / "rt.npz"          # read with the code that wrote the bag
         chk = subprocess.run([PY, str(ROOT / "bench" / "_bagcheck.py"), "rtarrays", str(bag),
@@ -78,11 +127,11 @@ def one_run(seconds: float = SECONDS, env_extra=None, tree=None, baseline: bool 
             lat = np.asarray(a[f"{side}_lateness"], dtype=float)
             periods.append(DT + np.diff(lat))
             late.append(lat)
-        late = np.concatenate(late) * 1e3
         out = {"loop": period_stats(np.concatenate(periods)),
-               "lateness_p50_ms": float(np.percentile(late, 50)),
-               "lateness_p99_ms": float(np.percentile(late, 99)),
-               "lateness_max_ms": float(late.max())}
+               **lateness_stats(np.concatenate(late)),
+               "messages_lost": lost, "messages_published": published,
+               "demoted": len(re.findall(r"cannot hold the real-time schedule", proc.stderr)),
+               "warnings": len(re.findall(r"\[WARN\]", proc.stderr))}
         err = np.concatenate([a["master_remote_delay"] - sc.values["channel"]["T2"],
                               a["slave_remote_delay"] - sc.values["channel"]["T1"]]) * 1e3
         err = err[np.isfinite(err)]
@@ -91,57 +140,105 @@ def one_run(seconds: float = SECONDS, env_extra=None, tree=None, baseline: bool 
                    delay_error_abs_p99_ms=float(np.percentile(np.abs(err), 99)),
                    delay_error_max_ms=float(np.abs(err).max()), delay_samples=int(err.size))
         if base is not None:
-            t = np.load(stamps)
-            t = t[t > t[0] + 1.0]            # skip the first second (start-up)
-            t = t[: int(seconds / DT)]
-            out["baseline"] = period_stats(np.diff(t))
+            out["baseline"] = _baseline_stats(np.load(stamps), seconds)
         return out
 
 
-def summarise(runs: list[dict]) -> dict:
-    flat = lambda r: {**{f"loop_{k}": v for k, v in r["loop"].items()},
-                      **{f"baseline_{k}": v for k, v in r.get("baseline", {}).items()},
-                      **{k: v for k, v in r.items() if not isinstance(v, dict)}}
-    rows = [flat(r) for r in runs]
-    s = {k: median([r.get(k) for r in rows]) for k in rows[0]}
-    s["repeats"] = len(runs)
-    if "baseline_jitter_p99_us" in s:
-        s["jitter_p99_ratio"] = s["loop_jitter_p99_us"] / s["baseline_jitter_p99_us"]
+def _flat(r: dict) -> dict:
+    out = {f"loop_{k}": v for k, v in r.get("loop", {}).items()}
+    out.update({f"baseline_{k}": v for k, v in r.get("baseline", {}).items()})
+    out.update({k: v for k, v in r.items() if not isinstance(v, (dict, str))})
+    return out
+
+
+def summarise(runs: list[dict], prefix: str = "") -> dict:
+    rows = [_flat(r) for r in runs]
+    s = {f"{prefix}{k}": median([r.get(k) for r in rows]) for k in rows[0]}
+    s[f"{prefix}repeats"] = len(runs)
     return s
 
 
-def run(repeats: int = 3, seconds: float = SECONDS, variants=None,
-        alone_seconds: float = 0.0) -> dict:
-    """``alone_seconds`` > 0: also the baseline alone for that long before each repeat."""
+def interleaved(pairs: int = 3, seconds: float = SECONDS, floor_seconds: float | None = None,
+                progress=None) -> dict:
+    """system, baseline, floor, system, baseline, floor ... each alone; medians over the
+    pairs, every run kept in ``runs``."""
+    floor_seconds = seconds if floor_seconds is None else floor_seconds
+    runs = {"system": [], "baseline": [], "floor": []}
+    for i in range(pairs):
+        for name, fn in (("system", lambda: system_run(seconds)),
+                         ("baseline", lambda: baseline_run(seconds)),
+                         ("floor", lambda: floor_run(floor_seconds))):
+            if progress:
+                progress(f"real time, alone: pair {i + 1}/{pairs}, {name}")
+            runs[name].append(fn())
+    s = {**summarise(runs["system"]), **summarise(runs["baseline"], "baseline_alone_"),
+         **summarise(runs["floor"], "floor_")}
+    loop, base, floor = (s["loop_jitter_p99_us"], s["baseline_alone_jitter_p99_us"],
+                         s["floor_jitter_p99_us"])
+    # the ratio of the medians, and each pair's own ratio (the spread)
+    s["jitter_p99_vs_baseline_alone"] = loop / base
+    s["jitter_p99_vs_floor"] = loop / floor
+    s["pair_ratios_vs_baseline_alone"] = [r["loop"]["jitter_p99_us"] / b["jitter_p99_us"]
+                                          for r, b in zip(runs["system"], runs["baseline"])]
+    s["pair_ratios_vs_floor"] = [r["loop"]["jitter_p99_us"] / f["jitter_p99_us"]
+                                 for r, f in zip(runs["system"], runs["floor"])]
+    s["runs"] = runs
+    return s
+
+
+def concurrent(seconds: float = SECONDS, repeats: int = 1) -> dict:
+    """The system and the baseline at the same moment (issue 7's figure; an extra)."""
+    s = summarise([system_run(seconds, baseline_beside=True) for _ in range(repeats)])
+    s["jitter_p99_ratio"] = s["loop_jitter_p99_us"] / s["baseline_jitter_p99_us"]
+    return s
+
+
+def run(repeats: int = 3, seconds: float = SECONDS, variants=None, load: str | None = None,
+        baseline: bool = True) -> dict:
+    """Variants of the system ({name: (env_extra, tree)}), interleaved, each alone, with
+    the baseline alone after each round (bench/ablation.py)."""
     variants = variants or {"current": ({}, None)}
     runs = {name: [] for name in variants}
-    alone = []
+    base = []
     for _ in range(repeats):
-        if alone_seconds > 0:
-            alone.append(baseline_alone(alone_seconds))
         for name, (env_extra, tree) in variants.items():
-            runs[name].append(one_run(seconds, env_extra, tree))
+            runs[name].append(system_run(seconds, env_extra, tree, load=load))
+        if baseline:
+            base.append(baseline_run(seconds, load=load))
     out = {name: summarise(r) for name, r in runs.items()}
-    if alone:
+    if base:
+        b = summarise(base, "baseline_alone_")
         for name in out:
-            out[name].update({f"baseline_alone_{k}": median([a[k] for a in alone])
-                              for k in alone[0]})
+            out[name].update(b)
+            out[name]["jitter_p99_ratio"] = (out[name]["loop_jitter_p99_us"]
+                                             / b["baseline_alone_jitter_p99_us"])
     return out
 
 
 if __name__ == "__main__":
     import argparse
     import json
-    p = argparse.ArgumentParser()
-    p.add_argument("--repeats", type=int, default=1)
+    import sys
+    p = argparse.ArgumentParser(description="real-time benchmark: interleaved runs alone "
+                                "(default), or one kind of run")
+    p.add_argument("--pairs", type=int, default=1)
     p.add_argument("--seconds", type=float, default=SECONDS)
-    p.add_argument("--baseline-tree")
-    p.add_argument("--env", action="append", default=[], metavar="NAME:K=V,K=V")
+    p.add_argument("--only", choices=("system", "baseline", "floor", "concurrent"),
+                   help="one run of that kind instead of the interleaved runs")
+    p.add_argument("--load", help="cpu, memio or cpu+memio during the run(s)")
+    p.add_argument("--env", action="append", default=[], metavar="K=V",
+                   help="extra environment for the system run (--only system)")
     a = p.parse_args()
-    variants = {"current": ({}, None)}
-    if a.baseline_tree:
-        variants["baseline_tree"] = ({}, Path(a.baseline_tree))
-    for spec in a.env:
-        name, _, kvs = spec.partition(":")
-        variants[name] = (dict(kv.split("=", 1) for kv in kvs.split(",") if kv), None)
-    print(json.dumps(run(a.repeats, a.seconds, variants), indent=1))
+    log = lambda m: print(f"[bench_realtime] {m}", file=sys.stderr, flush=True)
+    if a.only == "system":
+        res = system_run(a.seconds, dict(kv.split("=", 1) for kv in a.env), load=a.load)
+    elif a.only == "baseline":
+        res = baseline_run(a.seconds, a.load)
+    elif a.only == "floor":
+        res = floor_run(a.seconds, a.load)
+    elif a.only == "concurrent":
+        res = concurrent(a.seconds)
+    else:
+        res = interleaved(a.pairs, a.seconds, progress=log)
+        res.pop("runs")
+    print(json.dumps(res, indent=1))

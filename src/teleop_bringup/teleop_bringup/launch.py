@@ -26,8 +26,9 @@ from pathlib import Path
 
 import yaml
 
-from teleop_channel import topics
-from teleop_channel.node_tools import RECORDER_PRIORITY, RECORDER_PRIORITY_ENV
+from teleop_channel import dds_profile, topics
+from teleop_channel.node_tools import (RECORDER_PRIORITY, RECORDER_PRIORITY_ENV,
+                                       realtime_permitted)
 
 from .cli_common import add_scenario_arguments, scenario_from_args
 
@@ -41,6 +42,7 @@ NODES = {   # process name -> (module, ROS node name)
 }
 EXIT_OK, EXIT_FAILED, EXIT_CONFIG, EXIT_INTERRUPTED = 0, 1, 2, 130
 NODE_EXIT_DIVERGED = 4      # a station node's status when its state diverged
+POLL_S = 0.01               # how often the launcher looks at its children
 
 
 @dataclass
@@ -118,7 +120,8 @@ def write_params(path: Path, scenario, mode: str, bag: Path, run_dir: Path,
         "teleop_recorder": {"ros__parameters": {
             "bag_path": str(bag), "topics": list(topics.ALL_TOPICS),
             "durability": "transient_local",
-            "summary_path": str(run_dir / "recorder.json")}},
+            "summary_path": str(run_dir / "recorder.json"),
+            "expected_path": str(run_dir / "expected.json")}},
     }
     for node, values in (extra or {}).items():
         params[node]["ros__parameters"].update(values)
@@ -183,6 +186,7 @@ class Launcher:
         self._interrupted = False
         self.diverged_at: float | None = None
         self.result = LaunchResult(EXIT_FAILED, bag)
+        self.dds_profile: Path | None = None
 
     # -- output ---------------------------------------------------------------------------
     def echo(self, text: str) -> None:
@@ -212,11 +216,25 @@ class Launcher:
         permitted): a receive thread preempted while holding a shared-memory port lock that
         the plant loops' sends also take stalled both loops for up to 100 ms under load, and
         a starved writing thread fell behind the publishers' history and lost messages.
-        The station and relay nodes raise their own threads (teleop_channel.node_tools)."""
-        if name == "recorder" and self.mode == "realtime":
-            env = dict(env)
+        Every node's Fast DDS threads start at SCHED_FIFO from the XML profile
+        (teleop_channel.dds_profile); the station and relay nodes raise their other
+        threads themselves (teleop_channel.node_tools)."""
+        if self.mode != "realtime":
+            return env
+        env = dict(env)
+        if name == "recorder":
             env.setdefault(RECORDER_PRIORITY_ENV, str(RECORDER_PRIORITY))
+        if self.dds_profile is not None:
+            env = dds_profile.profile_environment(env, self.dds_profile)
         return env
+
+    def write_dds_profile(self, run_dir: Path) -> Path | None:
+        """Real-time mode, where SCHED_FIFO is permitted: the Fast DDS profile (None if
+        not, or TELEOP_DDS_PRIORITY=0)."""
+        priority = dds_profile.configured_priority(os.environ)
+        if self.mode != "realtime" or priority == 0 or not realtime_permitted():
+            return None
+        return dds_profile.write_profile(run_dir / "fastdds_realtime.xml", priority)
 
     def start(self, name: str, params: Path, env: dict[str, str]) -> None:
         module, _ = NODES[name]
@@ -257,21 +275,56 @@ class Launcher:
             run_dir = Path(tmp)
             params = run_dir / "params.yaml"
             write_params(params, self.scenario, self.mode, self.bag, run_dir, self.node_params)
+            self.dds_profile = self.write_dds_profile(run_dir)
             self.echo(f"{PROG}: {self.scenario.case} case, {self.scenario.controller} "
                       f"controller, {self.mode} mode, {self.scenario.duration:g} s; "
                       f"ROS_DOMAIN_ID={env['ROS_DOMAIN_ID']}")
             previous = signal.signal(signal.SIGINT, self._on_interrupt)
             prev_term = signal.signal(signal.SIGTERM, self._on_interrupt)
             try:
+                self.run_dir = run_dir
                 status = self._supervise(params, env)
+                if status == EXIT_OK or self.diverged_at is not None:
+                    # the bag is finished: read it while the processes shut down
+                    status = self._report(run_dir)
+                status = self._reap(status)
             finally:
                 self.stop(["master", "slave", "channel"], grace=5.0)
                 self.stop(["recorder"], grace=15.0)
                 signal.signal(signal.SIGINT, previous)
                 signal.signal(signal.SIGTERM, prev_term)
-            if status != EXIT_OK and self.diverged_at is None:
-                return status
-            return self._report(run_dir)
+            return status
+
+    def _summary_path(self, name: str) -> Path:
+        return self.run_dir / f"{name}.json"
+
+    def _finished(self, name: str) -> bool:
+        """A node is finished when it wrote a summary with exit code 0 (after every
+        subscriber acknowledged what it published) or exited cleanly; its process may
+        still be shutting down (checked by _reap). A summary with another exit code
+        leaves the verdict to the process's exit status."""
+        if self.children[name].proc.poll() == 0:
+            return True
+        try:
+            summary = json.loads(self._summary_path(name).read_text())
+        except (OSError, ValueError):
+            return False
+        return summary.get("exit_code", 0) == 0
+
+    def _reap(self, status: int, grace: float = 10.0) -> int:
+        """Wait for the children to exit on their own (they were finished); a failure
+        there (a nonzero status after the summary) fails the run."""
+        deadline = time.monotonic() + grace
+        for name, c in self.children.items():
+            try:
+                rc = c.proc.wait(timeout=max(0.0, deadline - time.monotonic()))
+            except subprocess.TimeoutExpired:
+                continue          # the finally's stop() ends it
+            if rc not in (0, NODE_EXIT_DIVERGED) and status == EXIT_OK:
+                self.echo(f"{PROG}: node '{name}' ({NODES[name][1]}) failed while shutting "
+                          f"down: {c.describe_exit()}")
+                status = EXIT_FAILED
+        return status
 
     def _on_interrupt(self, signum, frame) -> None:
         self._interrupted = True
@@ -282,7 +335,7 @@ class Launcher:
         nodes = ["master", "slave", "channel"]
         deadline = time.monotonic() + self.timeout
         while True:
-            time.sleep(0.05)
+            time.sleep(POLL_S)
             self.show_progress()
             if self._interrupted:
                 self.echo(f"{PROG}: interrupted; stopping the nodes and finishing the bag")
@@ -311,7 +364,7 @@ class Launcher:
                         self.stop(["recorder"], grace=15.0)
                         self.echo(f"{PROG}: bag so far: {self.bag}")
                     return EXIT_FAILED
-            if all(self.children[n].proc.poll() == 0 for n in nodes):
+            if all(self._finished(n) for n in nodes):
                 break
             if time.monotonic() > deadline:
                 stuck = [n for n in nodes if self.children[n].proc.poll() is None]
@@ -319,10 +372,36 @@ class Launcher:
                           f"{', '.join(stuck)}")
                 return EXIT_FAILED
         self.show_progress()
-        # every publisher is done and acknowledged: let the recorder drain and finish
-        self.stop(["recorder"], grace=30.0)
+        # every publisher is done and acknowledged: tell the recorder what was published,
+        # so that it finishes as soon as it has all of it, and wait for its summary
+        self._write_expected()
+        return self._finish_recorder()
+
+    def _write_expected(self) -> None:
+        sent: dict[str, int] = {}
+        for n in ("master", "slave", "channel"):
+            try:
+                sent.update(json.loads(self._summary_path(n).read_text())["sent"])
+            except (OSError, ValueError, KeyError):
+                pass            # no summary: the recorder falls back to its quiet drain
+        tmp = self.run_dir / "expected.json.tmp"
+        tmp.write_text(json.dumps(sent))
+        os.replace(tmp, self.run_dir / "expected.json")
+
+    def _finish_recorder(self, grace: float = 30.0) -> int:
+        """SIGINT the recorder; done when its summary is written (the bag is finished
+        before it) or it exited."""
         rec = self.children["recorder"]
-        if rec.proc.returncode != 0:
+        if rec.proc.poll() is None:
+            rec.proc.send_signal(signal.SIGINT)
+        deadline = time.monotonic() + grace
+        while not self._summary_path("recorder").exists() and rec.proc.poll() is None:
+            if time.monotonic() > deadline:
+                rec.proc.kill()
+                rec.proc.wait()
+                break
+            time.sleep(POLL_S)
+        if rec.proc.poll() not in (None, 0):
             self.echo(f"{PROG}: the recorder failed: {rec.describe_exit()}")
             return EXIT_FAILED
         return EXIT_OK
@@ -383,6 +462,7 @@ def main(argv: list[str] | None = None) -> int:
     scenario = scenario_from_args(PROG, args)
     try:
         node_params = parse_node_params(args.node_params)
+        dds_profile.configured_priority(os.environ)
     except (ValueError, yaml.YAMLError) as err:
         print(f"{PROG}: error: {err}", file=sys.stderr)
         return EXIT_CONFIG

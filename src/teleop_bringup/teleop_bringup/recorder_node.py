@@ -18,6 +18,10 @@ Parameters (declared once, validated at construction):
 * ``flush_period`` (float, s, default 1.0): the chunk in progress is closed and handed
   to the OS at least this often while messages arrive, so a SIGKILL loses at most about
   this much of the recording (``teleop-bag recover`` restores the rest).
+* ``expected_path`` (string, optional): a JSON file ``{topic: messages published}`` that
+  whoever stops the recorder writes before the signal (teleop-launch does, from the
+  nodes' summaries): the drain then ends as soon as every count is reached (at most
+  DRAIN_MAX_S), instead of after DRAIN_QUIET_S without a message.
 
 Environment: ``TELEOP_RECORDER_PRIORITY=N`` (N > 0): ``main()`` gives all its
 threads (DDS receive threads and the one that writes the bag) SCHED_FIFO priority
@@ -42,8 +46,9 @@ them; topics that never received anything are added (with the QoS of the
 publishers known by then) at finish().
 
 ``python -m teleop_bringup.recorder_node --ros-args -p bag_path:=run.mcap
--p topics:=[/a,/b]``; SIGINT or SIGTERM: drain (spin until no message came
-for 0.3 s, at most 2 s; a second signal cuts the drain short), then finish.
+-p topics:=[/a,/b]``; SIGINT or SIGTERM: drain (until the expected counts are in, or
+no message came for 0.3 s; at most 2 s; a second signal cuts the drain short), then
+finish.
 """
 
 from __future__ import annotations
@@ -73,7 +78,7 @@ from teleop_bringup.mcap_writer import (DEFAULT_CHUNK_SIZE, MessageDefinitionNot
                                         Ros2McapWriter, message_definition, qos_profiles_yaml,
                                         type_hash)
 
-__all__ = ['DEFAULT_TYPE', 'RecorderNode', 'drain', 'main', 'qos_to_dict']
+__all__ = ['DEFAULT_TYPE', 'RecorderNode', 'drain', 'drain_to', 'main', 'qos_to_dict']
 
 DEFAULT_TYPE = 'std_msgs/msg/Float64MultiArray'
 NODE_NAME = 'teleop_recorder'
@@ -156,6 +161,7 @@ class RecorderNode(Node):
         chunk_size = self.declare_parameter('chunk_size', DEFAULT_CHUNK_SIZE).value
         compression = self.declare_parameter('compression', 'zstd').value
         self._flush_period = self.declare_parameter('flush_period', 1.0).value
+        self._expected_path = self.declare_parameter('expected_path', '').value
         durability = self.declare_parameter('durability', 'volatile').value
         if durability not in ('volatile', 'transient_local'):
             raise ValueError("parameter 'durability' must be volatile or transient_local, got %r"
@@ -381,6 +387,16 @@ class RecorderNode(Node):
     def finished(self) -> bool:
         return self._finished
 
+    def expected_counts(self) -> Optional[Dict[str, int]]:
+        """The counts of ``expected_path`` (None: no such parameter or file, or unreadable)."""
+        if not self._expected_path:
+            return None
+        try:
+            data = json.loads(Path(self._expected_path).read_text(encoding='utf-8'))
+            return {str(t): int(n) for t, n in data.items()}
+        except (OSError, ValueError, AttributeError, TypeError):
+            return None
+
     def received_counts(self) -> Dict[str, int]:
         """Messages received (and written) per topic."""
         with self._lock:
@@ -440,6 +456,31 @@ def drain(executor, node: RecorderNode, quiet_s: float = DRAIN_QUIET_S,
         executor.spin_once(timeout_sec=min(0.05, quiet_s))
 
 
+def drain_to(node: RecorderNode, expected: Dict[str, int], max_s: float = DRAIN_MAX_S,
+             should_stop=lambda: False) -> bool:
+    """Record until every recorded topic of ``expected`` has its count (at most
+    ``max_s``); True if they all have. What main() does when the stopper said what was
+    published (topics this recorder does not record are ignored)."""
+    deadline = time.monotonic() + max_s
+    recorded = node.received_counts()
+    want = {}
+    for topic, n in expected.items():
+        try:
+            name = node.resolve_topic_name(topic)
+        except Exception:   # not a topic name: nothing to wait for
+            continue
+        if name in recorded:
+            want[name] = n
+    while not should_stop() and node.context.ok():
+        got = node.received_counts()
+        if all(got[t] >= n for t, n in want.items()):
+            return True
+        if time.monotonic() >= deadline:
+            return False
+        node.record_pending(0.01)
+    return False
+
+
 def _env_priority() -> int:
     try:
         return int(os.environ.get('TELEOP_RECORDER_PRIORITY', '0') or 0)
@@ -485,7 +526,11 @@ def main(args: Optional[List[str]] = None) -> int:
                 executor.spin_once(timeout_sec=0.0)
                 next_spin = now + SERVICES_EVERY_S
         if signals_seen and rclpy.ok():
-            drain(executor, node, should_stop=lambda: len(signals_seen) > 1)
+            expected = node.expected_counts()
+            if expected is not None:
+                drain_to(node, expected, should_stop=lambda: len(signals_seen) > 1)
+            else:
+                drain(executor, node, should_stop=lambda: len(signals_seen) > 1)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:

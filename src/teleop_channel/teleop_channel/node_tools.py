@@ -6,6 +6,7 @@ import json
 import os
 import signal
 import sys
+import threading
 import time
 from typing import Any, Callable, Iterable
 
@@ -29,9 +30,13 @@ def gate_open(publishers: Iterable[tuple[Any, int]], subscriptions: Iterable[Any
 
 
 def write_summary(path: str, summary: dict) -> None:
+    """Write ``summary`` as JSON to ``path`` (if set), atomically: whoever waits for the
+    file (teleop-launch) never reads half of it."""
     if path:
-        with open(path, "w") as fh:
+        tmp = f"{path}.tmp"
+        with open(tmp, "w") as fh:
             json.dump(summary, fh, indent=1, sort_keys=True)
+        os.replace(tmp, path)
 
 
 def progress_line(k: int, steps: int) -> None:
@@ -115,6 +120,74 @@ def wait_acked(publishers: Iterable[Any], timeout: float = 5.0) -> bool:
     return ok
 
 
+# -- subscriptions a real-time thread takes from itself ------------------------------------
+# A real-time loop must be the only Python thread of its process that runs while it steps:
+# a second one (the executor running subscription callbacks) holds the interpreter lock for
+# its callbacks, and the loop, woken at its deadline, waits for it: up to the switch
+# interval at every step, and for as long as that thread is preempted (traced: 5,052 such
+# waits in 12 s for the master's loop, p99 880 us per step). So in real time the stations'
+# and the relay's subscriptions are taken by their real-time thread (take_all, a
+# SubscriptionWaiter), and no executor is given them.
+
+
+def private_subscription(node, sub) -> None:
+    """Hide ``sub`` from every executor that spins ``node`` (rclpy executors take the
+    entities they serve from ``node.subscriptions``): only its owner takes from it. The
+    node still destroys it (destroy_subscription works on it as before)."""
+    subs = getattr(node, "_subscriptions", None)
+    if isinstance(subs, list) and sub in subs:
+        subs.remove(sub)
+        node._teleop_private = getattr(node, "_teleop_private", []) + [sub]
+
+
+def destroy_private(node) -> None:
+    """Destroy the subscriptions private_subscription hid (call before destroy_node)."""
+    for sub in getattr(node, "_teleop_private", []):
+        try:
+            sub.destroy()
+        except Exception:   # already gone with the context
+            pass
+    node._teleop_private = []
+
+
+def take_all(sub, limit: int = 10000):
+    """Yield (serialized message, arrival s) for every message queued on a raw
+    subscription, without waiting. Arrival: the DDS reception time (system clock), or
+    the time of the take if the middleware gives none."""
+    handle, msg_type = sub.handle, sub.msg_type
+    for _ in range(limit):
+        try:
+            with handle:
+                item = handle.take_message(msg_type, True)
+        except Exception:   # destroyed or shut down: nothing more to take
+            return
+        if item is None:
+            return
+        raw, info = item
+        ns = info.get("received_timestamp") or 0
+        yield raw, (ns / 1e9 if ns else time.time())
+
+
+class SubscriptionWaiter:
+    """Waits, outside the interpreter lock, until a message is queued on one of ``subs``
+    or ``timeout`` s passed (an rcl wait set; what the recorder and the relay's release
+    thread block on)."""
+
+    def __init__(self, context, subs):
+        from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
+        self.context, self.subs = context, list(subs)
+        self._ws = _rclpy.WaitSet(len(self.subs), 0, 0, 0, 0, 0, context.handle)
+
+    def wait(self, timeout: float) -> None:
+        from contextlib import ExitStack
+        with self.context.handle, ExitStack() as stack:
+            self._ws.clear_entities()
+            for sub in self.subs:
+                stack.enter_context(sub.handle)
+                self._ws.add_subscription(sub.handle)
+            self._ws.wait(max(0, int(timeout * 1e9)))
+
+
 # -- real-time scheduling -----------------------------------------------------------------
 # Real-time mode only. Under load a normal (CFS) thread waits milliseconds for a core; a
 # SCHED_FIFO thread preempts normal ones at once. The stepping thread (and the relay's
@@ -139,7 +212,7 @@ LOOP_PRIORITY, IO_PRIORITY, RECORDER_PRIORITY = 20, 10, 5
 REALTIME_SPIN = 0.0
 # teleop-launch sets this variable in the recorder's environment in real-time mode
 RECORDER_PRIORITY_ENV = "TELEOP_RECORDER_PRIORITY"
-PR_SET_TIMERSLACK = 29
+PR_SET_TIMERSLACK, PR_SET_NAME = 29, 15
 # A SCHED_FIFO loop this many seconds behind its schedule goes back to normal scheduling.
 # While catching up it rests as long as each step took (<= 50 % of a core per loop).
 DEMOTE_AFTER = 0.5
@@ -148,6 +221,25 @@ DEMOTE_AFTER = 0.5
 def realtime_allowed() -> bool:
     return os.environ.get("TELEOP_RT_PRIORITY", "1").strip().lower() not in ("0", "off", "no",
                                                                             "false")
+
+
+def realtime_permitted() -> bool:
+    """True if this process may make threads SCHED_FIFO (tried in a throwaway thread, so
+    the caller's own scheduling is untouched) and TELEOP_RT_PRIORITY does not forbid it."""
+    if not realtime_allowed() or not hasattr(os, "sched_setscheduler"):
+        return False
+    result: list[bool] = []
+
+    def attempt():
+        try:
+            os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(1))
+            result.append(True)
+        except OSError:
+            result.append(False)
+    t = threading.Thread(target=attempt, name="rt_probe")
+    t.start()
+    t.join()
+    return bool(result and result[0])
 
 
 def _set_timer_slack_ns(ns: int) -> None:
@@ -160,9 +252,21 @@ def _set_timer_slack_ns(ns: int) -> None:
         pass
 
 
+def _set_thread_name(name: str) -> None:
+    """prctl(PR_SET_NAME): the calling thread's name as ps, top and the kernel's tracers
+    show it (15 bytes at most)."""
+    try:
+        import ctypes
+        ctypes.CDLL(None, use_errno=True).prctl(PR_SET_NAME, name.encode()[:15], 0, 0, 0)
+    except (OSError, AttributeError):
+        pass
+
+
 def realtime_thread(priority: int = LOOP_PRIORITY) -> str:
-    """Make the calling thread a real-time one (best effort); says what it got."""
+    """Make the calling thread a real-time one (best effort); says what it got. The
+    thread's OS name becomes its Python name (``threading.current_thread().name``)."""
     _set_timer_slack_ns(1)
+    _set_thread_name(threading.current_thread().name)
     if not realtime_allowed() or not hasattr(os, "sched_setscheduler"):
         return "normal (TELEOP_RT_PRIORITY=0)" if not realtime_allowed() else "normal"
     try:

@@ -5,8 +5,10 @@ step it is delivered at (k + D1 towards the slave, k + D2 towards the master, pl
 jitter; a lost sample becomes a tick); the channel opens with one tick per direction
 covering steps 0 .. D - 1. With every impairment off the line is exactly a DelayLine.
 real-time mode: each sample is released T after it was sent (:class:`ReleaseQueue`) by a
-real-time thread (node_tools.realtime_thread) that waits until the next release time (a
-sample due earlier wakes it) and publishes everything due then, one message per direction;
+real-time thread (node_tools.realtime_thread) that takes the samples from the subscriptions
+itself (no other Python thread runs in the process meanwhile), waits until the next
+release time (an arrival wakes it) and publishes everything due then, one message per
+direction;
 :class:`RealtimeImpairer` drops, delays or duplicates samples with the same seeded decisions.
 
 Every received sample passes a :class:`SampleGuard` (stale, duplicate or out-of-sequence
@@ -29,12 +31,19 @@ from teleop_plants import layouts
 from . import codec, topics
 from .guard import SampleGuard
 from .impairments import ImpairedLine, RealtimeImpairer, impairment_params
-from .node_tools import (EXIT_OK, IO_PRIORITY, LOOP_PRIORITY, REALTIME_SPIN, gate_open,
-                         owns_process,
-                         realtime_process, realtime_thread, run_node, sleep_until,
-                         wait_acked, wire_decode, wire_encode_rows, write_summary)
+from .node_tools import (EXIT_OK, IO_PRIORITY, LOOP_PRIORITY, REALTIME_SPIN,
+                         SubscriptionWaiter, destroy_private, gate_open, owns_process,
+                         private_subscription, realtime_process, realtime_thread, run_node,
+                         sleep_until, take_all, wait_acked, wire_decode, wire_encode_rows,
+                         write_summary)
 from .release import ReleaseQueue
 from .station_node import MODES, codec_msg_type
+
+
+# The release thread waits on the subscriptions until this long before a release, then
+# sleeps to it on the monotonic timer: a wait set's timeout ends 30-40 us later than a
+# SCHED_FIFO sleep here (p50 67 against 34 us).
+RELEASE_EARLY = 0.0003
 
 
 class Direction:
@@ -112,12 +121,13 @@ class RelayNode(Node):
             d.sub = self.create_subscription(codec_msg_type(), d.in_topic,
                                              lambda msg, d=d: self._on_sample(d, msg), qos,
                                              raw=True)
+            if self.mode == "realtime":     # the release thread takes them (node_tools)
+                private_subscription(self, d.sub)
         self.done = False
         self.exit_code = EXIT_OK
         self._open = False
         self._finished = False
-        self._cv = threading.Condition()
-        self._waiting_for = float("inf")   # the release time the release thread sleeps to
+        self._qlock = threading.Lock()      # the release queues
         self._thread: threading.Thread | None = None
         self._gate_timer = self.create_timer(0.01, self._check_gate)
 
@@ -139,14 +149,35 @@ class RelayNode(Node):
                                             name="teleop_release")
             self._thread.start()
 
+    def destroy_node(self):
+        destroy_private(self)
+        return super().destroy_node()
+
     def _on_sample(self, d: Direction, msg) -> None:
+        """Executor callback: lock-step forwarding (in real time only if an executor took
+        a message of a private subscription, which rclpy 7.1 never does)."""
+        admitted = self._admit(d, msg)
+        if self.mode == "lockstep":
+            rows = [row for s in admitted for row in d.line.send(s)]
+            if rows:
+                d.pub.publish(wire_encode_rows(d.out_layout, rows))
+                d.sent += 1
+                d.forwarded += sum(1 for r in rows if r.valid)
+        else:
+            self._queue(d, admitted, time.time())
+        self._count_for_telemetry(len(admitted))
+        if all(x.last_k >= self.steps - 1 for x in self.dirs) and self.mode == "lockstep":
+            self.done = True
+
+    def _admit(self, d: Direction, msg) -> list:
+        """The samples of a serialized message that pass the codec and the guard."""
         try:
             samples = wire_decode(d.in_layout, msg)
         except codec.DecodeError as err:
             d.rejected += 1
             self.get_logger().warning(f"{d.in_topic}: dropped a message: {err}",
                                       throttle_duration_sec=1.0)
-            return
+            return []
         admitted = [s for s in samples if d.guard.admit(s)]
         if len(admitted) != len(samples):
             self.get_logger().warning(f"{d.in_topic}: dropped {len(samples) - len(admitted)} "
@@ -155,61 +186,63 @@ class RelayNode(Node):
         d.received += len(admitted)
         if admitted:
             d.last_k = max(d.last_k, int(admitted[-1].k))
-        if self.mode == "lockstep":
-            rows = [row for s in admitted for row in d.line.send(s)]
-            if rows:
-                d.pub.publish(wire_encode_rows(d.out_layout, rows))
-                d.sent += 1
-                d.forwarded += sum(1 for r in rows if r.valid)
-        else:
-            now = time.time()
-            with self._cv:
-                first = float("inf")
-                for s in admitted:
-                    for extra in d.impairer.decide(s).extra_delays:
-                        first = min(first, d.queue.push(s, now, extra))
-                if first < self._waiting_for:     # due before what the thread waits for
-                    self._cv.notify()
-        self._count_for_telemetry(len(admitted))
-        if all(x.last_k >= self.steps - 1 for x in self.dirs) and self.mode == "lockstep":
-            self.done = True
+        return admitted
+
+    def _queue(self, d: Direction, admitted, arrival: float) -> None:
+        """Real time: queue each admitted sample (and its impaired copies) for release."""
+        with self._qlock:
+            for s in admitted:
+                for extra in d.impairer.decide(s).extra_delays:
+                    d.queue.push(s, arrival, extra)
+
+    def _take_samples(self) -> None:
+        """Real time, in the release thread: every sample queued on both subscriptions;
+        arrival = the DDS reception time."""
+        for d in self.dirs:
+            for raw, arrival in take_all(d.sub):
+                admitted = self._admit(d, raw)
+                self._queue(d, admitted, arrival)
+                self._count_for_telemetry(len(admitted))
 
     def _release_loop(self) -> None:
-        """Release every sample at its time (stamp + T): wait on the condition until the
-        earliest release (a sample due earlier wakes it), busy-wait the last
-        ``realtime_spin`` s, then publish all that is due, one message per direction."""
+        """Release every sample at its time (stamp + T). The thread takes the samples
+        itself: it waits on the two subscriptions (an arrival wakes it) until RELEASE_EARLY
+        s before the earliest release, sleeps to that release on the monotonic timer
+        (finer than the wait set's timeout), busy-waits the last ``realtime_spin`` s, then
+        publishes all that is due, one message per direction."""
         self.scheduling["release"] = realtime_thread(LOOP_PRIORITY)
-        spin, cv = self.realtime_spin, self._cv
+        spin = self.realtime_spin
+        waiter = SubscriptionWaiter(self.context, [d.sub for d in self.dirs])
         while not self.done:
-            with cv:
-                nexts = [t for t in (d.queue.next_release() for d in self.dirs) if t is not None]
-                if not nexts:
-                    if all(x.last_k >= self.steps - 1 for x in self.dirs):
-                        self.done = True
-                        return
-                    self._waiting_for = float("inf")
-                    cv.wait(timeout=0.05)
-                    continue
-                release = min(nexts)
-                left = release - time.time()
-                if left > spin:
-                    self._waiting_for = release
-                    cv.wait(timeout=left - spin)
-                    self._waiting_for = float("inf")
-                    if release - time.time() > spin:   # woken early: look again
-                        continue
+            self._release_due(time.time())
+            self._take_samples()
+            with self._qlock:
+                nexts = [t for t in (d.queue.next_release() for d in self.dirs)
+                         if t is not None]
+            if not nexts:
+                if all(x.last_k >= self.steps - 1 for x in self.dirs):
+                    self.done = True
+                    return
+                waiter.wait(0.05)
+                continue
+            release = min(nexts)
+            left = release - time.time()
+            if left > RELEASE_EARLY:
+                waiter.wait(left - RELEASE_EARLY)    # an arrival ends it early: look again
+                continue
             sleep_until(release, spin, clock=time.time)
-            now = time.time()
-            for d in self.dirs:
-                with cv:
-                    due = d.queue.pop_due(now)
-                if due:
-                    d.pub.publish(wire_encode_rows(
-                        d.out_layout, [layouts.Delivery(-1, True, s) for s in due]))
-                    d.sent += 1
-                    d.forwarded += len(due)
-                    for s in due:
-                        d.impairer.released(s.k)
+
+    def _release_due(self, now: float) -> None:
+        for d in self.dirs:
+            with self._qlock:
+                due = d.queue.pop_due(now)
+            if due:
+                d.pub.publish(wire_encode_rows(
+                    d.out_layout, [layouts.Delivery(-1, True, s) for s in due]))
+                d.sent += 1
+                d.forwarded += len(due)
+                for s in due:
+                    d.impairer.released(s.k)
 
     def _count_for_telemetry(self, n: int) -> None:
         self._received_since_telemetry += n
@@ -231,9 +264,7 @@ class RelayNode(Node):
             return
         self._finished = True
         if self._thread is not None:
-            self.done = True            # interrupted: the release thread stops at once
-            with self._cv:
-                self._cv.notify()
+            self.done = True            # interrupted: the release thread stops (<= 50 ms)
             self._thread.join(timeout=5.0)
         try:
             self._publish_telemetry()

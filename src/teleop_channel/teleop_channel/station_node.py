@@ -41,12 +41,11 @@ from . import codec
 from .delay import Inbox
 from .guard import DeliveryGuard, lockstep_guard
 from .impairments import impairment_params
-from .node_tools import (EXIT_DIVERGED, EXIT_OK, EXIT_STALLED, IO_PRIORITY, LOOP_PRIORITY,
-                         REALTIME_SPIN, gate_open, owns_process, progress_line,
-                         realtime_process,
-                         DEMOTE_AFTER, demote_thread, realtime_thread, sleep_until,
-                         wait_acked, wire_decode,
-                         wire_encode_rows, write_summary)
+from .node_tools import (DEMOTE_AFTER, EXIT_DIVERGED, EXIT_OK, EXIT_STALLED, IO_PRIORITY,
+                         LOOP_PRIORITY, REALTIME_SPIN, demote_thread, destroy_private,
+                         gate_open, owns_process, private_subscription, progress_line,
+                         realtime_process, realtime_thread, sleep_until, take_all,
+                         wait_acked, wire_decode, wire_encode_rows, write_summary)
 from .topics import teleop_qos
 from .watchdog import Watchdog
 
@@ -115,9 +114,15 @@ class StationNode(Node):
         self.topics = topics
         self.pub_out = self.create_publisher(codec_msg_type(), topics["out_topic"], qos)
         self.pub_tel = self.create_publisher(codec_msg_type(), topics["telemetry_topic"], qos)
-        # raw: the callback gets the serialized bytes (node_tools.wire_decode parses them)
+        # raw: the callback gets the serialized bytes (node_tools.wire_decode parses them).
+        # Real time: the stepping thread takes the deliveries itself (no executor sees the
+        # subscription), so that no other Python thread of this process runs while the
+        # loop steps (node_tools.private_subscription).
         self.sub_in = self.create_subscription(codec_msg_type(), topics["in_topic"],
                                                self._on_delivery, qos, raw=True)
+        self.taken_by_loop = 0          # deliveries the real-time loop took itself
+        if self.mode == "realtime":
+            private_subscription(self, self.sub_in)
         self.sent = {topics["out_topic"]: 0, topics["telemetry_topic"]: 0}
         self.rejected = 0
         self.k = 0
@@ -180,13 +185,29 @@ class StationNode(Node):
                 "sent": dict(self.sent), "rejected": self.rejected,
                 "decode_errors": self.decode_errors, "guard": dict(self.guard.counts),
                 "stale": self.inbox.stale, "exit_code": self.exit_code,
+                "taken_by_loop": self.taken_by_loop,
                 "watchdog": None if wd is None else {
                     "entries": wd.entries, "safe_steps": wd.safe_steps,
                     "transitions": [list(t) for t in wd.transitions[:200]]},
                 **({"scheduling": dict(self.scheduling)} if self.scheduling else {})}
 
+    def destroy_node(self):
+        destroy_private(self)
+        return super().destroy_node()
+
     # -- data in ------------------------------------------------------------------------
     def _on_delivery(self, msg) -> None:
+        """Executor callback (lock-step; in real time only if an executor took a message
+        of the private subscription, which rclpy 7.1 never does)."""
+        admitted = self._admit(msg)
+        if self.mode == "lockstep":
+            self.inbox.extend(admitted)
+            self._advance()
+        else:
+            self._hold(admitted, time.time())
+
+    def _admit(self, msg) -> list:
+        """The deliveries of a serialized message that pass the codec and the guard."""
         try:
             deliveries = wire_decode(self.delivery_layout, msg)
         except codec.DecodeError as err:
@@ -194,7 +215,7 @@ class StationNode(Node):
             self.rejected += 1
             self.get_logger().warning(f"{self.topics['in_topic']}: dropped a message: {err}",
                                       throttle_duration_sec=1.0)
-            return
+            return []
         with self._lock:
             admitted = self.guard.filter(deliveries, self.k)
         if len(admitted) != len(deliveries):
@@ -203,17 +224,24 @@ class StationNode(Node):
             self.get_logger().warning(
                 f"{self.topics['in_topic']}: dropped {len(reasons)} row(s): "
                 f"{', '.join(sorted(set(reasons)))} step index", throttle_duration_sec=1.0)
-        if self.mode == "lockstep":
-            self.inbox.extend(admitted)
-            self._advance()
-        else:
-            now = time.time()
-            with self._lock:
-                for d in admitted:
-                    before = self.inbox.held
-                    self.inbox.offer(d.sample)
-                    if self.inbox.held is not before:
-                        self._remote_delay = now - d.sample.stamp
+        return admitted
+
+    def _hold(self, admitted, arrival: float) -> None:
+        """Real time: the newest admitted sample becomes the held one; its delivered delay
+        is ``arrival`` (s, system clock) minus its sender's stamp."""
+        with self._lock:
+            for d in admitted:
+                before = self.inbox.held
+                self.inbox.offer(d.sample)
+                if self.inbox.held is not before:
+                    self._remote_delay = arrival - d.sample.stamp
+
+    def _take_deliveries(self) -> None:
+        """Real time, in the stepping thread: every delivery queued on the subscription.
+        Arrival = the DDS reception time of the message (when it reached this process)."""
+        for raw, arrival in take_all(self.sub_in):
+            self.taken_by_loop += 1
+            self._hold(self._admit(raw), arrival)
 
     # -- lock-step ----------------------------------------------------------------------
     def _advance(self) -> None:
@@ -308,6 +336,7 @@ class StationNode(Node):
                     self.get_logger().warning(
                         f"step {k} is {lateness:.2f} s late: the machine cannot hold the "
                         f"real-time schedule; the loop continues at normal priority")
+                self._take_deliveries()
                 with self._lock:
                     remote, delay = self.inbox.held, self._remote_delay
                 safe = wd.observe(time.monotonic(), remote.k)
