@@ -6,6 +6,9 @@ startup (processes, imports, discovery, until the first message is recorded), st
 (first to last recorded message) and the rest (the bag's close and the launcher's report).
 The real-time factor is simulated seconds per stepping second; the end-to-end factor
 counts the whole wall time. Each run is checked bit-exact against the reference simulator.
+teleop-launch --timings splits the rest further (launcher_*_s: the interpreter's start,
+finishing = the last acknowledgements, the recorder's drain and the bag's close, report =
+reading the bag back and the metrics, reaping = waiting for the processes' exit).
 """
 from __future__ import annotations
 
@@ -24,6 +27,15 @@ def bag_span(path: Path) -> tuple[float, float, int]:
     with open(path, "rb") as fh:
         st = make_reader(fh).get_summary().statistics
     return st.message_start_time / 1e9, st.message_end_time / 1e9, st.message_count
+
+
+def launcher_timings(stderr: str) -> dict:
+    """teleop-launch --timings' line as {phase: s}."""
+    for line in stderr.splitlines():
+        if line.startswith("timings: "):
+            return {k: float(v.split()[0]) for k, v in
+                    (part.split(" ", 1) for part in line[9:].split(", "))}
+    return {}
 
 
 def bit_exact(bag: Path, reference) -> bool:
@@ -53,8 +65,11 @@ def one_run(duration: float = DURATION, env_extra: dict | None = None, tree=None
         bag = Path(tmp) / "run.mcap"
         env = ros_env(env_extra, tree)
         t0 = time.time()
-        proc = run_cmd([PY, "-m", "teleop_bringup.launch", "--quiet", "--mode", "lockstep",
-                    "--duration", f"{duration:g}", "--bag", str(bag)], env, timeout)
+        cmd = [PY, "-m", "teleop_bringup.launch", "--quiet", "--mode", "lockstep",
+               "--duration", f"{duration:g}", "--bag", str(bag)]
+        if tree is None:
+            cmd.append("--timings")           # older trees may not have it
+        proc = run_cmd(cmd, env, timeout)
         wall = time.time() - t0
         if proc.returncode != 0:
             raise RuntimeError(f"teleop-launch failed ({proc.returncode}): {proc.stderr[-2000:]}")
@@ -63,6 +78,7 @@ def one_run(duration: float = DURATION, env_extra: dict | None = None, tree=None
                "after_s": t0 + wall - last, "messages": count,
                "realtime_factor": duration / (last - first),
                "end_to_end_factor": duration / wall}
+        out.update({f"launcher_{k}_s": v for k, v in launcher_timings(proc.stderr).items()})
         if tree is not None:
             out["bit_exact"] = bit_exact_with(tree, bag, duration)
         elif reference is not None:
@@ -71,9 +87,10 @@ def one_run(duration: float = DURATION, env_extra: dict | None = None, tree=None
 
 
 def summarise(runs: list[dict]) -> dict:
-    keys = ("wall_s", "startup_s", "stepping_s", "after_s", "realtime_factor",
-            "end_to_end_factor", "messages")
-    s = {k: median([r[k] for r in runs]) for k in keys}
+    keys = ["wall_s", "startup_s", "stepping_s", "after_s", "realtime_factor",
+            "end_to_end_factor", "messages"]
+    keys += sorted({k for r in runs for k in r if k.startswith("launcher_")})
+    s = {k: median([r.get(k) for r in runs]) for k in keys}
     s["repeats"] = len(runs)
     if any("bit_exact" in r for r in runs):
         s["bit_exact"] = all(r.get("bit_exact", False) for r in runs)

@@ -131,7 +131,8 @@ def system_run(seconds: float = SECONDS, env_extra=None, tree=None, load: str | 
                **lateness_stats(np.concatenate(late)),
                "messages_lost": lost, "messages_published": published,
                "demoted": len(re.findall(r"cannot hold the real-time schedule", proc.stderr)),
-               "warnings": len(re.findall(r"\[WARN\]", proc.stderr))}
+               "warnings": len(re.findall(r"\[WARN\]", proc.stderr)),
+               "warning_lines": [ln for ln in proc.stderr.splitlines() if "[WARN]" in ln][:10]}
         err = np.concatenate([a["master_remote_delay"] - sc.values["channel"]["T2"],
                               a["slave_remote_delay"] - sc.values["channel"]["T1"]]) * 1e3
         err = err[np.isfinite(err)]
@@ -147,7 +148,7 @@ def system_run(seconds: float = SECONDS, env_extra=None, tree=None, load: str | 
 def _flat(r: dict) -> dict:
     out = {f"loop_{k}": v for k, v in r.get("loop", {}).items()}
     out.update({f"baseline_{k}": v for k, v in r.get("baseline", {}).items()})
-    out.update({k: v for k, v in r.items() if not isinstance(v, (dict, str))})
+    out.update({k: v for k, v in r.items() if not isinstance(v, (dict, str, list))})
     return out
 
 

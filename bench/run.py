@@ -1,20 +1,26 @@
-"""`make bench`: the benchmarks of issue 7, a table on stdout and bench/results.json.
+"""`make bench`: the benchmarks of issues 7 and 14, a table on stdout and bench/results.json.
 
 Sections (each figure a median over repeats, every comparison measured in the same run):
 
   reference   reference simulator, 50 s paper scenario: steps/s        (bench_reference)
   lockstep    teleop-launch --mode lockstep, 3 nodes + recorder as processes: real-time
-              factor of the stepping, startup separately, bit-exact check  (bench_lockstep)
-  realtime    teleop-launch --mode realtime for 60 s beside a plain rclpy create_timer
-              loop: period jitter of both, delay accuracy                  (bench_realtime)
+              factor of the stepping, end to end, its split, bit-exact   (bench_lockstep)
+  realtime    like for like, each run alone, interleaved: the system's 1 kHz loops, a
+              plain create_timer loop, a lone SCHED_FIFO sleeper (the floor); delay
+              accuracy; the system beside the timer loop as a labelled extra
+                                                                          (bench_realtime)
+  loaded      the real-time run with a CPU hog per core, and with the hogs plus a
+              memory/IO-heavy process; the floor under the same load    (bench_loaded)
   recorder    sustained lossless message rate of the recorder process     (bench_recorder)
+  scaling     lock-step wall time against scenario length (10/50/200 s) and against
+              1/2/4 launches at once on separate domains              (bench_scaling)
   stability   one Llewellyn check over 1e5 frequencies, one max-delay bisection
               (bench_stability, the stability analysis' own benchmark)
 
 ``python bench/run.py [--quick] [--only SECTION ...] [--out FILE]``. ROS traffic stays on
 this machine (ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST) on $ROS_DOMAIN_ID, or a domain
-derived from the pid. --quick: fewer repeats and a 20 s real-time run (a smoke test, not
-the figures).
+derived from the pid. --quick: fewer and shorter runs (a smoke test, not the figures).
+The machine's load average is sampled every 10 s during the whole run (``load_avg``).
 """
 from __future__ import annotations
 
@@ -22,6 +28,7 @@ import argparse
 import json
 import os
 import sys
+import threading
 import time
 import traceback
 from pathlib import Path
@@ -32,168 +39,121 @@ os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
 os.environ.setdefault("ROS_DOMAIN_ID", str(1 + os.getpid() % 100))
 
 from _common import machine  # noqa: E402
+from _table import headline, table  # noqa: E402
 
-SECTIONS = ("reference", "lockstep", "realtime", "recorder", "stability")
-TARGETS = {   # key: (comparison, threshold, what)
-    "lockstep_realtime_factor": (">=", 20.0, "lock-step distributed run >= 20x real time"),
-    "rt_jitter_vs_baseline": ("<=", 0.5, "p99 |period - 1 ms| <= half the baseline's"),
-    "delay_error_p99_ms": ("<=", 1.0, "p99 |delivered - requested delay| <= 1 ms"),
-    "recorder_msgs_per_s": (">=", 20000.0, "recorder lossless >= 20,000 msgs/s"),
-}
+SECTIONS = ("reference", "lockstep", "realtime", "loaded", "recorder", "scaling", "stability")
+
+
+def log(msg: str) -> None:
+    print(f"[bench] {msg}", file=sys.stderr, flush=True)
+
+
+def plan(quick: bool) -> dict:
+    """Repeats and lengths of each section (the full run, or --quick's smoke test)."""
+    if quick:
+        return {"reference_repeats": 2, "lockstep_repeats": 1, "rt_pairs": 1,
+                "rt_seconds": 20.0, "floor_seconds": 10.0, "concurrent_seconds": 20.0,
+                "loaded_seconds": 20.0, "recorder_repeats": 1, "scaling_lengths": (10.0, 50.0),
+                "scaling_concurrency": (1, 2), "stability_repeats": 1}
+    return {"reference_repeats": 5, "lockstep_repeats": 3, "rt_pairs": 3, "rt_seconds": 60.0,
+            "floor_seconds": 30.0, "concurrent_seconds": 60.0, "loaded_seconds": 60.0,
+            "recorder_repeats": 3, "scaling_lengths": (10.0, 50.0, 200.0),
+            "scaling_concurrency": (1, 2, 4), "stability_repeats": 3}
+
+
+def run_section(name: str, p: dict) -> dict:
+    if name == "reference":
+        import bench_reference
+        return bench_reference.run(repeats=p["reference_repeats"])
+    if name == "lockstep":
+        import bench_lockstep
+        return bench_lockstep.run(repeats=p["lockstep_repeats"])["current"]
+    if name == "realtime":
+        import bench_realtime
+        out = bench_realtime.interleaved(p["rt_pairs"], p["rt_seconds"], p["floor_seconds"],
+                                         progress=log)
+        log("real time: the system beside the timer loop (the concurrent extra)")
+        out["concurrent"] = bench_realtime.concurrent(p["concurrent_seconds"])
+        return out
+    if name == "loaded":
+        import bench_loaded
+        return bench_loaded.run(p["loaded_seconds"], progress=log)
+    if name == "recorder":
+        import bench_recorder
+        r = bench_recorder.run(repeats=p["recorder_repeats"])["current"]
+        r.pop("sweeps_detail", None)
+        return r
+    if name == "scaling":
+        import bench_scaling
+        return bench_scaling.run(p["scaling_lengths"], p["scaling_concurrency"], progress=log)
+    if name == "stability":
+        try:
+            import bench_stability
+        except ImportError as err:
+            return {"missing": f"bench/bench_stability.py: {err}"}
+        return bench_stability.run(repeats=p["stability_repeats"])
+    raise ValueError(name)
 
 
 def run_sections(names, quick: bool) -> dict:
     out: dict = {}
-    reps = 1 if quick else 3
+    p = plan(quick)
     for name in names:
         t0 = time.monotonic()
-        print(f"[bench] {name} ...", file=sys.stderr, flush=True)
+        log(f"{name} ...")
         try:
-            if name == "reference":
-                import bench_reference
-                out[name] = bench_reference.run(repeats=2 if quick else 5)
-            elif name == "lockstep":
-                import bench_lockstep
-                out[name] = bench_lockstep.run(repeats=reps)["current"]
-            elif name == "realtime":
-                import bench_realtime
-                out[name] = bench_realtime.run(repeats=reps, seconds=20.0 if quick else 60.0,
-                                               alone_seconds=10.0 if quick else 20.0)["current"]
-            elif name == "recorder":
-                import bench_recorder
-                r = bench_recorder.run(repeats=reps)["current"]
-                r.pop("sweeps_detail", None)
-                out[name] = r
-            elif name == "stability":
-                try:
-                    import bench_stability
-                except ImportError as err:
-                    out[name] = {"missing": f"bench/bench_stability.py: {err}"}
-                else:
-                    out[name] = bench_stability.run(repeats=reps)
+            out[name] = run_section(name, p)
         except Exception as err:   # one section failing must not lose the others
             traceback.print_exc()
             out[name] = {"error": f"{type(err).__name__}: {err}"}
-        out.setdefault(name, {})["bench_wall_s"] = time.monotonic() - t0
+        out[name]["bench_wall_s"] = time.monotonic() - t0
+        out[name]["load_avg_after"] = [round(x, 2) for x in os.getloadavg()]
     return out
 
 
-def headline(sections: dict) -> dict:
-    """The issue's keys (None where a section did not run or failed)."""
-    g = lambda sec, key: sections.get(sec, {}).get(key)
-    ref, lock = g("reference", "steps_per_s"), g("lockstep", "realtime_factor")
-    lock_steps = (50_000 / g("lockstep", "stepping_s")) if g("lockstep", "stepping_s") else None
-    loop, base = g("realtime", "loop_jitter_p99_us"), g("realtime", "baseline_jitter_p99_us")
-    return {
-        "reference_steps_per_s": ref,
-        "lockstep_realtime_factor": lock,
-        "lockstep_vs_reference": (lock_steps / ref) if lock_steps and ref else None,
-        "lockstep_end_to_end_factor": g("lockstep", "end_to_end_factor"),
-        "lockstep_startup_s": g("lockstep", "startup_s"),
-        "lockstep_stepping_s": g("lockstep", "stepping_s"),
-        "lockstep_bit_exact": g("lockstep", "bit_exact"),
-        "rt_p99_jitter_us": loop,
-        "rt_baseline_p99_jitter_us": base,
-        "rt_jitter_vs_baseline": (loop / base) if loop and base else None,
-        "rt_baseline_alone_p99_jitter_us": g("realtime", "baseline_alone_jitter_p99_us"),
-        "delay_error_p99_ms": g("realtime", "delay_error_abs_p99_ms"),
-        "recorder_msgs_per_s": g("recorder", "lossless_rate_per_s"),
-        "stability_check_s": g("stability", "stability_check_s"),
-        "max_delay_bisection_s": g("stability", "max_delay_bisection_s"),
-    }
+class LoadSampler:
+    """The 1-minute load average every ``period`` s while the benchmarks run."""
 
+    def __init__(self, period: float = 10.0):
+        self.samples: list[float] = []
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._run, args=(period,), daemon=True)
 
-def verdict(key, value) -> str:
-    if key not in TARGETS:
-        return ""
-    if value is None:
-        return "not measured"
-    op, th, _ = TARGETS[key]
-    ok = value >= th if op == ">=" else value <= th
-    return f"{'met' if ok else 'MISSED'} ({op} {th:g})"
+    def _run(self, period: float) -> None:
+        while not self._stop.is_set():
+            self.samples.append(round(os.getloadavg()[0], 2))
+            self._stop.wait(period)
 
+    def __enter__(self):
+        self._thread.start()
+        return self
 
-def fmt(v, nd=3) -> str:
-    if v is None:
-        return "-"
-    if isinstance(v, bool):
-        return "yes" if v else "NO"
-    if isinstance(v, float):
-        return f"{v:,.{nd}g}" if abs(v) < 1e4 else f"{v:,.0f}"
-    return str(v)
+    def __exit__(self, *exc):
+        self._stop.set()
+        self._thread.join()
 
-
-def table(res: dict) -> str:
-    h, s = res["headline"], res["sections"]
-    g = lambda sec, key: s.get(sec, {}).get(key)
-    rows = [
-        ("reference simulator (50 s paper scenario)", fmt(h["reference_steps_per_s"], 4),
-         "steps/s", ""),
-        ("lock-step distributed: real-time factor (stepping)",
-         fmt(h["lockstep_realtime_factor"]), "x", verdict("lockstep_realtime_factor",
-                                                          h["lockstep_realtime_factor"])),
-        ("  vs reference simulator speed", fmt(h["lockstep_vs_reference"]), "ratio", ""),
-        ("  startup (processes, discovery) / stepping / end to end",
-         f"{fmt(g('lockstep', 'startup_s'))} / {fmt(g('lockstep', 'stepping_s'))} / "
-         f"{fmt(g('lockstep', 'wall_s'))}", "s", ""),
-        ("  end-to-end factor (whole teleop-launch)", fmt(h["lockstep_end_to_end_factor"]),
-         "x", ""),
-        ("  bit-exact vs reference", fmt(h["lockstep_bit_exact"]), "", ""),
-        ("real-time 1 kHz loop: |period - 1 ms| p50/p99/p99.9/max",
-         "/".join(fmt(g("realtime", f"loop_jitter_{q}_us")) for q in
-                  ("p50", "p99", "p999", "max")), "us", ""),
-        ("  missed deadlines (periods > 2 ms)", fmt(g("realtime", "loop_missed_deadlines")),
-         "", ""),
-        ("baseline rclpy create_timer loop (same run): p50/p99/p99.9/max",
-         "/".join(fmt(g("realtime", f"baseline_jitter_{q}_us")) for q in
-                  ("p50", "p99", "p999", "max")), "us", ""),
-        ("  missed deadlines (periods > 2 ms)",
-         fmt(g("realtime", "baseline_missed_deadlines")), "", ""),
-        ("baseline alone (not the same run, 20 s): p50/p99/p99.9/max",
-         "/".join(fmt(g("realtime", f"baseline_alone_jitter_{q}_us")) for q in
-                  ("p50", "p99", "p999", "max")), "us", ""),
-        ("  missed deadlines (periods > 2 ms)",
-         fmt(g("realtime", "baseline_alone_missed_deadlines")), "", ""),
-        ("  loop p99 / baseline p99", fmt(h["rt_jitter_vs_baseline"]), "ratio",
-         verdict("rt_jitter_vs_baseline", h["rt_jitter_vs_baseline"])),
-        ("delay accuracy: delivered - requested p50 / p99 |err|",
-         f"{fmt(g('realtime', 'delay_error_p50_ms'))} / {fmt(h['delay_error_p99_ms'])}",
-         "ms", verdict("delay_error_p99_ms", h["delay_error_p99_ms"])),
-        ("recorder: sustained lossless rate", fmt(h["recorder_msgs_per_s"]), "msgs/s",
-         verdict("recorder_msgs_per_s", h["recorder_msgs_per_s"])),
-        ("  achieved at that rate / bag bytes", f"{fmt(g('recorder', 'achieved_per_s'))} / "
-         f"{fmt(g('recorder', 'bytes_at_best'))}", "msgs/s / B", ""),
-        ("  load generator short of the rate asked from", fmt(
-            g("recorder", "generator_limited_above_per_s")), "msgs/s",
-         "(the figure is a lower bound)" if g("recorder", "lower_bound") else ""),
-        ("stability check, 1e5 frequencies", fmt(h["stability_check_s"]), "s",
-         "" if h["stability_check_s"] is not None else "missing"),
-        ("max-delay bisection", fmt(h["max_delay_bisection_s"]), "s",
-         "" if h["max_delay_bisection_s"] is not None else "missing"),
-    ]
-    w0 = max(len(r[0]) for r in rows)
-    w1 = max(len(r[1]) for r in rows)
-    m = res["machine"]
-    lines = [f"machine: {m['cores']} cores ({m['cpu']}), Linux {m['kernel']}, Python "
-             f"{m['python']}, rclpy {m['rclpy']}, Fast DDS {m['fast_dds']} "
-             f"(rmw_fastrtps_cpp {m['rmw_fastrtps_cpp']}), load at start {m['load_avg_at_start']}",
-             ""]
-    lines += [f"{a:<{w0}}  {b:>{w1}} {c:<10} {d}" for a, b, c, d in rows]
-    return "\n".join(lines)
+    def summary(self) -> dict:
+        xs = sorted(self.samples)
+        if not xs:
+            return {}
+        return {"min": xs[0], "median": xs[len(xs) // 2], "max": xs[-1], "samples": self.samples}
 
 
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("--quick", action="store_true", help="fewer repeats, 20 s real-time run")
+    p.add_argument("--quick", action="store_true", help="fewer and shorter runs (smoke test)")
     p.add_argument("--only", nargs="+", choices=SECTIONS, help="run only these sections")
     p.add_argument("--out", default=str(HERE / "results.json"))
     a = p.parse_args(argv)
     t0 = time.time()
     res = {"machine": machine(), "quick": a.quick, "started": time.strftime(
-        "%Y-%m-%d %H:%M:%S"), "ros_domain_id": os.environ["ROS_DOMAIN_ID"]}
-    res["sections"] = run_sections(a.only or SECTIONS, a.quick)
+        "%Y-%m-%d %H:%M:%S"), "ros_domain_id": os.environ["ROS_DOMAIN_ID"],
+        "nice": os.nice(0), "plan": plan(a.quick)}
+    with LoadSampler() as sampler:
+        res["sections"] = run_sections(a.only or SECTIONS, a.quick)
+    res["load_avg"] = sampler.summary()
     res["headline"] = headline(res["sections"])
-    res.update(res["headline"])                 # the issue's keys at the top level too
+    res.update(res["headline"])                 # the issues' keys at the top level too
     res["bench_wall_s"] = time.time() - t0
     Path(a.out).write_text(json.dumps(res, indent=1, default=float) + "\n")
     print(table(res))

@@ -56,6 +56,7 @@ class LaunchResult:
     metrics: object = None
     diverged_at: float | None = None
     wall_time: float = 0.0
+    timings: dict = field(default_factory=dict)   # phase -> s (Launcher.timings)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -71,6 +72,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--timeout", type=float, metavar="S",
                    help="give up after S wall seconds (default: generous for the mode)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.add_argument("--timings", action="store_true",
+                   help="print where the wall time went (start-up, stepping, finishing, "
+                        "report...) on stderr at the end")
     p.add_argument("--node-param", dest="node_params", action="append", default=[],
                    metavar="NODE:NAME=VALUE",
                    help="an extra ROS parameter for one node (master, slave, channel or "
@@ -187,6 +191,7 @@ class Launcher:
         self.diverged_at: float | None = None
         self.result = LaunchResult(EXIT_FAILED, bag)
         self.dds_profile: Path | None = None
+        self.marks: dict[str, float] = {}      # wall-clock times of the run's phases
 
     # -- output ---------------------------------------------------------------------------
     def echo(self, text: str) -> None:
@@ -212,29 +217,31 @@ class Launcher:
 
     # -- processes ------------------------------------------------------------------------
     def child_env(self, name: str, env: dict[str, str]) -> dict[str, str]:
-        """Real-time mode: the recorder's threads get a SCHED_FIFO priority (where
+        """Every node: the Fast DDS profile (writers' heartbeat; in real time the Fast
+        DDS threads' priority: teleop_channel.dds_profile). Real-time mode: the
+        recorder's threads get a SCHED_FIFO priority (where
         permitted): a receive thread preempted while holding a shared-memory port lock that
         the plant loops' sends also take stalled both loops for up to 100 ms under load, and
         a starved writing thread fell behind the publishers' history and lost messages.
-        Every node's Fast DDS threads start at SCHED_FIFO from the XML profile
-        (teleop_channel.dds_profile); the station and relay nodes raise their other
-        threads themselves (teleop_channel.node_tools)."""
-        if self.mode != "realtime":
-            return env
+        The station and relay nodes raise their other threads themselves
+        (teleop_channel.node_tools)."""
         env = dict(env)
-        if name == "recorder":
+        if name == "recorder" and self.mode == "realtime":
             env.setdefault(RECORDER_PRIORITY_ENV, str(RECORDER_PRIORITY))
         if self.dds_profile is not None:
             env = dds_profile.profile_environment(env, self.dds_profile)
         return env
 
     def write_dds_profile(self, run_dir: Path) -> Path | None:
-        """Real-time mode, where SCHED_FIFO is permitted: the Fast DDS profile (None if
-        not, or TELEOP_DDS_PRIORITY=0)."""
+        """The nodes' Fast DDS profile (teleop_channel.dds_profile): the writers'
+        heartbeat, and in real-time mode, where SCHED_FIFO is permitted, the Fast DDS
+        threads' priority (unless TELEOP_DDS_PRIORITY=0). None with TELEOP_DDS_PROFILE=0."""
+        if not dds_profile.profile_wanted(os.environ):
+            return None
         priority = dds_profile.configured_priority(os.environ)
         if self.mode != "realtime" or priority == 0 or not realtime_permitted():
-            return None
-        return dds_profile.write_profile(run_dir / "fastdds_realtime.xml", priority)
+            priority = None
+        return dds_profile.write_profile(run_dir / "fastdds.xml", priority)
 
     def start(self, name: str, params: Path, env: dict[str, str]) -> None:
         module, _ = NODES[name]
@@ -262,11 +269,36 @@ class Launcher:
 
     def run(self) -> int:
         start = time.monotonic()
+        self.marks["start"] = time.time()
         status = self._run()
+        self.marks["end"] = time.time()
         self.result.status = status
         self.result.diverged_at = self.diverged_at
         self.result.wall_time = time.monotonic() - start
+        self.result.timings = self.timings()
         return status
+
+    def timings(self) -> dict:
+        """Where the wall time went (s): ``process`` (the interpreter's start and this
+        module's imports, before run()), ``startup`` (processes, imports, discovery, the
+        start gate: until the bag's first message), ``stepping`` (first to last message),
+        ``finishing`` (the nodes' last acknowledgements and summaries, the recorder's drain
+        and the bag's close), ``report`` (reading the bag back, the metrics), ``reaping``
+        (waiting for the processes' exit) and ``total``."""
+        m, out = self.marks, {}
+        if "start" in m and "end" in m:
+            out["process"] = max(0.0, m["start"] - _process_start_time())
+            out["total"] = m["end"] - m["start"] + out["process"]
+        span = _bag_span(self.bag)
+        if span is not None and "start" in m:
+            out["startup"], out["stepping"] = span[0] - m["start"], span[1] - span[0]
+            if "bag_finished" in m:
+                out["finishing"] = m["bag_finished"] - span[1]
+        if "bag_finished" in m and "reported" in m:
+            out["report"] = m["reported"] - m["bag_finished"]
+        if "reported" in m and "end" in m:
+            out["reaping"] = m["end"] - m["reported"]
+        return out
 
     def _run(self) -> int:
         env = ros_environment(os.environ)
@@ -284,9 +316,11 @@ class Launcher:
             try:
                 self.run_dir = run_dir
                 status = self._supervise(params, env)
+                self.marks["bag_finished"] = time.time()
                 if status == EXIT_OK or self.diverged_at is not None:
                     # the bag is finished: read it while the processes shut down
                     status = self._report(run_dir)
+                self.marks["reported"] = time.time()
                 status = self._reap(status)
             finally:
                 self.stop(["master", "slave", "channel"], grace=5.0)
@@ -443,6 +477,32 @@ class Launcher:
         return EXIT_OK
 
 
+def _process_start_time() -> float:
+    """This process's start (wall clock, s; 1/CLK_TCK resolution), from /proc."""
+    try:
+        ticks = int(Path("/proc/self/stat").read_text().rsplit(")", 1)[1].split()[19])
+        uptime = float(Path("/proc/uptime").read_text().split()[0])
+        return time.time() - uptime + ticks / os.sysconf("SC_CLK_TCK")
+    except (OSError, ValueError, IndexError):
+        return time.time()
+
+
+def _bag_span(bag: Path) -> tuple[float, float] | None:
+    """(first, last) log time of a finished bag, s, from its summary (None if none)."""
+    try:
+        from mcap.reader import make_reader
+        with open(bag, "rb") as fh:
+            st = make_reader(fh).get_summary().statistics
+        return st.message_start_time / 1e9, st.message_end_time / 1e9
+    except Exception:   # no bag, unfinished, no statistics: no span
+        return None
+
+
+def format_timings(t: dict) -> str:
+    order = ("process", "startup", "stepping", "finishing", "report", "reaping", "total")
+    return "timings: " + ", ".join(f"{k} {t[k]:.3f} s" for k in order if k in t)
+
+
 def realtime_summary(traj, scenario) -> str:
     """Step lateness and delivered-delay error of a real-time run, in ms."""
     import numpy as np
@@ -474,7 +534,11 @@ def main(argv: list[str] | None = None) -> int:
         return EXIT_CONFIG
     timeout = args.timeout or (120.0 + (2.0 if args.mode == "realtime" else 1.0)
                                * scenario.duration)
-    return Launcher(scenario, args.mode, bag, timeout, args.quiet, node_params).run()
+    launcher = Launcher(scenario, args.mode, bag, timeout, args.quiet, node_params)
+    status = launcher.run()
+    if args.timings:
+        print(format_timings(launcher.result.timings), file=sys.stderr, flush=True)
+    return status
 
 
 if __name__ == "__main__":

@@ -528,7 +528,16 @@ def main(args: Optional[List[str]] = None) -> int:
         if signals_seen and rclpy.ok():
             expected = node.expected_counts()
             if expected is not None:
-                drain_to(node, expected, should_stop=lambda: len(signals_seen) > 1)
+                t0 = time.monotonic()
+                if not drain_to(node, expected, should_stop=lambda: len(signals_seen) > 1):
+                    got = node.received_counts()
+                    short = {t: (got.get(node.resolve_topic_name(t), 0), n)
+                             for t, n in expected.items()
+                             if got.get(node.resolve_topic_name(t), n) < n}
+                    node.get_logger().warning(
+                        'stopping after %.1f s without every published message: %s'
+                        % (time.monotonic() - t0, ', '.join(
+                            '%s %d of %d' % (t, a, b) for t, (a, b) in short.items())))
             else:
                 drain(executor, node, should_stop=lambda: len(signals_seen) > 1)
     except (KeyboardInterrupt, ExternalShutdownException):

@@ -120,6 +120,15 @@ def _data(msg: Any) -> Sequence[float]:
 
 def decode(layout: Layout, msg: Any, *, check_finite: bool = True) -> list[Any]:
     """The rows of ``msg``; DecodeError if its labels, sizes or values do not fit ``layout``."""
+    data, n = checked_data(layout, msg, check_finite=check_finite)
+    return rows_from_flat(layout, data, n)
+
+
+def checked_data(layout: Layout, msg: Any, *,
+                 check_finite: bool = True) -> tuple[Sequence[float], int]:
+    """(flat values, rows) of ``msg`` after every check of :func:`decode` (DecodeError if
+    one fails), without building the rows: what a relay that forwards whole batches
+    needs."""
     d0, d1 = _dims(msg)
     name, field_text = _label(d0, "dim[0]"), _label(d1, "dim[1]")
     if name != layout.name:
@@ -144,7 +153,7 @@ def decode(layout: Layout, msg: Any, *, check_finite: bool = True) -> list[Any]:
         _check_deliveries(data, width)
     else:
         _check_indices(data[0::width], "k", lowest=0.0)
-    return rows_from_flat(layout, data, n)
+    return data, n
 
 
 def _check_indices(values: Sequence[float], what: str, lowest: float) -> None:

@@ -1,33 +1,46 @@
-"""A Fast DDS 2.14 XML profile that starts Fast DDS's own threads at a real-time priority.
+"""The Fast DDS 2.14 XML profile teleop-launch gives its nodes.
 
-Fast DDS runs its reception threads (one per transport port: shared memory and UDP), its
-event thread (the reliable protocol's heartbeats, acknowledgements and resends) and its
-flow-controller sender at normal scheduling unless told otherwise. Under load a normal
-thread waits milliseconds for a core; these threads carry every sample in and take the
-locks that a real-time loop's ``publish`` takes too (the writer's history on the sending
-side, the receiving port in shared memory), so a preempted one stalls the loop behind it.
-The profile gives them SCHED_FIFO from their creation on (Fast DDS applies the
-``ThreadSettings`` itself, in each thread): the participant's ``timed_events_thread``,
-``builtin_controllers_sender_thread``, ``builtin_transports_reception_threads`` and
-``discovery_server_thread``, and, as explicit transports (the builtin shared-memory and
-UDPv4 ones, same defaults), each transport's ``default_reception_threads``.
+1. Writers' heartbeat period (both modes). A node ends by waiting until every reliable
+   reader acknowledged what it published (node_tools.wait_acked), and a reader
+   acknowledges when a heartbeat asks: Fast DDS's default period is 3 s, so a lock-step
+   launch waited 0-3 s (1.5 s on average) at its end for nothing. HEARTBEAT_S = 50 ms
+   (``<data_writer>`` default profile, ``times/heartbeatPeriod``): a lost sample is also
+   repaired within 50 ms instead of 3 s.
+2. Real-time mode: thread settings. Fast DDS runs its reception threads (one per transport
+   port: shared memory and UDP), its event thread (the reliable protocol's heartbeats,
+   acknowledgements and resends) and its flow-controller sender at normal scheduling
+   unless told otherwise. Under load a normal thread waits milliseconds for a core; these
+   threads carry every sample in and take the locks that a real-time loop's ``publish``
+   takes too (the writer's history on the sending side, the receiving port in shared
+   memory), so a preempted one stalls the loop behind it. The profile gives them
+   SCHED_FIFO from their creation on (Fast DDS applies the ``ThreadSettings`` itself, in
+   each thread): the participant's ``timed_events_thread``,
+   ``builtin_controllers_sender_thread``, ``builtin_transports_reception_threads`` and
+   ``discovery_server_thread``, and, as explicit transports (the builtin shared-memory and
+   UDPv4 ones, same defaults), each transport's ``default_reception_threads``.
 
-Their priority (DDS_PRIORITY, above the stepping loops' 20) is a priority ceiling: a
-thread that holds a lock a loop may wait for is never preempted by a loop. Their work is
-bounded by the message rate (microseconds per message).
+Their priority, DDS_PRIORITY = 15, is below the stepping loops' 20 and above everything
+else of the system (the processes' other threads 10, the recorder's writing thread 5):
+above the loops, a burst of Fast DDS work starves them. Measured (a recorder stopped for
+1 s, then its backlog resent and taken at once): at 25 the loops fell up to 53 ms behind
+(385 steps more than 5 ms late in 24,000), at 15 5.2 ms (6 steps), with no profile
+(every thread at 10) 16 ms (53 steps); docs/performance.md.
 
-teleop-launch writes the profile in real-time mode and points the nodes at it with
+teleop-launch writes the profile into its run folder and points the nodes at it with
 FASTRTPS_DEFAULT_PROFILES_FILE (the variable Fast DDS 2.x reads; FASTDDS_DEFAULT_PROFILES_FILE,
-Fast DDS 3's name, is set too), unless the user set one. ROS-free.
+Fast DDS 3's name, is set too), unless the user set one; TELEOP_DDS_PROFILE=0 leaves
+the nodes without it (comparisons). ROS-free.
 """
 from __future__ import annotations
 
 from pathlib import Path
 
 SCHED_FIFO = 1                 # Linux's value, as Fast DDS passes it to pthread_setschedparam
-DDS_PRIORITY = 25              # every Fast DDS thread (node_tools.LOOP_PRIORITY is 20)
+DDS_PRIORITY = 15              # every Fast DDS thread (node_tools.LOOP_PRIORITY is 20)
 PROFILE_ENV = ("FASTRTPS_DEFAULT_PROFILES_FILE", "FASTDDS_DEFAULT_PROFILES_FILE")
-PRIORITY_ENV = "TELEOP_DDS_PRIORITY"   # another priority, or 0: no profile (comparisons)
+PRIORITY_ENV = "TELEOP_DDS_PRIORITY"   # another priority, or 0: no thread settings
+PROFILE_SWITCH_ENV = "TELEOP_DDS_PROFILE"  # 0: no profile at all (comparisons)
+HEARTBEAT_S = 0.05             # reliable writers' heartbeat period (Fast DDS default: 3 s)
 PARTICIPANT_THREADS = ("builtin_controllers_sender_thread", "timed_events_thread",
                        "discovery_server_thread", "builtin_transports_reception_threads")
 TRANSPORTS = (("teleop_shm", "SHM"), ("teleop_udp", "UDPv4"))
@@ -38,35 +51,40 @@ def _settings(tag: str, priority: int, indent: str) -> str:
             f"<priority>{int(priority)}</priority></{tag}>")
 
 
-def profile_xml(priority: int = DDS_PRIORITY) -> str:
-    """The profile's text: every Fast DDS thread at SCHED_FIFO ``priority`` (1-99)."""
-    if not 1 <= int(priority) <= 99:
+def profile_xml(priority: int | None = DDS_PRIORITY, heartbeat_s: float = HEARTBEAT_S) -> str:
+    """The profile's text: the writers' heartbeat period, and with ``priority`` (1-99)
+    every Fast DDS thread at SCHED_FIFO ``priority`` (None: threads as Fast DDS makes
+    them, and its builtin transports)."""
+    if priority is not None and not 1 <= int(priority) <= 99:
         raise ValueError(f"SCHED_FIFO priority {priority}: must be 1-99")
-    transports = "\n".join(
-        f"      <transport_descriptor>\n"
-        f"        <transport_id>{tid}</transport_id>\n"
-        f"        <type>{kind}</type>\n"
-        f"{_settings('default_reception_threads', priority, '        ')}\n"
-        f"      </transport_descriptor>" for tid, kind in TRANSPORTS)
-    threads = "\n".join(_settings(t, priority, "        ") for t in PARTICIPANT_THREADS)
-    users = "".join(f"<transport_id>{tid}</transport_id>" for tid, _ in TRANSPORTS)
-    return f"""<?xml version="1.0" encoding="UTF-8"?>
-<!-- written by teleop-launch (teleop_channel.dds_profile): Fast DDS threads at SCHED_FIFO -->
-<dds xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
-  <profiles>
-    <transport_descriptors>
-{transports}
-    </transport_descriptors>
-    <participant profile_name="teleop_realtime" is_default_profile="true">
-      <rtps>
-        <userTransports>{users}</userTransports>
-        <useBuiltinTransports>false</useBuiltinTransports>
-{threads}
-      </rtps>
-    </participant>
-  </profiles>
-</dds>
-"""
+    if not 0.0 < heartbeat_s < 3600.0:
+        raise ValueError(f"heartbeat period {heartbeat_s!r} s: must be > 0")
+    sec = int(heartbeat_s)
+    nsec = int(round((heartbeat_s - sec) * 1e9))
+    writer = (f"    <data_writer profile_name=\"teleop_writer\" is_default_profile=\"true\">\n"
+              f"      <times><heartbeatPeriod><sec>{sec}</sec><nanosec>{nsec}</nanosec>"
+              f"</heartbeatPeriod></times>\n"
+              f"    </data_writer>\n")
+    participant = transports = ""
+    if priority is not None:
+        transports = "    <transport_descriptors>\n" + "\n".join(
+            f"      <transport_descriptor>\n"
+            f"        <transport_id>{tid}</transport_id>\n"
+            f"        <type>{kind}</type>\n"
+            f"{_settings('default_reception_threads', priority, '        ')}\n"
+            f"      </transport_descriptor>" for tid, kind in TRANSPORTS) + (
+            "\n    </transport_descriptors>\n")
+        threads = "\n".join(_settings(t, priority, "        ") for t in PARTICIPANT_THREADS)
+        users = "".join(f"<transport_id>{tid}</transport_id>" for tid, _ in TRANSPORTS)
+        participant = (f"    <participant profile_name=\"teleop_realtime\" "
+                       f"is_default_profile=\"true\">\n      <rtps>\n"
+                       f"        <userTransports>{users}</userTransports>\n"
+                       f"        <useBuiltinTransports>false</useBuiltinTransports>\n"
+                       f"{threads}\n      </rtps>\n    </participant>\n")
+    return ("<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n"
+            "<!-- written by teleop-launch (teleop_channel.dds_profile) -->\n"
+            "<dds xmlns=\"http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles\">\n"
+            "  <profiles>\n" + transports + participant + writer + "  </profiles>\n</dds>\n")
 
 
 def configured_priority(env) -> int:
@@ -84,10 +102,17 @@ def configured_priority(env) -> int:
     return value
 
 
-def write_profile(path: str | Path, priority: int = DDS_PRIORITY) -> Path:
+def profile_wanted(env) -> bool:
+    """False if ``env`` switches the profile off (PROFILE_SWITCH_ENV=0)."""
+    return (env.get(PROFILE_SWITCH_ENV) or "1").strip().lower() not in ("0", "off", "no",
+                                                                        "false")
+
+
+def write_profile(path: str | Path, priority: int | None = DDS_PRIORITY,
+                  heartbeat_s: float = HEARTBEAT_S) -> Path:
     """Write the profile to ``path``; returns the path."""
     path = Path(path)
-    path.write_text(profile_xml(priority))
+    path.write_text(profile_xml(priority, heartbeat_s))
     return path
 
 

@@ -164,6 +164,17 @@ class SampleGuard:
             return "future"
         return None
 
+    def admit_run(self, first_k: float, n: int) -> bool:
+        """Admit n samples k = first_k, first_k + 1, ... at once if every one of them would
+        pass :meth:`admit` (sequential: first_k follows the last admitted one); False, and
+        nothing counted, if not (the caller then checks them one by one)."""
+        if not (self.sequential and n > 0 and first_k == self._last + 1):
+            return False
+        self.accepted += n
+        self._last = int(first_k) + n - 1
+        self.last_reason = None
+        return True
+
     def admit(self, sample: Any) -> bool:
         reason = self.check(sample)
         self.last_reason = reason

@@ -255,6 +255,17 @@ class ImpairedLine:
         self._rest = rest
         return [Delivery(deliver_k=self.steps - 1, valid=False, sample=rest)]
 
+    def send_run(self, first_k: int, n: int) -> int | None:
+        """With every impairment off: take samples first_k .. first_k + n - 1 at once (what
+        n calls of :meth:`send` would do) and return D, each one's delivery step being
+        k + D; None, and nothing done, if impairments are on or the run is out of order
+        (the caller then sends them one by one)."""
+        if self.enabled or n <= 0 or (self._last_k is not None and first_k <= self._last_k):
+            return None
+        self._last_k = first_k + n - 1
+        self.counts.sent += n
+        return self.steps
+
     def send(self, sample: Sample) -> list[Delivery]:
         k = int(sample.k)
         if self._last_k is not None and k <= self._last_k:

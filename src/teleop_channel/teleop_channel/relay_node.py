@@ -17,9 +17,11 @@ indices are dropped and counted); the counters go to ``/teleop/channel/telemetry
 """
 from __future__ import annotations
 
+import operator
 import sys
 import threading
 import time
+from array import array as _array
 
 from rclpy.node import Node
 
@@ -34,8 +36,8 @@ from .impairments import ImpairedLine, RealtimeImpairer, impairment_params
 from .node_tools import (EXIT_OK, IO_PRIORITY, LOOP_PRIORITY, REALTIME_SPIN,
                          SubscriptionWaiter, destroy_private, gate_open, owns_process,
                          private_subscription, realtime_process, realtime_thread, run_node,
-                         sleep_until, take_all, wait_acked, wire_decode, wire_encode_rows,
-                         write_summary)
+                         sleep_until, take_all, wait_acked, wire_decode, wire_encode,
+                         wire_encode_rows, wire_parse, write_summary)
 from .release import ReleaseQueue
 from .station_node import MODES, codec_msg_type
 
@@ -156,6 +158,8 @@ class RelayNode(Node):
     def _on_sample(self, d: Direction, msg) -> None:
         """Executor callback: lock-step forwarding (in real time only if an executor took
         a message of a private subscription, which rclpy 7.1 never does)."""
+        if self.mode == "lockstep" and self._forward_batch(d, msg):
+            return
         admitted = self._admit(d, msg)
         if self.mode == "lockstep":
             rows = [row for s in admitted for row in d.line.send(s)]
@@ -168,6 +172,44 @@ class RelayNode(Node):
         self._count_for_telemetry(len(admitted))
         if all(x.last_k >= self.steps - 1 for x in self.dirs) and self.mode == "lockstep":
             self.done = True
+
+    def _forward_batch(self, d: Direction, msg) -> bool:
+        """Lock-step with every impairment off: forward a batch of consecutive samples
+        with array operations instead of row by row: the same checks (codec), the same
+        bytes out and the same counters as _admit + ImpairedLine.send + wire_encode_rows,
+        at a tenth of the cost (the relay is on the critical path of every round). False,
+        with nothing done, for anything else (the row-by-row path then handles it)."""
+        if d.line.enabled:
+            return False
+        try:
+            data, n = codec.checked_data(d.in_layout, wire_parse(msg))
+        except codec.DecodeError:
+            return False
+        w = d.in_layout.width
+        ks = data[0::w]
+        # consecutive: integers (checked) strictly increasing over a span of n - 1
+        if n == 0 or ks[-1] - ks[0] != n - 1 or not all(map(operator.lt, ks, ks[1:])):
+            return False
+        if not d.guard.admit_run(ks[0], n):
+            return False
+        steps = d.line.send_run(int(ks[0]), n)
+        if steps is None:       # the guard and the line always agree on the order
+            raise RuntimeError(f"{d.name}: delay line out of step with the guard")
+        width = d.out_layout.width
+        out = _array("d", bytes(8 * n * width))
+        out[0::width] = _array("d", [k + steps for k in ks])
+        out[1::width] = _array("d", [1.0]) * n
+        for j in range(w):
+            out[2 + j::width] = data[j::w]
+        d.received += n
+        d.last_k = max(d.last_k, int(ks[-1]))
+        d.pub.publish(wire_encode(d.out_layout, out, n))
+        d.sent += 1
+        d.forwarded += n
+        self._count_for_telemetry(n)
+        if all(x.last_k >= self.steps - 1 for x in self.dirs):
+            self.done = True
+        return True
 
     def _admit(self, d: Direction, msg) -> list:
         """The samples of a serialized message that pass the codec and the guard."""

@@ -1,0 +1,195 @@
+"""bench/run.py's headline keys (bench/results.json), targets and table."""
+from __future__ import annotations
+
+TARGETS = {   # key: (comparison, threshold)
+    "lockstep_realtime_factor": (">=", 25.0),
+    "lockstep_end_to_end_factor": (">=", 15.0),
+    "rt_jitter_vs_baseline_alone": ("<=", 0.5),
+    "rt_jitter_vs_floor": ("<=", 1.5),
+    "delay_error_p99_ms": ("<=", 1.0),
+    "rt_loaded_p99_lateness_us": ("<=", 1000.0),
+    "rt_loaded_messages_lost": ("<=", 0),
+    "rt_loaded_steps_over_5ms_fraction": ("<=", 0.0005),
+    "recorder_msgs_per_s": (">=", 20000.0),
+}
+
+
+def _ratio(a, b):
+    return a / b if a is not None and b else None
+
+
+def headline(sections: dict) -> dict:
+    """The issues' keys (None where a section did not run or failed)."""
+    g = lambda sec, key: sections.get(sec, {}).get(key)
+    rt = sections.get("realtime", {})
+    conc = rt.get("concurrent", {}) if isinstance(rt.get("concurrent"), dict) else {}
+    loaded = sections.get("loaded", {})
+    cpu = loaded.get("cpu", {}) if isinstance(loaded.get("cpu"), dict) else {}
+    memio = loaded.get("cpu+memio", {}) if isinstance(loaded.get("cpu+memio"), dict) else {}
+    ref, lock = g("reference", "steps_per_s"), g("lockstep", "realtime_factor")
+    stepping = g("lockstep", "stepping_s")
+    lock_steps = 50_000 / stepping if stepping else None
+    loop = g("realtime", "loop_jitter_p99_us")
+    lost = [x.get("messages_lost") for x in (cpu, memio) if x]
+    out = {
+        "reference_steps_per_s": ref,
+        "lockstep_realtime_factor": lock,
+        "lockstep_vs_reference": _ratio(lock_steps, ref),
+        "lockstep_end_to_end_factor": g("lockstep", "end_to_end_factor"),
+        "lockstep_startup_s": g("lockstep", "startup_s"),
+        "lockstep_stepping_s": stepping,
+        "lockstep_bit_exact": g("lockstep", "bit_exact"),
+        # real time, each run alone (interleaved)
+        "rt_p99_jitter_us": loop,
+        "rt_baseline_alone_p99_jitter_us": g("realtime", "baseline_alone_jitter_p99_us"),
+        "rt_floor_p99_jitter_us": g("realtime", "floor_jitter_p99_us"),
+        "rt_jitter_vs_baseline_alone": _ratio(loop, g("realtime",
+                                                      "baseline_alone_jitter_p99_us")),
+        "rt_jitter_vs_floor": _ratio(loop, g("realtime", "floor_jitter_p99_us")),
+        "rt_missed_deadlines": g("realtime", "loop_missed_deadlines"),
+        "delay_error_p99_ms": g("realtime", "delay_error_abs_p99_ms"),
+        # the extra: the system and the timer loop at the same moment (issue 7's figure)
+        "rt_concurrent_p99_jitter_us": conc.get("loop_jitter_p99_us"),
+        "rt_baseline_p99_jitter_us": conc.get("baseline_jitter_p99_us"),
+        "rt_jitter_vs_baseline": conc.get("jitter_p99_ratio"),
+        # loaded
+        "rt_loaded_p99_lateness_us": cpu.get("lateness_p99_us"),
+        "rt_loaded_max_lateness_us": cpu.get("lateness_max_us"),
+        "rt_loaded_steps_over_5ms_fraction": cpu.get("steps_over_5ms_fraction"),
+        "rt_loaded_messages_lost": sum(lost) if lost and None not in lost else None,
+        "rt_loaded_p99_jitter_us": cpu.get("loop_jitter_p99_us"),
+        "rt_loaded_delay_error_p99_ms": cpu.get("delay_error_abs_p99_ms"),
+        "rt_loaded_floor_p99_lateness_us": cpu.get("floor_lateness_p99_us"),
+        "rt_loaded_floor_steps_over_5ms_fraction": cpu.get("floor_steps_over_5ms_fraction"),
+        "rt_loaded_memio_p99_lateness_us": memio.get("lateness_p99_us"),
+        "rt_loaded_memio_steps_over_5ms_fraction": memio.get("steps_over_5ms_fraction"),
+        "rt_loaded_memio_messages_lost": memio.get("messages_lost"),
+        "recorder_msgs_per_s": g("recorder", "lossless_rate_per_s"),
+        "stability_check_s": g("stability", "stability_check_s"),
+        "max_delay_bisection_s": g("stability", "max_delay_bisection_s"),
+    }
+    sc = sections.get("scaling", {})
+    for r in sc.get("length", []) if isinstance(sc.get("length"), list) else []:
+        out[f"lockstep_wall_{r['duration_s']:g}s_s"] = r["wall_s"]
+    out["lockstep_fixed_s"] = sc.get("fixed_s")
+    out["lockstep_wall_per_simulated_s"] = sc.get("wall_per_simulated_s")
+    for r in sc.get("concurrency", []) if isinstance(sc.get("concurrency"), list) else []:
+        out[f"lockstep_concurrent_{r['launches']}_makespan_s"] = r["makespan_s"]
+        out[f"lockstep_concurrent_{r['launches']}_throughput"] = r["throughput_sim_s_per_s"]
+    return out
+
+
+def verdict(key, value) -> str:
+    if key not in TARGETS:
+        return ""
+    if value is None:
+        return "not measured"
+    op, th = TARGETS[key]
+    ok = value >= th if op == ">=" else value <= th
+    return f"{'met' if ok else 'MISSED'} ({op} {th:g})"
+
+
+def fmt(v, nd=3) -> str:
+    if v is None:
+        return "-"
+    if isinstance(v, bool):
+        return "yes" if v else "NO"
+    if isinstance(v, float):
+        return f"{v:,.{nd}g}" if abs(v) < 1e4 else f"{v:,.0f}"
+    return str(v)
+
+
+def _q(d: dict, prefix: str, unit: str = "us") -> str:
+    return "/".join(fmt(d.get(f"{prefix}_{q}_{unit}")) for q in ("p50", "p99", "p999", "max"))
+
+
+def _rows(res: dict) -> list[tuple]:
+    h, s = res["headline"], res["sections"]
+    lk, rt = s.get("lockstep", {}), s.get("realtime", {})
+    conc = rt.get("concurrent", {}) if isinstance(rt.get("concurrent"), dict) else {}
+    v = lambda key: verdict(key, h.get(key))
+    rows = [
+        ("reference simulator (50 s paper scenario)", fmt(h["reference_steps_per_s"], 4),
+         "steps/s", ""),
+        ("lock-step: real-time factor (stepping)", fmt(h["lockstep_realtime_factor"]), "x",
+         v("lockstep_realtime_factor")),
+        ("  end-to-end factor (whole teleop-launch)", fmt(h["lockstep_end_to_end_factor"]),
+         "x", v("lockstep_end_to_end_factor")),
+        ("  start-up / stepping / after / whole", "/".join(fmt(lk.get(k)) for k in (
+            "startup_s", "stepping_s", "after_s", "wall_s")), "s", ""),
+        ("  after = finishing / report / reaping", "/".join(fmt(lk.get(k)) for k in (
+            "launcher_finishing_s", "launcher_report_s", "launcher_reaping_s")), "s", ""),
+        ("  vs reference simulator speed; bit-exact", f"{fmt(h['lockstep_vs_reference'])}; "
+         f"{fmt(h['lockstep_bit_exact'])}", "", ""),
+        ("real time, each alone: loop |period-dt| p50/p99/p99.9/max",
+         _q(rt, "loop_jitter"), "us", ""),
+        ("  missed deadlines (periods > 2 ms), all pairs' median",
+         fmt(rt.get("loop_missed_deadlines")), "", ""),
+        ("  create_timer loop alone: p50/p99/p99.9/max", _q(rt, "baseline_alone_jitter"),
+         "us", ""),
+        ("  lone SCHED_FIFO sleeper (floor): p50/p99/p99.9/max", _q(rt, "floor_jitter"),
+         "us", ""),
+        ("  loop p99 / timer loop p99", fmt(h["rt_jitter_vs_baseline_alone"]), "ratio",
+         v("rt_jitter_vs_baseline_alone")),
+        ("  loop p99 / floor p99", fmt(h["rt_jitter_vs_floor"]), "ratio",
+         v("rt_jitter_vs_floor")),
+        ("  delivered - requested delay p50 / p99 |err|",
+         f"{fmt(rt.get('delay_error_p50_ms'))} / {fmt(h['delay_error_p99_ms'])}", "ms",
+         v("delay_error_p99_ms")),
+        ("  (extra) side by side: loop p99 / timer p99 / ratio",
+         f"{fmt(conc.get('loop_jitter_p99_us'))} / {fmt(conc.get('baseline_jitter_p99_us'))}"
+         f" / {fmt(conc.get('jitter_p99_ratio'))}", "us", "(concurrent: not like for like)"),
+    ]
+    for load, d in (s.get("loaded") or {}).items():
+        if not isinstance(d, dict) or "lateness_p99_us" not in d:
+            continue
+        key = "rt_loaded" if load == "cpu" else None
+        rows += [
+            (f"loaded ({load}): lateness p50/p99/p99.9/max", _q(d, "lateness"), "us",
+             v("rt_loaded_p99_lateness_us") if key else ""),
+            ("  steps > 5 ms late (fraction); missed deadlines",
+             f"{fmt(d.get('steps_over_5ms'))} ({fmt(d.get('steps_over_5ms_fraction'))}); "
+             f"{fmt(d.get('loop_missed_deadlines'))}", "",
+             v("rt_loaded_steps_over_5ms_fraction") if key else ""),
+            ("  messages lost / published; delay |err| p99",
+             f"{fmt(d.get('messages_lost'))} / {fmt(d.get('messages_published'))}; "
+             f"{fmt(d.get('delay_error_abs_p99_ms'))} ms", "",
+             v("rt_loaded_messages_lost") if key else ""),
+            ("  floor under the same load: lateness p99/max; > 5 ms",
+             f"{fmt(d.get('floor_lateness_p99_us'))}/{fmt(d.get('floor_lateness_max_us'))}; "
+             f"{fmt(d.get('floor_steps_over_5ms_fraction'))}", "us; fraction", ""),
+        ]
+    rows += [
+        ("recorder: sustained lossless rate", fmt(h["recorder_msgs_per_s"]), "msgs/s",
+         v("recorder_msgs_per_s")),
+    ]
+    sc = s.get("scaling", {})
+    if isinstance(sc.get("length"), list):
+        rows.append(("scaling: wall time for 10/50/200 s scenarios", "/".join(
+            fmt(r["wall_s"]) for r in sc["length"]), "s",
+            f"fixed {fmt(sc.get('fixed_s'))} s + {fmt(sc.get('wall_per_simulated_s'))} "
+            f"s per simulated s"))
+    if isinstance(sc.get("concurrency"), list):
+        rows.append(("  1/2/4 launches at once: makespan", "/".join(
+            fmt(r["makespan_s"]) for r in sc["concurrency"]), "s", "throughput " + "/".join(
+            fmt(r["throughput_sim_s_per_s"]) for r in sc["concurrency"]) + " sim s per s"))
+    rows += [
+        ("stability check, 1e5 frequencies; max-delay bisection",
+         f"{fmt(h['stability_check_s'])}; {fmt(h['max_delay_bisection_s'])}", "s", ""),
+    ]
+    return rows
+
+
+def table(res: dict) -> str:
+    rows = _rows(res)
+    w0 = max(len(r[0]) for r in rows)
+    w1 = max(len(r[1]) for r in rows)
+    m = res["machine"]
+    la = res.get("load_avg", {})
+    lines = [f"machine: {m['cores']} cores ({m['cpu']}), Linux {m['kernel']}, Python "
+             f"{m['python']}, rclpy {m['rclpy']}, Fast DDS {m['fast_dds']} "
+             f"(rmw_fastrtps_cpp {m['rmw_fastrtps_cpp']}); load average at start "
+             f"{m['load_avg_at_start']}, during the run min/median/max "
+             f"{la.get('min')}/{la.get('median')}/{la.get('max')}", ""]
+    lines += [f"{a:<{w0}}  {b:>{w1}} {c:<12} {d}" for a, b, c, d in rows]
+    return "\n".join(lines)
