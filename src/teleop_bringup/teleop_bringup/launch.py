@@ -132,7 +132,7 @@ def write_params(path: Path, scenario, mode: str, bag: Path, run_dir: Path,
     path.write_text(yaml.dump(params, Dumper=_NoAliasDumper, sort_keys=False))
 
 
-class _NoAliasDumper(yaml.SafeDumper):
+class _NoAliasDumper(getattr(yaml, "CSafeDumper", yaml.SafeDumper)):   # libyaml if there
     """rcl's params parser refuses YAML anchors/aliases: write shared sections out in full."""
 
     def ignore_aliases(self, data):

@@ -202,6 +202,20 @@ def _check_deliveries(data: Sequence[float], width: int) -> None:
         last = dk
 
 
+def delivered_flat(data: Sequence[float], n: int, width: int, delay_steps: int) -> array:
+    """The flat values of ``n`` samples (``data``: n rows of ``width`` values, k first)
+    delivered D = ``delay_steps`` steps after they were sent: per row deliver_k = k + D,
+    valid = 1, then the sample; what :func:`flatten` gives for
+    ``Delivery(k + D, True, sample)`` rows, built column by column."""
+    out_width = width + 2
+    out = array("d", bytes(8 * n * out_width))
+    out[0::out_width] = array("d", [k + delay_steps for k in data[0::width]])
+    out[1::out_width] = array("d", [1.0]) * n
+    for j in range(width):
+        out[2 + j::out_width] = data[j::width]
+    return out
+
+
 def rows_from_flat(layout: Layout, data: Sequence[float], n: int) -> list[Any]:
     width, row = layout.width, layout.row
     out = []

@@ -21,7 +21,6 @@ import operator
 import sys
 import threading
 import time
-from array import array as _array
 
 from rclpy.node import Node
 
@@ -195,12 +194,7 @@ class RelayNode(Node):
         steps = d.line.send_run(int(ks[0]), n)
         if steps is None:       # the guard and the line always agree on the order
             raise RuntimeError(f"{d.name}: delay line out of step with the guard")
-        width = d.out_layout.width
-        out = _array("d", bytes(8 * n * width))
-        out[0::width] = _array("d", [k + steps for k in ks])
-        out[1::width] = _array("d", [1.0]) * n
-        for j in range(w):
-            out[2 + j::width] = data[j::w]
+        out = codec.delivered_flat(data, n, w, steps)
         d.received += n
         d.last_k = max(d.last_k, int(ks[-1]))
         d.pub.publish(wire_encode(d.out_layout, out, n))

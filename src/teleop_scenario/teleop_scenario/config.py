@@ -373,7 +373,9 @@ def read_yaml(path: str | os.PathLike) -> dict[str, Any]:
     except OSError as err:
         raise ConfigError(f"--config {str(p)!r}: cannot read ({err.strerror})") from None
     try:
-        data = yaml.safe_load(text)
+        # libyaml's parser when PyYAML has it: the same objects, 10x faster (every node
+        # process reads this file at start-up)
+        data = yaml.load(text, Loader=getattr(yaml, "CSafeLoader", yaml.SafeLoader))
     except yaml.YAMLError as err:
         raise ConfigError(f"--config {str(p)!r}: not valid YAML ({str(err).splitlines()[0]})") \
             from None

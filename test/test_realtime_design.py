@@ -1,0 +1,142 @@
+"""The pieces of issue 14's design, each on its own: the Fast DDS profile (element names
+Fast DDS 2.14 accepts), private subscriptions taken by their owner thread, the relay's
+batch forwarding (the same bytes as row by row), the recorder's drain to expected counts."""
+from __future__ import annotations
+
+import random
+import sys
+import time
+import xml.etree.ElementTree as ET
+from pathlib import Path
+
+import pytest
+
+from teleop_channel import codec, dds_profile
+from teleop_channel.guard import SampleGuard
+from teleop_channel.impairments import ImpairedLine
+from teleop_channel.node_tools import (private_subscription, take_all, wire_decode,
+                                       wire_encode, wire_encode_rows, wire_parse)
+from teleop_control import registry
+from teleop_plants import layouts
+
+NS = "{http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles}"
+XSD = Path(sys.prefix) / "share" / "fastRTPS_profiles.xsd"
+
+
+def _tags(xml: str) -> set[str]:
+    return {el.tag.replace(NS, "") for el in ET.fromstring(xml).iter()}
+
+
+@pytest.mark.parametrize("priority", [None, 15])
+def test_profile_uses_only_elements_of_the_installed_fast_dds_schema(priority):
+    xml = dds_profile.profile_xml(priority)
+    tags = _tags(xml)
+    assert "heartbeatPeriod" in tags
+    if priority is not None:
+        assert {"default_reception_threads", "timed_events_thread",
+                "builtin_controllers_sender_thread", "scheduling_policy"} <= tags
+        root = ET.fromstring(xml)
+        prios = {int(p.text) for p in root.iter(f"{NS}priority")}
+        assert prios == {priority}
+    else:
+        assert "scheduling_policy" not in tags
+    if not XSD.exists():
+        pytest.skip(f"no {XSD}")
+    declared = {el.get("name") for el in ET.parse(XSD).iter()
+                if el.tag.endswith("}element")}
+    assert tags - {"dds"} <= declared, tags - declared
+
+
+def test_profile_priority_and_environment():
+    assert dds_profile.configured_priority({}) == dds_profile.DDS_PRIORITY
+    assert dds_profile.configured_priority({"TELEOP_DDS_PRIORITY": "0"}) == 0
+    for bad in ("x", "100", "-1"):
+        with pytest.raises(ValueError, match="TELEOP_DDS_PRIORITY"):
+            dds_profile.configured_priority({"TELEOP_DDS_PRIORITY": bad})
+    with pytest.raises(ValueError):
+        dds_profile.profile_xml(0)
+    env = dds_profile.profile_environment({}, "/tmp/p.xml")
+    assert env["FASTRTPS_DEFAULT_PROFILES_FILE"] == "/tmp/p.xml"
+    mine = {"FASTRTPS_DEFAULT_PROFILES_FILE": "/mine.xml"}
+    assert dds_profile.profile_environment(mine, "/tmp/p.xml") == mine
+    assert not dds_profile.profile_wanted({"TELEOP_DDS_PROFILE": "0"})
+    assert dds_profile.profile_wanted({})
+
+
+def _batch(lay, k0: int, n: int):
+    if lay.name == layouts.MASTER_SAMPLE.name:
+        return [layouts.MasterSample(float(k), k * 1e-3, random.uniform(-2, 2), -0.0, 1e-300,
+                                     1e300, 1.7e9 + k) for k in range(k0, k0 + n)]
+    return [layouts.SlaveSample(float(k), k * 1e-3, random.uniform(-2, 2), 3.0, 0.0,
+                                1.7e9) for k in range(k0, k0 + n)]
+
+
+@pytest.mark.parametrize("direction", ["master", "slave"])
+def test_batch_forwarding_gives_the_bytes_and_counters_of_row_by_row(direction):
+    lay = registry.get("smc").layouts
+    inl, outl = ((lay.master_sample, lay.master_delivery) if direction == "master"
+                 else (lay.slave_sample, lay.slave_delivery))
+    random.seed(7)
+    rows_guard, rows_line = SampleGuard(sequential=True), ImpairedLine(50)
+    fast_guard, fast_line = SampleGuard(sequential=True), ImpairedLine(50)
+    k0 = 0
+    for _ in range(100):
+        n = random.randint(1, 60)
+        raw = wire_encode_rows(inl, _batch(inl, k0, n))
+        admitted = [s for s in wire_decode(inl, raw) if rows_guard.admit(s)]
+        ref = wire_encode_rows(outl, [d for s in admitted for d in rows_line.send(s)])
+        data, m = codec.checked_data(inl, wire_parse(raw))
+        assert fast_guard.admit_run(data[0], m)
+        steps = fast_line.send_run(int(data[0]), m)
+        assert wire_encode(outl, codec.delivered_flat(data, m, inl.width, steps), m) == ref
+        assert (fast_guard.accepted, fast_guard.counts, fast_line.counts.sent) == (
+            rows_guard.accepted, rows_guard.counts, rows_line.counts.sent)
+        k0 += n
+    # a gap or a repeat is not a run: the caller falls back to row by row, nothing counted
+    assert not fast_guard.admit_run(k0 + 1, 3)
+    assert not fast_guard.admit_run(k0 - 1, 3)
+    assert fast_guard.accepted == rows_guard.accepted
+    from teleop_channel.impairments import ImpairmentParams
+    impaired = ImpairedLine(50, ImpairmentParams(seed=1, jitter_steps=2))
+    assert impaired.send_run(0, 5) is None and impaired.counts.sent == 0
+
+
+@pytest.fixture
+def ros_context():
+    import rclpy
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx)
+    yield ctx
+    rclpy.try_shutdown(context=ctx)
+
+
+def test_private_subscription_is_taken_by_its_owner_only(ros_context):
+    from rclpy.experimental import EventsExecutor
+    from rclpy.node import Node
+    from std_msgs.msg import Float64MultiArray
+    node = Node("test_private_sub", context=ros_context)
+    try:
+        called = []
+        sub = node.create_subscription(Float64MultiArray, "/test_private", called.append, 10,
+                                       raw=True)
+        private_subscription(node, sub)
+        pub = node.create_publisher(Float64MultiArray, "/test_private", 10)
+        ex = EventsExecutor(context=ros_context)
+        ex.add_node(node)
+        deadline = time.monotonic() + 10
+        while sub.get_publisher_count() < 1 and time.monotonic() < deadline:
+            ex.spin_once(timeout_sec=0.05)
+        for i in range(3):
+            pub.publish(wire_encode_rows(layouts.MASTER_SAMPLE, _batch(layouts.MASTER_SAMPLE,
+                                                                       i, 1)))
+        taken = []
+        while len(taken) < 3 and time.monotonic() < deadline:
+            ex.spin_once(timeout_sec=0.05)
+            taken += list(take_all(sub))
+        assert called == []                     # the executor never ran the callback
+        assert [wire_decode(layouts.MASTER_SAMPLE, raw)[0].k for raw, _ in taken] == [0, 1, 2]
+        now = time.time()
+        assert all(now - 10 < arrival <= now for _, arrival in taken)   # DDS reception time
+        ex.shutdown()
+    finally:
+        node.destroy_node()
