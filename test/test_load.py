@@ -6,7 +6,7 @@ published is in the bag (the launcher's own count; a loss, if one ever happens, 
 test with the counts per topic), the run kept its schedule well enough that no loop was
 demoted to normal scheduling, and, during the run, each process's threads have the
 scheduling the design gives them (docs/performance.md): the stepping and release threads
-SCHED_FIFO 20, Fast DDS's threads SCHED_FIFO 15 (the XML profile), every other thread of
+SCHED_FIFO 20 and 19, Fast DDS's threads SCHED_FIFO 15 (the XML profile), every other thread of
 the plant nodes SCHED_FIFO 10 and of the recorder SCHED_FIFO 5. Timing figures are not
 asserted (a shared machine): they are printed, and measured in bench/ (bench_loaded.py).
 """
@@ -24,7 +24,7 @@ import pytest
 from helpers import wait_for
 from teleop_channel.dds_profile import DDS_PRIORITY
 from teleop_channel.node_tools import (IO_PRIORITY, LOOP_PRIORITY, RECORDER_PRIORITY,
-                                       realtime_permitted)
+                                       RELEASE_PRIORITY, realtime_permitted)
 
 PY = sys.executable
 LOAD_SECONDS = 12.0
@@ -68,8 +68,10 @@ def _children(pid: int) -> dict[str, int]:
 def _expected(name: str, node: str) -> tuple[int, int]:
     if name.startswith("dds.") and name != "dds.shm.wdog":    # the watchdog: not in the
         return SCHED_FIFO, DDS_PRIORITY                          # profile (1 Hz, idle)
-    if name in ("teleop_step", "teleop_release"):
+    if name == "teleop_step":
         return SCHED_FIFO, LOOP_PRIORITY
+    if name == "teleop_release":
+        return SCHED_FIFO, RELEASE_PRIORITY
     return SCHED_FIFO, RECORDER_PRIORITY if node == "recorder_node" else IO_PRIORITY
 
 

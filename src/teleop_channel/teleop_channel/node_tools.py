@@ -190,10 +190,12 @@ class SubscriptionWaiter:
 
 # -- real-time scheduling -----------------------------------------------------------------
 # Real-time mode only. Under load a normal (CFS) thread waits milliseconds for a core; a
-# SCHED_FIFO thread preempts normal ones at once. The stepping thread (and the relay's
-# release thread) get LOOP_PRIORITY; every other thread of the process (the executor and
-# Fast DDS's receive and event threads, which carry the samples in) IO_PRIORITY, so a
-# sample is taken in as soon as it arrives. The recorder's threads get RECORDER_PRIORITY:
+# SCHED_FIFO thread preempts normal ones at once. The stepping threads get LOOP_PRIORITY,
+# the relay's release thread RELEASE_PRIORITY (just below: the plant loops' periods come
+# first, a release waits at most one step); Fast DDS's threads dds_profile.DDS_PRIORITY
+# (15, from the XML profile, so that they never preempt a loop); every other thread of
+# the process (the main thread and rcl's) IO_PRIORITY. The recorder's threads get
+# RECORDER_PRIORITY (its Fast DDS threads DDS_PRIORITY too):
 # a publisher's shared-memory send takes a lock on the reader's port that the reader's
 # receive thread also takes, and a normal receive thread preempted while holding it
 # stalled both plant loops for up to 100 ms (a priority inversion) under load; and a
@@ -205,7 +207,7 @@ class SubscriptionWaiter:
 # (sched_rt_runtime_us) bounds all of it anyway.
 # Without the permission (no CAP_SYS_NICE / RLIMIT_RTPRIO) nothing changes but the timer
 # slack; TELEOP_RT_PRIORITY=0 turns it off.
-LOOP_PRIORITY, IO_PRIORITY, RECORDER_PRIORITY = 20, 10, 5
+LOOP_PRIORITY, RELEASE_PRIORITY, IO_PRIORITY, RECORDER_PRIORITY = 20, 19, 10, 5
 # The last REALTIME_SPIN s before a deadline or a release are a busy wait. 0: measured, a
 # 50-200 us spin cuts the median lateness (50 -> 15 us) but not its p99 (the wait for a
 # core, not the timer, sets that), at 5-20 % of a core per loop; see docs/performance.md.

@@ -32,7 +32,7 @@ from teleop_plants import layouts
 from . import codec, topics
 from .guard import SampleGuard
 from .impairments import ImpairedLine, RealtimeImpairer, impairment_params
-from .node_tools import (EXIT_OK, IO_PRIORITY, LOOP_PRIORITY, REALTIME_SPIN,
+from .node_tools import (EXIT_OK, IO_PRIORITY, REALTIME_SPIN, RELEASE_PRIORITY,
                          SubscriptionWaiter, destroy_private, gate_open, owns_process,
                          private_subscription, realtime_process, realtime_thread, run_node,
                          sleep_until, take_all, wait_acked, wire_decode, wire_encode,
@@ -246,7 +246,7 @@ class RelayNode(Node):
         s before the earliest release, sleeps to that release on the monotonic timer
         (finer than the wait set's timeout), busy-waits the last ``realtime_spin`` s, then
         publishes all that is due, one message per direction."""
-        self.scheduling["release"] = realtime_thread(LOOP_PRIORITY)
+        self.scheduling["release"] = realtime_thread(RELEASE_PRIORITY)
         spin = self.realtime_spin
         waiter = SubscriptionWaiter(self.context, [d.sub for d in self.dirs])
         while not self.done:

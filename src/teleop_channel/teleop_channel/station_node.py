@@ -272,11 +272,12 @@ class StationNode(Node):
         if self.k >= self.steps:
             self.done = True
 
-    def _counted(self, tel):
-        """The telemetry row with this receiver's counters filled in."""
+    def _counted(self, tel, **more):
+        """The telemetry row with this receiver's counters (and ``more`` fields) filled in."""
         g = self.guard.counts
         return tel._replace(rx_rejected=float(self.rejected - g["stale"] - g["duplicate"]),
-                            rx_stale=float(g["stale"] + g["duplicate"] + self.inbox.stale))
+                            rx_stale=float(g["stale"] + g["duplicate"] + self.inbox.stale),
+                            **more)
 
     def _diverged(self, tel) -> bool:
         if not diverging(*(getattr(tel, f) for f in self._watched)):
@@ -342,11 +343,11 @@ class StationNode(Node):
                 safe = wd.observe(time.monotonic(), remote.k)
                 self._log_link(wd, safe)
                 sample, tel = self.station.step(k, remote, safe)
-                tel = self._counted(tel)
                 sample = sample._replace(stamp=time.time())
                 self.pub_out.publish(wire_encode_rows(self.sample_layout, [sample]))
                 self.sent[out_topic] += 1
-                telemetry.append(tel._replace(lateness=lateness, remote_delay=delay))
+                tel = self._counted(tel, lateness=lateness, remote_delay=delay)
+                telemetry.append(tel)
                 if self._diverged(tel):
                     return
                 self.k = k + 1
