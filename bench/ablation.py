@@ -2,11 +2,13 @@
 
 Variants: this tree; this tree with one optimisation undone (an environment switch, or a
 copy of src/ with one line changed); and a baseline revision of the repository (default:
-the code before the performance work, ``git archive`` of BASELINE_REV). Runs are
-interleaved (every variant's first repeat, then every second...), so all see the same
-machine load. Not part of ``make bench`` (it takes a while): ``python bench/ablation.py
-[--sections lockstep realtime recorder] [--repeats N] [--baseline REV]``; the table it
-prints is the one in docs/performance.md.
+the code before issue 14's work, ``git archive`` of BASELINE_REV; ``--baseline 584e922^``
+is the code before issue 7's). Runs are interleaved (every variant's first repeat, then
+every second...), so all see the same machine load; real-time variants each run alone,
+with the create_timer loop and the lone SCHED_FIFO sleeper after every round. Not part of
+``make bench`` (it takes a while): ``python bench/ablation.py [--sections lockstep
+realtime loaded recorder] [--repeats N] [--rt-seconds S] [--baseline REV] [--issue 7]``;
+the tables it prints are the ones in docs/performance.md.
 """
 from __future__ import annotations
 
@@ -27,24 +29,48 @@ os.environ.setdefault("ROS_DOMAIN_ID", str(1 + os.getpid() % 100))
 
 from _common import ROOT, machine  # noqa: E402
 
-BASELINE_REV = "584e922^"     # the parent of the first performance commit (issue 7)
+BASELINE_REV = "22cc1ee"      # the code before issue 14's work (issue 7's: 584e922^)
 STATION = "teleop_channel/teleop_channel/station_node.py"
 RELAY = "teleop_channel/teleop_channel/relay_node.py"
+LAUNCH = "teleop_bringup/teleop_bringup/launch.py"
+CONFIG = "teleop_scenario/teleop_scenario/config.py"
+TOOLS = "teleop_channel/teleop_channel/node_tools.py"
 
-# name: (what is undone, environment, {file under src/: [(regex, replacement)]})
-VARIANTS = {
+# name: (what is undone, environment, {file under src/: [(regex, replacement)]}, sections)
+VARIANTS_14 = {
+    "executor_takes": ("stations' deliveries taken by the executor thread (a second Python "
+                       "thread: the GIL shared with the loop)", {}, {
+        STATION: [(r"private_subscription\(self, self\.sub_in\)", "pass")]},
+        ("realtime", "loaded")),
+    "no_dds_profile": ("no Fast DDS profile (its threads at SCHED_FIFO 10 as the process's "
+                       "others; heartbeat 3 s)", {"TELEOP_DDS_PROFILE": "0"}, {},
+                       ("lockstep", "realtime", "loaded")),
+    "dds_above_loops": ("Fast DDS threads at SCHED_FIFO 25, above the loops",
+                        {"TELEOP_DDS_PRIORITY": "25"}, {}, ("realtime", "loaded")),
+    "release_at_20": ("release thread at the loops' priority", {}, {
+        TOOLS: [(r"= 20, 19, 10, 5", "= 20, 20, 10, 5")]}, ("realtime",)),
+    "relay_rows": ("relay forwards lock-step batches row by row", {}, {
+        RELAY: [(r'self\.mode == "lockstep" and self\._forward_batch\(d, msg\)', "False")]},
+        ("lockstep",)),
+    "quiet_drain": ("recorder drains until 0.3 s without a message (no expected counts)", {}, {
+        LAUNCH: [(r'"expected_path": str\(run_dir / "expected.json"\)', '"expected_path": ""')]},
+        ("lockstep",)),
+    "python_yaml": ("scenario YAML read and written with the pure-Python PyYAML", {}, {
+        CONFIG: [(r'getattr\(yaml, "CSafeLoader", yaml\.SafeLoader\)', "yaml.SafeLoader")],
+        LAUNCH: [(r'getattr\(yaml, "CSafeDumper", yaml\.SafeDumper\)', "yaml.SafeDumper")]},
+        ("lockstep",)),
+}
+VARIANTS_7 = {
     "single_executor": ("SingleThreadedExecutor instead of EventsExecutor",
-                        {"TELEOP_EXECUTOR": "single"}, {}),
-    "no_rt_priority": ("no SCHED_FIFO (TELEOP_RT_PRIORITY=0)", {"TELEOP_RT_PRIORITY": "0"}, {}),
+                        {"TELEOP_EXECUTOR": "single"}, {}, ("lockstep", "realtime")),
+    "no_rt_priority": ("no SCHED_FIFO (TELEOP_RT_PRIORITY=0)", {"TELEOP_RT_PRIORITY": "0"}, {},
+                       ("realtime", "loaded")),
     "no_batch_cap": ("lock-step batches not capped at D", {}, {
-        STATION: [(r'declare_parameter\("max_batch", 0\)', 'declare_parameter("max_batch", -1)')]}),
+        STATION: [(r'declare_parameter\("max_batch", 0\)', 'declare_parameter("max_batch", -1)')]},
+        ("lockstep",)),
     "telemetry_every_batch": ("lock-step telemetry with every sample batch", {}, {
-        STATION: [(r"^LOCKSTEP_TELEMETRY_BATCH = \d+", "LOCKSTEP_TELEMETRY_BATCH = 1")]}),
-    "rclpy_messages": ("codec.encode/decode + rclpy messages instead of raw CDR", {}, {
-        STATION: [(r"wire_encode_rows\(", "codec.encode("), (r"wire_decode\(", "codec.decode("),
-                  (r"qos,\s*raw=True\)", "qos)")],
-        RELAY: [(r"wire_encode_rows\(", "codec.encode("), (r"wire_decode\(", "codec.decode("),
-                (r"qos,\s*raw=True\)", "qos)")]}),
+        STATION: [(r"^LOCKSTEP_TELEMETRY_BATCH = \d+", "LOCKSTEP_TELEMETRY_BATCH = 1")]},
+        ("lockstep",)),
 }
 
 
@@ -76,46 +102,60 @@ def baseline_tree(dest: Path, rev: str) -> Path | None:
         return None
 
 
+def build_variants(tmp: Path, table: dict, rev: str) -> dict:
+    """{name: (what, env, tree, sections)}: this tree, each variant, the baseline."""
+    out = {"current": ("nothing undone", {}, None, ("lockstep", "realtime", "loaded",
+                                                    "recorder"))}
+    for name, (what, env, edits, sections) in table.items():
+        tree = patched_tree(tmp / name, edits) if edits else None
+        if edits and tree is None:
+            print(f"[ablation] {name}: the edit no longer applies, skipped", file=sys.stderr)
+            continue
+        out[name] = (what, env, tree, sections)
+    base = baseline_tree(tmp / "baseline", rev)
+    if base is not None:
+        out["baseline"] = (f"the code at {rev}", {}, base, ("lockstep", "realtime", "loaded",
+                                                           "recorder"))
+    return out
+
+
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("--sections", nargs="+", default=["lockstep", "realtime", "recorder"],
-                   choices=["lockstep", "realtime", "recorder"])
+    p.add_argument("--sections", nargs="+", default=["lockstep", "realtime", "loaded"],
+                   choices=["lockstep", "realtime", "loaded", "recorder"])
     p.add_argument("--repeats", type=int, default=3)
     p.add_argument("--rt-seconds", type=float, default=20.0)
     p.add_argument("--baseline", default=BASELINE_REV)
+    p.add_argument("--issue", type=int, choices=(7, 14), default=14,
+                   help="whose optimisations to undo (default: issue 14's)")
     p.add_argument("--out", default=str(HERE / "ablation.json"))
     a = p.parse_args(argv)
     tmp = Path(tempfile.mkdtemp(prefix="bench-ablation-"))
     try:
-        variants = {"current": ("nothing undone", {}, None)}
-        for name, (what, env, edits) in VARIANTS.items():
-            tree = patched_tree(tmp / name, edits) if edits else None
-            if edits and tree is None:
-                print(f"[ablation] {name}: the edit no longer applies, skipped", file=sys.stderr)
-                continue
-            variants[name] = (what, env, tree)
-        base = baseline_tree(tmp / "baseline", a.baseline)
-        if base is not None:
-            variants["baseline"] = (f"the code at {a.baseline}", {}, base)
-        runs = {name: (env, tree) for name, (_, env, tree) in variants.items()}
+        variants = build_variants(tmp, VARIANTS_14 if a.issue == 14 else VARIANTS_7,
+                                  a.baseline)
+        pick = lambda sec: {n: (env, tree) for n, (_, env, tree, secs) in variants.items()
+                            if sec in secs}
         res = {"machine": machine(), "baseline_rev": a.baseline,
                "variants": {n: v[0] for n, v in variants.items()}}
         save = lambda: Path(a.out).write_text(json.dumps(res, indent=1, default=float) + "\n")
         if "lockstep" in a.sections:
             import bench_lockstep
-            res["lockstep"] = bench_lockstep.run(a.repeats, variants=runs)
+            res["lockstep"] = bench_lockstep.run(a.repeats, variants=pick("lockstep"))
             save()
             print(report(res), flush=True)
         if "realtime" in a.sections:
             import bench_realtime
-            rt = {n: runs[n] for n in ("current", "no_rt_priority", "single_executor",
-                                       "rclpy_messages", "baseline") if n in runs}
-            res["realtime"] = bench_realtime.run(max(1, a.repeats - 1), a.rt_seconds, rt)
+            res["realtime"] = bench_realtime.run(a.repeats, a.rt_seconds, pick("realtime"))
+            save()
+        if "loaded" in a.sections:
+            import bench_realtime
+            res["loaded"] = bench_realtime.run(max(1, a.repeats - 1), a.rt_seconds,
+                                               pick("loaded"), load="cpu")
             save()
         if "recorder" in a.sections:
             import bench_recorder
-            rec = {n: runs[n] for n in ("current", "baseline") if n in runs}
-            res["recorder"] = bench_recorder.run(1, rec)
+            res["recorder"] = bench_recorder.run(1, pick("recorder"))
         save()
         print(report(res))
     finally:
@@ -127,25 +167,32 @@ def report(res: dict) -> str:
     lines = []
     if "lockstep" in res:
         lines += ["lock-step, 50 s paper scenario (median of repeats)",
-                  f"{'variant':24s} {'RT factor':>9s} {'stepping s':>10s} {'startup s':>9s} "
-                  f"{'messages':>8s}  bit-exact  undone"]
+                  f"{'variant':20s} {'RT factor':>9s} {'e2e factor':>10s} {'whole s':>7s} "
+                  f"{'startup':>7s} {'after':>6s}  bit-exact  undone"]
         for n, r in res["lockstep"].items():
-            lines.append(f"{n:24s} {r['realtime_factor']:9.1f} {r['stepping_s']:10.3f} "
-                         f"{r['startup_s']:9.3f} {r['messages']:8.0f}  "
+            lines.append(f"{n:20s} {r['realtime_factor']:9.1f} {r['end_to_end_factor']:10.1f} "
+                         f"{r['wall_s']:7.2f} {r['startup_s']:7.2f} {r['after_s']:6.2f}  "
                          f"{str(r.get('bit_exact')):9s}  {res['variants'][n]}")
-    if "realtime" in res:
-        lines += ["", "real-time 1 kHz (jitter = |period - 1 ms|, us; delay error ms)",
-                  f"{'variant':24s} {'p99':>7s} {'p99.9':>7s} {'max':>8s} {'base p99':>8s} "
-                  f"{'ratio':>6s} {'delay p99':>9s} {'late p99 ms':>11s}"]
-        for n, r in res["realtime"].items():
-            lines.append(f"{n:24s} {r['loop_jitter_p99_us']:7.0f} {r['loop_jitter_p999_us']:7.0f}"
-                         f" {r['loop_jitter_max_us']:8.0f} {r['baseline_jitter_p99_us']:8.0f} "
-                         f"{r['jitter_p99_ratio']:6.2f} {r['delay_error_abs_p99_ms']:9.2f} "
-                         f"{r['lateness_p99_ms']:11.2f}")
+    for sec, title in (("realtime", "real time, each run alone"),
+                       ("loaded", "real time, a CPU hog per core")):
+        if sec not in res:
+            continue
+        lines += ["", f"{title} (jitter = |period - 1 ms|, us; lateness us; delay error ms)",
+                  f"{'variant':20s} {'p99':>6s} {'p99.9':>6s} {'max':>7s} {'missed':>6s} "
+                  f"{'late p99':>8s} {'>5 ms':>6s} {'delay p99':>9s} {'lost':>5s} "
+                  f"{'timer p99':>9s} {'floor p99':>9s}"]
+        for n, r in res[sec].items():
+            g = lambda k: r.get(k) if r.get(k) is not None else float("nan")
+            lines.append(f"{n:20s} {g('loop_jitter_p99_us'):6.0f} {g('loop_jitter_p999_us'):6.0f}"
+                         f" {g('loop_jitter_max_us'):7.0f} {g('loop_missed_deadlines'):6.0f} "
+                         f"{g('lateness_p99_us'):8.0f} {g('steps_over_5ms'):6.0f} "
+                         f"{g('delay_error_abs_p99_ms'):9.2f} {g('messages_lost'):5.0f} "
+                         f"{g('baseline_alone_jitter_p99_us'):9.0f} "
+                         f"{g('floor_jitter_p99_us'):9.0f}")
     if "recorder" in res:
         lines += ["", "recorder (sustained lossless rate, msgs/s)"]
         for n, r in res["recorder"].items():
-            lines.append(f"{n:24s} {r['lossless_rate_per_s']:9.0f}  achieved "
+            lines.append(f"{n:20s} {r['lossless_rate_per_s']:9.0f}  achieved "
                          f"{r['achieved_per_s']:9.0f}")
     return "\n".join(lines)
 

@@ -197,18 +197,20 @@ def concurrent(seconds: float = SECONDS, repeats: int = 1) -> dict:
 def run(repeats: int = 3, seconds: float = SECONDS, variants=None, load: str | None = None,
         baseline: bool = True) -> dict:
     """Variants of the system ({name: (env_extra, tree)}), interleaved, each alone, with
-    the baseline alone after each round (bench/ablation.py)."""
+    the baseline and the floor (half as long) alone after each round, under ``load``
+    (bench/ablation.py)."""
     variants = variants or {"current": ({}, None)}
     runs = {name: [] for name in variants}
-    base = []
+    base, floor = [], []
     for _ in range(repeats):
         for name, (env_extra, tree) in variants.items():
             runs[name].append(system_run(seconds, env_extra, tree, load=load))
         if baseline:
             base.append(baseline_run(seconds, load=load))
+            floor.append(floor_run(seconds / 2, load=load))
     out = {name: summarise(r) for name, r in runs.items()}
     if base:
-        b = summarise(base, "baseline_alone_")
+        b = {**summarise(base, "baseline_alone_"), **summarise(floor, "floor_")}
         for name in out:
             out[name].update(b)
             out[name]["jitter_p99_ratio"] = (out[name]["loop_jitter_p99_us"]

@@ -2,7 +2,7 @@
 
 For each offered rate (messages/s) a load process (recorder_load.py) publishes the six
 topics' messages in the real-time mix for a few seconds to a recorder process started as
-teleop-launch starts it; the recorder is stopped with SIGINT after the publisher has every
+teleop-launch starts it in lock-step mode (its Fast DDS profile too); the recorder is stopped with SIGINT after the publisher has every
 message acknowledged, and its summary tells what it wrote. A rate is sustained when no
 message is lost and the recorder kept pace: its receive times span no more than the
 publishing time plus a small backlog allowance (so a rate is not credited to buffering).
@@ -25,10 +25,12 @@ BACKLOG_S = 0.25
 
 
 def one_rate(rate: float, seconds: float = SECONDS, env_extra=None, tree=None) -> dict:
-    from teleop_channel import topics
-    env = ros_env(env_extra, tree)          # the recorder under test
-    load_env = ros_env(env_extra)            # the load is always this tree's
+    from teleop_channel import dds_profile, topics
     with tempfile.TemporaryDirectory(prefix="bench-recorder-") as tmp:
+        # the Fast DDS profile teleop-launch gives a lock-step run's processes
+        profile = dds_profile.write_profile(Path(tmp) / "fastdds.xml", None)
+        env = dds_profile.profile_environment(ros_env(env_extra, tree), profile)
+        load_env = dds_profile.profile_environment(ros_env(env_extra), profile)
         bag, summary = Path(tmp) / "rec.mcap", Path(tmp) / "rec.json"
         rec = subprocess.Popen(
             [PY, "-m", "teleop_bringup.recorder_node", "--ros-args",

@@ -27,15 +27,20 @@ def _tags(xml: str) -> set[str]:
     return {el.tag.replace(NS, "") for el in ET.fromstring(xml).iter()}
 
 
-@pytest.mark.parametrize("priority", [None, 15])
-def test_profile_uses_only_elements_of_the_installed_fast_dds_schema(priority):
-    xml = dds_profile.profile_xml(priority)
+@pytest.mark.parametrize("priority,udp_only", [(None, False), (15, False), (15, True),
+                                               (None, True)])
+def test_profile_uses_only_elements_of_the_installed_fast_dds_schema(priority, udp_only):
+    xml = dds_profile.profile_xml(priority, udp_only=udp_only)
     tags = _tags(xml)
+    root = ET.fromstring(xml)
+    kinds = {t.text for t in root.iter(f"{NS}type")}
+    assert kinds == ({"UDPv4"} if udp_only else {"SHM", "UDPv4"} if priority else set())
+    # UDP-only: the user data locator on the loopback, so writers never use shared memory
+    assert ("defaultUnicastLocatorList" in tags) == udp_only
     assert "heartbeatPeriod" in tags
     if priority is not None:
         assert {"default_reception_threads", "timed_events_thread",
                 "builtin_controllers_sender_thread", "scheduling_policy"} <= tags
-        root = ET.fromstring(xml)
         prios = {int(p.text) for p in root.iter(f"{NS}priority")}
         assert prios == {priority}
     else:

@@ -190,7 +190,7 @@ class Launcher:
         self._interrupted = False
         self.diverged_at: float | None = None
         self.result = LaunchResult(EXIT_FAILED, bag)
-        self.dds_profile: Path | None = None
+        self.dds_profiles: dict[str, Path] = {}
         self.marks: dict[str, float] = {}      # wall-clock times of the run's phases
 
     # -- output ---------------------------------------------------------------------------
@@ -228,20 +228,28 @@ class Launcher:
         env = dict(env)
         if name == "recorder" and self.mode == "realtime":
             env.setdefault(RECORDER_PRIORITY_ENV, str(RECORDER_PRIORITY))
-        if self.dds_profile is not None:
-            env = dds_profile.profile_environment(env, self.dds_profile)
+        profile = self.dds_profiles.get("recorder" if name == "recorder" else "nodes")
+        if profile is not None:
+            env = dds_profile.profile_environment(env, profile)
         return env
 
-    def write_dds_profile(self, run_dir: Path) -> Path | None:
-        """The nodes' Fast DDS profile (teleop_channel.dds_profile): the writers'
-        heartbeat, and in real-time mode, where SCHED_FIFO is permitted, the Fast DDS
-        threads' priority (unless TELEOP_DDS_PRIORITY=0). None with TELEOP_DDS_PROFILE=0."""
+    def write_dds_profiles(self, run_dir: Path) -> dict[str, Path]:
+        """The Fast DDS profiles (teleop_channel.dds_profile), {"nodes": path,
+        "recorder": path}: the writers' heartbeat; in real-time mode, where SCHED_FIFO is
+        permitted, the Fast DDS threads' priority (unless TELEOP_DDS_PRIORITY=0), and the
+        recorder on UDP only: no shared-memory port of the recorder's, whose lock the
+        loops' sends would take and which Fast DDS cuts off for good when its reader
+        does not answer for 1 s (a stalled recorder stalled the loops, then got
+        nothing more). None of them with TELEOP_DDS_PROFILE=0."""
         if not dds_profile.profile_wanted(os.environ):
-            return None
+            return {}
         priority = dds_profile.configured_priority(os.environ)
         if self.mode != "realtime" or priority == 0 or not realtime_permitted():
             priority = None
-        return dds_profile.write_profile(run_dir / "fastdds.xml", priority)
+        realtime = self.mode == "realtime"
+        return {"nodes": dds_profile.write_profile(run_dir / "fastdds.xml", priority),
+                "recorder": dds_profile.write_profile(run_dir / "fastdds_recorder.xml",
+                                                      priority, udp_only=realtime)}
 
     def start(self, name: str, params: Path, env: dict[str, str]) -> None:
         module, _ = NODES[name]
@@ -307,7 +315,7 @@ class Launcher:
             run_dir = Path(tmp)
             params = run_dir / "params.yaml"
             write_params(params, self.scenario, self.mode, self.bag, run_dir, self.node_params)
-            self.dds_profile = self.write_dds_profile(run_dir)
+            self.dds_profiles = self.write_dds_profiles(run_dir)
             self.echo(f"{PROG}: {self.scenario.case} case, {self.scenario.controller} "
                       f"controller, {self.mode} mode, {self.scenario.duration:g} s; "
                       f"ROS_DOMAIN_ID={env['ROS_DOMAIN_ID']}")

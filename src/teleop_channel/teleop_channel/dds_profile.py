@@ -51,10 +51,12 @@ def _settings(tag: str, priority: int, indent: str) -> str:
             f"<priority>{int(priority)}</priority></{tag}>")
 
 
-def profile_xml(priority: int | None = DDS_PRIORITY, heartbeat_s: float = HEARTBEAT_S) -> str:
+def profile_xml(priority: int | None = DDS_PRIORITY, heartbeat_s: float = HEARTBEAT_S,
+                udp_only: bool = False) -> str:
     """The profile's text: the writers' heartbeat period, and with ``priority`` (1-99)
     every Fast DDS thread at SCHED_FIFO ``priority`` (None: threads as Fast DDS makes
-    them, and its builtin transports)."""
+    them); ``udp_only``: UDPv4 as the only transport (the recorder's, in real time).
+    Explicit transports send without blocking (``non_blocking_send``)."""
     if priority is not None and not 1 <= int(priority) <= 99:
         raise ValueError(f"SCHED_FIFO priority {priority}: must be 1-99")
     if not 0.0 < heartbeat_s < 3600.0:
@@ -66,21 +68,34 @@ def profile_xml(priority: int | None = DDS_PRIORITY, heartbeat_s: float = HEARTB
               f"</heartbeatPeriod></times>\n"
               f"    </data_writer>\n")
     participant = transports = ""
-    if priority is not None:
+    if priority is not None or udp_only:
+        used = [(t, k) for t, k in TRANSPORTS if k == "UDPv4" or not udp_only]
+        rx = (_settings("default_reception_threads", priority, "        ") + "\n"
+              if priority is not None else "")
         transports = "    <transport_descriptors>\n" + "\n".join(
             f"      <transport_descriptor>\n"
             f"        <transport_id>{tid}</transport_id>\n"
             f"        <type>{kind}</type>\n"
-            f"{_settings('default_reception_threads', priority, '        ')}\n"
-            f"      </transport_descriptor>" for tid, kind in TRANSPORTS) + (
+            + ("        <non_blocking_send>true</non_blocking_send>\n"
+               "        <maxInitialPeersRange>32</maxInitialPeersRange>\n" if kind == "UDPv4"
+               else "") + rx +
+            f"      </transport_descriptor>" for tid, kind in used) + (
             "\n    </transport_descriptors>\n")
-        threads = "\n".join(_settings(t, priority, "        ") for t in PARTICIPANT_THREADS)
-        users = "".join(f"<transport_id>{tid}</transport_id>" for tid, _ in TRANSPORTS)
+        threads = ("\n".join(_settings(t, priority, "        ") for t in PARTICIPANT_THREADS)
+                   + "\n" if priority is not None else "")
+        users = "".join(f"<transport_id>{tid}</transport_id>" for tid, _ in used)
+        # rmw_fastrtps adds its own shared-memory and UDP transports under
+        # ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST: a UDP-only participant therefore also
+        # says where its user data goes, a UDP locator on the loopback (port 0: Fast DDS's
+        # well-known port), so that no writer reaches it through shared memory
+        locators = ("        <defaultUnicastLocatorList><locator><udpv4><address>127.0.0.1"
+                    "</address></udpv4></locator></defaultUnicastLocatorList>\n"
+                    if udp_only else "")
         participant = (f"    <participant profile_name=\"teleop_realtime\" "
-                       f"is_default_profile=\"true\">\n      <rtps>\n"
+                       f"is_default_profile=\"true\">\n      <rtps>\n{locators}"
                        f"        <userTransports>{users}</userTransports>\n"
                        f"        <useBuiltinTransports>false</useBuiltinTransports>\n"
-                       f"{threads}\n      </rtps>\n    </participant>\n")
+                       f"{threads}      </rtps>\n    </participant>\n")
     return ("<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n"
             "<!-- written by teleop-launch (teleop_channel.dds_profile) -->\n"
             "<dds xmlns=\"http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles\">\n"
@@ -109,10 +124,10 @@ def profile_wanted(env) -> bool:
 
 
 def write_profile(path: str | Path, priority: int | None = DDS_PRIORITY,
-                  heartbeat_s: float = HEARTBEAT_S) -> Path:
+                  heartbeat_s: float = HEARTBEAT_S, udp_only: bool = False) -> Path:
     """Write the profile to ``path``; returns the path."""
     path = Path(path)
-    path.write_text(profile_xml(priority, heartbeat_s))
+    path.write_text(profile_xml(priority, heartbeat_s, udp_only))
     return path
 
 

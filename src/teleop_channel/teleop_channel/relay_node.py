@@ -60,7 +60,9 @@ class Direction:
         self.impairer = RealtimeImpairer(params, index, scenario.dt, delay)
         self.guard = SampleGuard(sequential=lockstep, max_ahead=int(round(1.0 / scenario.dt)))
         self.queue = ReleaseQueue(delay)
-        self.pub = node.create_publisher(codec_msg_type(), out_topic, qos)
+        self.pub = node.create_publisher(codec_msg_type(), out_topic, qos if lockstep else
+                                         topics.teleop_qos(topics.realtime_depth(
+                                             1.0 / scenario.dt)))
         self.sub = None
         self.received = 0      # samples
         self.forwarded = 0     # samples
@@ -304,7 +306,8 @@ class RelayNode(Node):
             self._thread.join(timeout=5.0)
         try:
             self._publish_telemetry()
-            wait_acked([d.pub for d in self.dirs] + [self.pub_tel])
+            wait_acked([d.pub for d in self.dirs] + [self.pub_tel],
+                       topics.RECORDER_SLACK_S if self.mode == "realtime" else 5.0)
         except Exception:   # interrupted: the context may be gone, nothing to wait for
             pass
         write_summary(self.summary_path, self.summary())

@@ -46,7 +46,7 @@ from .node_tools import (DEMOTE_AFTER, EXIT_DIVERGED, EXIT_OK, EXIT_STALLED, IO_
                          gate_open, owns_process, private_subscription, progress_line,
                          realtime_process, realtime_thread, sleep_until, take_all,
                          wait_acked, wire_decode, wire_encode_rows, write_summary)
-from .topics import teleop_qos
+from .topics import RECORDER_SLACK_S, realtime_depth, teleop_qos
 from .watchdog import Watchdog
 
 MODES = ("lockstep", "realtime")
@@ -112,8 +112,14 @@ class StationNode(Node):
         self.inbox = Inbox(rest_sample)
         qos = teleop_qos()
         self.topics = topics
-        self.pub_out = self.create_publisher(codec_msg_type(), topics["out_topic"], qos)
-        self.pub_tel = self.create_publisher(codec_msg_type(), topics["telemetry_topic"], qos)
+        # real time: the writers keep RECORDER_SLACK_S of messages for a reader behind
+        rate = 1.0 / sc.dt
+        out_qos, tel_qos = ((teleop_qos(realtime_depth(rate)),
+                             teleop_qos(realtime_depth(rate / max(1, self.telemetry_batch))))
+                            if self.mode == "realtime" else (qos, qos))
+        self.pub_out = self.create_publisher(codec_msg_type(), topics["out_topic"], out_qos)
+        self.pub_tel = self.create_publisher(codec_msg_type(), topics["telemetry_topic"],
+                                             tel_qos)
         # raw: the callback gets the serialized bytes (node_tools.wire_decode parses them).
         # Real time: the stepping thread takes the deliveries itself (no executor sees the
         # subscription), so that no other Python thread of this process runs while the
@@ -174,7 +180,9 @@ class StationNode(Node):
             self._thread.join(timeout=5.0)
         try:
             self._flush_telemetry()
-            wait_acked((self.pub_out, self.pub_tel))
+            # real time: a recorder behind gets up to the writers' slack to catch up
+            wait_acked((self.pub_out, self.pub_tel),
+                       RECORDER_SLACK_S if self.mode == "realtime" else 5.0)
         except Exception:   # interrupted: the context may be gone, nothing to wait for
             pass
         write_summary(self.summary_path, self.summary())

@@ -19,6 +19,16 @@ ALL_TOPICS = (MASTER_TO_CHANNEL, CHANNEL_TO_SLAVE, SLAVE_TO_CHANNEL, CHANNEL_TO_
               MASTER_TELEMETRY, SLAVE_TELEMETRY, CHANNEL_TELEMETRY)
 
 QOS_DEPTH = 5000
+# Real time: a writer keeps this many seconds of its messages for a reader that fell behind
+# (the recorder, starved by the real-time work above it): 5000 messages are 5 s at 1 kHz.
+RECORDER_SLACK_S = 30.0
+
+
+def realtime_depth(messages_per_s: float, slack_s: float = RECORDER_SLACK_S) -> int:
+    """A writer's history depth (messages) that holds ``slack_s`` of its messages, and
+    never less than QOS_DEPTH: memory bounded by the rate (30,000 messages of about
+    0.7 kB each for a 1 kHz topic)."""
+    return max(QOS_DEPTH, int(messages_per_s * slack_s + 0.5))
 
 
 def teleop_qos(depth: int = QOS_DEPTH):
