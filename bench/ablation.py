@@ -47,6 +47,9 @@ VARIANTS_14 = {
                        ("lockstep", "realtime", "loaded")),
     "dds_above_loops": ("Fast DDS threads at SCHED_FIFO 25, above the loops",
                         {"TELEOP_DDS_PRIORITY": "25"}, {}, ("realtime", "loaded")),
+    "switch_5ms": ("interpreter switch interval 5 ms (Python's default) instead of 0.5 ms",
+                   {}, {TOOLS: [(r"sys\.setswitchinterval\(0\.0005\)",
+                                 "sys.setswitchinterval(0.005)")]}, ("realtime", "loaded")),
     "release_at_20": ("release thread at the loops' priority", {}, {
         TOOLS: [(r"= 20, 19, 10, 5", "= 20, 20, 10, 5")]}, ("realtime",)),
     "relay_rows": ("relay forwards lock-step batches row by row", {}, {
