@@ -11,6 +11,9 @@ TARGETS = {   # key: (comparison, threshold)
     "rt_loaded_messages_lost": ("<=", 0),
     "rt_loaded_steps_over_5ms_fraction": ("<=", 0.0005),
     "recorder_msgs_per_s": (">=", 20000.0),
+    "lockstep_arm_realtime_factor": (">=", 10.0),
+    "memory_growth_max": ("<=", 2.0),
+    "readback_peak_mb": ("<=", 200.0),
 }
 
 
@@ -39,6 +42,9 @@ def headline(sections: dict) -> dict:
         "lockstep_startup_s": g("lockstep", "startup_s"),
         "lockstep_stepping_s": stepping,
         "lockstep_bit_exact": g("lockstep", "bit_exact"),
+        "lockstep_arm_realtime_factor": g("lockstep_arm", "realtime_factor"),
+        "lockstep_arm_end_to_end_factor": g("lockstep_arm", "end_to_end_factor"),
+        "lockstep_arm_bit_exact": g("lockstep_arm", "bit_exact"),
         # real time, each run alone (interleaved)
         "rt_p99_jitter_us": loop,
         "rt_baseline_alone_p99_jitter_us": g("realtime", "baseline_alone_jitter_p99_us"),
@@ -65,8 +71,15 @@ def headline(sections: dict) -> dict:
         "rt_loaded_memio_steps_over_5ms_fraction": memio.get("steps_over_5ms_fraction"),
         "rt_loaded_memio_messages_lost": memio.get("messages_lost"),
         "recorder_msgs_per_s": g("recorder", "lossless_rate_per_s"),
+        "recorder_view_on_msgs_per_s": g("recorder", "view_on_lossless_rate_per_s"),
+        "view_off_wall_s": (g("view", "view_off") or {}).get("wall_s"),
+        "view_on_wall_s": (g("view", "view_on") or {}).get("wall_s"),
+        "view_on_foxglove_wall_s": (g("view", "view_on_foxglove") or {}).get("wall_s"),
         "stability_check_s": g("stability", "stability_check_s"),
         "max_delay_bisection_s": g("stability", "max_delay_bisection_s"),
+        "memory_growth_max": _growth_max(sections.get("memory", {})),
+        "readback_peak_mb": g("memory", "readback_peak_max_mb"),
+        "launcher_peak_mb": g("memory", "launcher_peak_max_mb"),
     }
     sc = sections.get("scaling", {})
     for r in sc.get("length", []) if isinstance(sc.get("length"), list) else []:
@@ -77,6 +90,13 @@ def headline(sections: dict) -> dict:
         out[f"lockstep_concurrent_{r['launches']}_makespan_s"] = r["makespan_s"]
         out[f"lockstep_concurrent_{r['launches']}_throughput"] = r["throughput_sim_s_per_s"]
     return out
+
+
+def _growth_max(mem: dict):
+    """The largest peak-RSS ratio, longest over shortest run, of teleop-sim and the nodes."""
+    growth = [mem.get("sim_growth"), *(mem.get("node_growth") or {}).values()]
+    growth = [g for g in growth if g is not None]
+    return max(growth) if growth else None
 
 
 def verdict(key, value) -> str:
@@ -121,6 +141,11 @@ def _rows(res: dict) -> list[tuple]:
             "launcher_finishing_s", "launcher_report_s", "launcher_reaping_s")), "s", ""),
         ("  vs reference simulator speed; bit-exact", f"{fmt(h['lockstep_vs_reference'])}; "
          f"{fmt(h['lockstep_bit_exact'])}", "", ""),
+        ("2-DOF lock-step (MuJoCo slave, planar2.yaml): real-time factor",
+         fmt(h["lockstep_arm_realtime_factor"]), "x", v("lockstep_arm_realtime_factor")),
+        ("  start-up / stepping / whole; bit-exact", "/".join(fmt(s.get(
+            "lockstep_arm", {}).get(k)) for k in ("startup_s", "stepping_s", "wall_s"))
+         + f"; {fmt(h['lockstep_arm_bit_exact'])}", "s", ""),
         ("real time, each alone: loop |period-dt| p50/p99/p99.9/max",
          _q(rt, "loop_jitter"), "us", ""),
         ("  missed deadlines (periods > 2 ms), all pairs' median",
@@ -162,6 +187,15 @@ def _rows(res: dict) -> list[tuple]:
     rows += [
         ("recorder: sustained lossless rate", fmt(h["recorder_msgs_per_s"]), "msgs/s",
          v("recorder_msgs_per_s")),
+        ("  with the per-sample view on (13 view messages a step)",
+         fmt(h["recorder_view_on_msgs_per_s"]), "msgs/s",
+         verdict("recorder_msgs_per_s", h["recorder_view_on_msgs_per_s"])),
+        ("  load generator short of the rate asked from", fmt(
+            s.get("recorder", {}).get("generator_limited_above_per_s")), "msgs/s",
+         "(the figure is a lower bound)" if s.get("recorder", {}).get("lower_bound") else ""),
+        ("50 s lock-step teleop-launch: view off / on / on + Foxglove server",
+         f"{fmt(h['view_off_wall_s'])} / {fmt(h['view_on_wall_s'])} / "
+         f"{fmt(h['view_on_foxglove_wall_s'])}", "s", ""),
     ]
     sc = s.get("scaling", {})
     if isinstance(sc.get("length"), list):
@@ -177,6 +211,29 @@ def _rows(res: dict) -> list[tuple]:
         ("stability check, 1e5 frequencies; max-delay bisection",
          f"{fmt(h['stability_check_s'])}; {fmt(h['max_delay_bisection_s'])}", "s", ""),
     ]
+    rows += memory_rows(s.get("memory", {}), h)
+    return rows
+
+
+def memory_rows(mem: dict, h: dict) -> list[tuple[str, str, str, str]]:
+    """The table's memory rows: peak RSS per run length, growth, read-back time."""
+    if not mem.get("sim"):
+        return [("memory", "-", "", "not measured" if "error" not in mem else mem["error"])]
+    lengths = list(mem["sim"])
+    per = lambda f: " / ".join(fmt(f(d)) for d in lengths)      # noqa: E731
+    launch = mem["launch"]
+    rows = [(f"peak RSS at {' / '.join(lengths)} s of scenario: teleop-sim",
+             per(lambda d: mem["sim"][d]["peak_mb"]), "MB", "")]
+    for node in sorted(launch[lengths[0]]["nodes_peak_mb"]):
+        rows.append((f"  {node} node", per(lambda d: launch[d]["nodes_peak_mb"].get(node)),
+                     "MB", ""))
+    rows += [("  launcher (run + read-back)", per(lambda d: launch[d]["launcher_peak_mb"]),
+              "MB", ""),
+             ("  read-back alone", per(lambda d: launch[d]["readback_peak_mb"]), "MB",
+              verdict("readback_peak_mb", h["readback_peak_mb"])),
+             ("  read-back time", per(lambda d: launch[d]["readback_s"]), "s", ""),
+             ("  largest growth, shortest to longest run", fmt(h["memory_growth_max"]), "x",
+              verdict("memory_growth_max", h["memory_growth_max"]))]
     return rows
 
 

@@ -158,7 +158,9 @@ def main(argv=None) -> int:
             save()
         if "recorder" in a.sections:
             import bench_recorder
-            res["recorder"] = bench_recorder.run(1, pick("recorder"))
+            # view off: what the baseline trees record (they ignore the parameter)
+            rec = {n: (*v, "none") for n, v in pick("recorder").items()}
+            res["recorder"] = bench_recorder.run(1, rec)
         save()
         print(report(res))
     finally:

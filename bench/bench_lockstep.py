@@ -6,6 +6,7 @@ startup (processes, imports, discovery, until the first message is recorded), st
 (first to last recorded message) and the rest (the bag's close and the launcher's report).
 The real-time factor is simulated seconds per stepping second; the end-to-end factor
 counts the whole wall time. Each run is checked bit-exact against the reference simulator.
+``--config config/planar2.yaml``: the same for the 2-DOF arms (MuJoCo slave) of issue 15.
 teleop-launch --timings splits the rest further (launcher_*_s: the interpreter's start,
 finishing = the last acknowledgements, the recorder's drain and the bag's close, report =
 reading the bag back and the metrics, reaping = waiting for the processes' exit).
@@ -21,12 +22,29 @@ from _common import PY, median, ros_env, run as run_cmd
 DURATION = 50.0
 
 
+def _children_cpu() -> float:
+    """User + system CPU seconds of the waited-for children (the launcher and its nodes:
+    it waits for them): a run's CPU, less sensitive to other work on the machine than its
+    wall time."""
+    import resource
+    ru = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return ru.ru_utime + ru.ru_stime
+
+
 def bag_span(path: Path) -> tuple[float, float, int]:
-    """(first, last) log time in s and the message count, from the bag's statistics."""
+    """(first, last) receive time in s and the count of the recorded (raw) messages, from
+    the bag's summary: the chunks of the per-sample view (log times on the run's time axis,
+    teleop_bringup.view) left out."""
     from mcap.reader import make_reader
+    from teleop_bringup.view import is_view_topic
     with open(path, "rb") as fh:
-        st = make_reader(fh).get_summary().statistics
-    return st.message_start_time / 1e9, st.message_end_time / 1e9, st.message_count
+        summary = make_reader(fh).get_summary()
+    view = {cid for cid, ch in summary.channels.items() if is_view_topic(ch.topic)}
+    raw = [ci for ci in summary.chunk_indexes if set(ci.message_index_offsets) - view]
+    count = sum(n for cid, n in summary.statistics.channel_message_counts.items()
+                if cid not in view)
+    return (min(ci.message_start_time for ci in raw) / 1e9,
+            max(ci.message_end_time for ci in raw) / 1e9, count)
 
 
 def launcher_timings(stderr: str) -> dict:
@@ -53,31 +71,36 @@ def bit_exact_with(tree: Path, bag: Path, duration: float) -> bool | None:
     return {"true": True, "false": False}.get(proc.stdout.strip())
 
 
-def reference_trajectory(duration: float = DURATION):
+def reference_trajectory(duration: float = DURATION, config: str | None = None):
     from teleop_bringup.sim import run_reference
     from teleop_scenario.config import load_scenario
-    return run_reference(load_scenario(duration=duration)).trajectory
+    return run_reference(load_scenario(config, duration=duration)).trajectory
 
 
 def one_run(duration: float = DURATION, env_extra: dict | None = None, tree=None,
-            reference=None, timeout: float = 300.0) -> dict:
+            reference=None, timeout: float = 300.0, args=(), config: str | None = None) -> dict:
+    """One ``teleop-launch`` (``args``: more of its options; ``config``: the scenario)."""
     with tempfile.TemporaryDirectory(prefix="bench-lockstep-") as tmp:
         bag = Path(tmp) / "run.mcap"
         env = ros_env(env_extra, tree)
+        cpu0 = _children_cpu()
         t0 = time.time()
         cmd = [PY, "-m", "teleop_bringup.launch", "--quiet", "--mode", "lockstep",
-               "--duration", f"{duration:g}", "--bag", str(bag)]
+               "--duration", f"{duration:g}", "--bag", str(bag), *args]
+        cmd += ["--config", config] if config else []
         if tree is None:
             cmd.append("--timings")           # older trees may not have it
         proc = run_cmd(cmd, env, timeout)
         wall = time.time() - t0
+        cpu = _children_cpu() - cpu0
         if proc.returncode != 0:
             raise RuntimeError(f"teleop-launch failed ({proc.returncode}): {proc.stderr[-2000:]}")
         first, last, count = bag_span(bag)
         out = {"wall_s": wall, "startup_s": first - t0, "stepping_s": last - first,
                "after_s": t0 + wall - last, "messages": count,
                "realtime_factor": duration / (last - first),
-               "end_to_end_factor": duration / wall}
+               "end_to_end_factor": duration / wall, "bag_bytes": bag.stat().st_size,
+               "cpu_s": cpu}
         out.update({f"launcher_{k}_s": v for k, v in launcher_timings(proc.stderr).items()})
         if tree is not None:
             out["bit_exact"] = bit_exact_with(tree, bag, duration)
@@ -88,7 +111,7 @@ def one_run(duration: float = DURATION, env_extra: dict | None = None, tree=None
 
 def summarise(runs: list[dict]) -> dict:
     keys = ["wall_s", "startup_s", "stepping_s", "after_s", "realtime_factor",
-            "end_to_end_factor", "messages"]
+            "end_to_end_factor", "messages", "bag_bytes", "cpu_s"]
     keys += sorted({k for r in runs for k in r if k.startswith("launcher_")})
     s = {k: median([r.get(k) for r in runs]) for k in keys}
     s["repeats"] = len(runs)
@@ -97,15 +120,16 @@ def summarise(runs: list[dict]) -> dict:
     return s
 
 
-def run(repeats: int = 3, duration: float = DURATION, variants: dict | None = None) -> dict:
+def run(repeats: int = 3, duration: float = DURATION, variants: dict | None = None,
+        config: str | None = None) -> dict:
     """Median over ``repeats`` runs of each variant ({name: (env_extra, tree)}), interleaved
-    so that every variant sees the same machine load."""
+    so that every variant sees the same machine load; ``config``: the scenario file."""
     variants = variants or {"current": ({}, None)}
-    reference = reference_trajectory(duration)
+    reference = reference_trajectory(duration, config)
     runs = {name: [] for name in variants}
     for _ in range(repeats):
         for name, (env_extra, tree) in variants.items():
-            runs[name].append(one_run(duration, env_extra, tree, reference))
+            runs[name].append(one_run(duration, env_extra, tree, reference, config=config))
     return {name: summarise(r) for name, r in runs.items()}
 
 
@@ -116,6 +140,7 @@ if __name__ == "__main__":
     p.add_argument("--repeats", type=int, default=3)
     p.add_argument("--duration", type=float, default=DURATION)
     p.add_argument("--baseline-tree", help="also run this source tree (same run, interleaved)")
+    p.add_argument("--config", help="scenario file (default: config/paper.yaml)")
     p.add_argument("--env", action="append", default=[], metavar="NAME:K=V,K=V",
                    help="a variant of the current tree with extra environment variables")
     a = p.parse_args()
@@ -125,4 +150,4 @@ if __name__ == "__main__":
     for spec in a.env:
         name, _, kvs = spec.partition(":")
         variants[name] = (dict(kv.split("=", 1) for kv in kvs.split(",") if kv), None)
-    print(json.dumps(run(a.repeats, a.duration, variants), indent=1))
+    print(json.dumps(run(a.repeats, a.duration, variants, a.config), indent=1))

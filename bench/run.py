@@ -5,22 +5,29 @@ Sections (each figure a median over repeats, every comparison measured in the sa
   reference   reference simulator, 50 s paper scenario: steps/s        (bench_reference)
   lockstep    teleop-launch --mode lockstep, 3 nodes + recorder as processes: real-time
               factor of the stepping, end to end, its split, bit-exact   (bench_lockstep)
+  lockstep_arm  the same for the 2-DOF arms, slave in MuJoCo (config/planar2.yaml, 50 s)
   realtime    like for like, each run alone, interleaved: the system's 1 kHz loops, a
               plain create_timer loop, a lone SCHED_FIFO sleeper (the floor); delay
               accuracy; the system beside the timer loop as a labelled extra
                                                                           (bench_realtime)
   loaded      the real-time run with a CPU hog per core, and with the hogs plus a
               memory/IO-heavy process; the floor under the same load    (bench_loaded)
-  recorder    sustained lossless message rate of the recorder process     (bench_recorder)
+  recorder    sustained lossless message rate of the recorder process, view off and on
+                                                                          (bench_recorder)
+  view        the 50 s lock-step teleop-launch with the per-sample view off, on, and on
+              with the live Foxglove server (no client), interleaved      (bench_view)
   scaling     lock-step wall time against scenario length (10/50/200 s) and against
               1/2/4 launches at once on separate domains              (bench_scaling)
   stability   one Llewellyn check over 1e5 frequencies, one max-delay bisection
               (bench_stability, the stability analysis' own benchmark)
+  memory      peak RSS against run length (50, 500, 3600 s of scenario): teleop-sim, each
+              node, the launcher and its bag read-back (time too)       (bench_memory)
 
 ``python bench/run.py [--quick] [--only SECTION ...] [--out FILE]``. ROS traffic stays on
 this machine (ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST) on $ROS_DOMAIN_ID, or a domain
-derived from the pid. --quick: fewer and shorter runs (a smoke test, not the figures).
-The machine's load average is sampled every 10 s during the whole run (``load_avg``).
+derived from the pid. --quick: fewer and shorter runs (a smoke test, not the figures;
+memory then measures 50 and 200 s only). The machine's load average is sampled every 10 s
+during the whole run (``load_avg``).
 """
 from __future__ import annotations
 
@@ -41,7 +48,9 @@ os.environ.setdefault("ROS_DOMAIN_ID", str(1 + os.getpid() % 100))
 from _common import machine  # noqa: E402
 from _table import headline, table  # noqa: E402
 
-SECTIONS = ("reference", "lockstep", "realtime", "loaded", "recorder", "scaling", "stability")
+SECTIONS = ("reference", "lockstep", "lockstep_arm", "realtime", "loaded", "recorder",
+            "view", "scaling", "stability", "memory")
+ARM_CONFIG = str(HERE.parent / "config" / "planar2.yaml")
 
 
 def log(msg: str) -> None:
@@ -53,21 +62,36 @@ def plan(quick: bool) -> dict:
     if quick:
         return {"reference_repeats": 2, "lockstep_repeats": 1, "rt_pairs": 1,
                 "rt_seconds": 20.0, "floor_seconds": 10.0, "concurrent_seconds": 20.0,
-                "loaded_seconds": 20.0, "recorder_repeats": 1, "scaling_lengths": (10.0, 50.0),
-                "scaling_concurrency": (1, 2), "stability_repeats": 1}
+                "loaded_seconds": 20.0, "recorder_repeats": 1, "view_repeats": 1,
+                "scaling_lengths": (10.0, 50.0), "scaling_concurrency": (1, 2),
+                "stability_repeats": 1, "memory_lengths": (50.0, 200.0)}
     return {"reference_repeats": 5, "lockstep_repeats": 3, "rt_pairs": 3, "rt_seconds": 60.0,
             "floor_seconds": 30.0, "concurrent_seconds": 60.0, "loaded_seconds": 60.0,
-            "recorder_repeats": 3, "scaling_lengths": (10.0, 50.0, 200.0),
-            "scaling_concurrency": (1, 2, 4), "stability_repeats": 3}
+            "recorder_repeats": 3, "view_repeats": 3, "scaling_lengths": (10.0, 50.0, 200.0),
+            "scaling_concurrency": (1, 2, 4), "stability_repeats": 3,
+            "memory_lengths": (50.0, 500.0, 3600.0)}
+
+
+def _recorder(repeats: int) -> dict:
+    """The recorder's sweep, view off (the figure) with the view-on variant's keys."""
+    import bench_recorder
+    both = bench_recorder.run(repeats=repeats)
+    r = both["current"]
+    r.pop("sweeps_detail", None)
+    for key in ("lossless_rate_per_s", "achieved_per_s", "bytes_at_best", "lower_bound",
+                "sweeps"):
+        r[f"view_on_{key}"] = both["view_on"][key]
+    return r
 
 
 def run_section(name: str, p: dict) -> dict:
     if name == "reference":
         import bench_reference
         return bench_reference.run(repeats=p["reference_repeats"])
-    if name == "lockstep":
+    if name in ("lockstep", "lockstep_arm"):
         import bench_lockstep
-        return bench_lockstep.run(repeats=p["lockstep_repeats"])["current"]
+        return bench_lockstep.run(repeats=p["lockstep_repeats"], config=(
+            ARM_CONFIG if name == "lockstep_arm" else None))["current"]
     if name == "realtime":
         import bench_realtime
         out = bench_realtime.interleaved(p["rt_pairs"], p["rt_seconds"], p["floor_seconds"],
@@ -79,10 +103,10 @@ def run_section(name: str, p: dict) -> dict:
         import bench_loaded
         return bench_loaded.run(p["loaded_seconds"], progress=log)
     if name == "recorder":
-        import bench_recorder
-        r = bench_recorder.run(repeats=p["recorder_repeats"])["current"]
-        r.pop("sweeps_detail", None)
-        return r
+        return _recorder(p["recorder_repeats"])
+    if name == "view":
+        import bench_view
+        return bench_view.run(repeats=p["view_repeats"])
     if name == "scaling":
         import bench_scaling
         return bench_scaling.run(p["scaling_lengths"], p["scaling_concurrency"], progress=log)
@@ -92,6 +116,9 @@ def run_section(name: str, p: dict) -> dict:
         except ImportError as err:
             return {"missing": f"bench/bench_stability.py: {err}"}
         return bench_stability.run(repeats=p["stability_repeats"])
+    if name == "memory":
+        import bench_memory
+        return bench_memory.run(p["memory_lengths"])
     raise ValueError(name)
 
 

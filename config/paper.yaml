@@ -43,14 +43,14 @@ master:
   nominal: {m_hat: 0.2, c_hat: 0.5}    # the controller's model
   observer: {gain: 10.0, m_hat: null, c_hat: null}   # L_h (Table 1); model null = nominal
   impedance: {m_bar: 0.1, c_bar: 0.5, k_bar: 0.2}    # Table 1
-  sliding: {k_g: 2.0, phi: 0.05}       # K_gm, φ_m (assumed)
+  sliding: {k_g: 2.0, phi: 0.5}        # K_gm, φ_m (assumed; README, "Assumptions")
 
 slave:
   plant: {m: 0.025, c: 0.1}            # true robot (assumed)
   nominal: {m_hat: 0.025, c_hat: 0.1}  # the controller's model; Table 2 scales it
   observer: {gain: 10.0, m_hat: null, c_hat: null}   # L_e (Table 1); model null = nominal
   impedance: {m_bar: 0.0125, c_bar: 0.7, k_bar: 20.0} # Table 1
-  sliding: {k_g: 2.0, phi: 0.05}       # K_gs, φ_s (assumed)
+  sliding: {k_g: 2.0, phi: 0.5}        # K_gs, φ_s (assumed; README, "Assumptions")
 
 operator: {k_h: 50.0, b_h: 5.0}        # hand spring-damper (assumed)
 wall: {x_w: 1.5, k_w: 1000.0, b_w: 1.0}   # hard wall at 1.5 rad (stiffness assumed)
@@ -62,10 +62,27 @@ path:                # minimum-jerk rise and fall of x_d (assumed; meets the wal
   t_fall: 34.0
   fall_time: 12.0
 
-# The example controller `pd` (teleop_control/pd.py, docs/controllers.md): position-position
-# PD coupling; master spring toward x_s^T/kp and damping, slave spring toward kp x_m^T and
-# damping (N·m/rad, N·m·s/rad; assumed).
-pd: {k_m: 2.0, b_m: 1.0, k_s: 20.0, b_s: 0.5}
+# `pd` (teleop_control/pd.py): position-position PD coupling with damping injection (Nuño
+# et al. 2011): master spring toward x_s^T/kp plus damping, slave spring toward kp x_m^T plus
+# damping (N·m/rad, N·m·s/rad; assumed: equal springs, so the operator feels the slave's
+# spring force). Damping condition 4 b_m b_s >= k_m k_s (T1 + T2 + 2 J dt)^2 (docs/
+# derivation.md §12): these gains meet it up to a 141 ms round trip. damping_check: warn
+# (one line on stderr, the run goes ahead) or refuse (exit 2).
+pd: {k_m: 20.0, b_m: 2.0, k_s: 20.0, b_s: 1.0, damping_check: warn}
+
+# `wave` (teleop_control/wave.py): wave variables (Niemeyer & Slotine 2004; docs/derivation.md
+# §10). b: wave impedance (N·m·s/rad); k_s, b_s: the slave's PD on its command x_sd (N·m/rad,
+# N·m·s/rad; b_s is replaced by b when matching); matching: impedance matching at the slave;
+# filter_hz: first-order low-pass on each received wave (Hz, 0 = off); integrals: send the
+# wave integral (position drift compensation). Assumed values. Requires kp = kf = 1.
+wave: {b: 5.0, k_s: 20.0, b_s: 1.0, matching: true, filter_hz: 10.0, integrals: true}
+
+# `tdpa` (teleop_control/tdpa.py): time-domain passivity approach, position-force on a
+# time-delay power network (Ryu, Artigas, Preusche 2010; docs/derivation.md §11). k_s, b_s: the
+# slave's PD on its command x_sd (N·m/rad, N·m·s/rad on the velocity error); b_m: the master's
+# local damping (N·m·s/rad); pc: passivity controllers on; drift: position drift compensation with
+# drift_gain (1/s). Assumed values. Requires kp = kf = 1.
+tdpa: {k_s: 20.0, b_s: 1.0, b_m: 1.0, pc: true, drift: true, drift_gain: 2.0}
 
 # Table 2: scale factors on the slave's nominal model (m̂s, ĉs); the observer's model follows
 # it where it is null above.
@@ -73,3 +90,17 @@ cases:
   nominal: {m_hat_scale: 1.0, c_hat_scale: 1.0}
   over: {m_hat_scale: 3.0, c_hat_scale: 3.0}
   under: {m_hat_scale: 0.5, c_hat_scale: 0.5}
+
+# The transparency experiment (teleop-report; docs/report/REPORT.md, "Transparency"): a
+# multisine added to the operator's hand, in free space and against the wall. Off here: every
+# other run is the paper's scenario unchanged. The report turns it on per run (enabled=true,
+# and the path that holds the slave in free space or against the wall).
+excitation:
+  enabled: false
+  quantity: position   # position: added to the hand's x_d (rad); force: added to f_h (N·m)
+  rms: 0.01            # rad (or N·m), steady-state RMS of the sum (keeps |s| < φ)
+  omega_min: 0.1       # rad/s: the base line; one period 2π/omega_min ≈ 62.8 s
+  omega_max: 30.0      # rad/s: the highest line
+  lines: 30            # log-spaced multiples of the base line (duplicates merged)
+  t_start: 25.0        # s: after the slave has settled against the wall
+  periods: 4           # the first (fade-in, settling) is discarded, three are averaged

@@ -16,6 +16,7 @@
   <exec_depend>teleop_master</exec_depend>
   <exec_depend>teleop_slave</exec_depend>
   <exec_depend>ament_index_python</exec_depend>
+  <exec_depend>python3-foxglove-sdk</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
   <exec_depend>python3-mcap</exec_depend>
   <exec_depend>python3-mcap-ros2-support</exec_depend>

@@ -1,43 +1,27 @@
 """Reading a teleop MCAP bag back into named rows and trajectories (no ROS runtime needed).
 
 Messages are decoded with mcap-ros2-support from the schemas stored in the bag, and their
-rows with :mod:`teleop_channel.codec` (which checks each message's layout labels).
+rows with :mod:`teleop_channel.codec` (which checks each message's layout labels); the
+trajectory, which every run's read-back needs, comes through :mod:`bag_arrays` (the CDR
+payload as a numpy view: several times faster, a fraction of the memory).
 """
 from __future__ import annotations
 
 from collections import defaultdict
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Iterable
+from collections.abc import Iterable
 
 from teleop_channel import codec, topics
+
+from .bag_arrays import read_trajectory as _read_arrays
+from .bag_files import MCAP_MAGIC, BagError, check_channel, resolve as _reader
 from teleop_plants.layouts import LAYOUT_NAMES, layout_from_labels
 
 from .trajectory import Trajectory
 
-
-class BagError(Exception):
-    """A file that is not a readable teleop bag (the message says why, in one line)."""
-
-
-def _reader(path: str | Path):
-    from mcap.reader import make_reader
-    from mcap_ros2.decoder import DecoderFactory
-    p = Path(path)
-    if not p.exists():
-        raise BagError(f"{p}: no such file")
-    if p.is_dir():
-        found = sorted(p.glob("*.mcap"))
-        if not found:
-            raise BagError(f"{p}: a folder with no .mcap file")
-        p = found[0]
-    if p.stat().st_size == 0:
-        raise BagError(f"{p}: empty file")
-    with open(p, "rb") as fh:
-        magic = fh.read(8)
-    if magic != b"\x89MCAP0\r\n":
-        raise BagError(f"{p}: not an MCAP file")
-    return p, make_reader, DecoderFactory
+__all__ = ["BagError", "inspect_bag", "message_counts", "read_messages", "read_rows",
+           "read_tables", "read_trajectory", "require_finished"]
 
 
 def read_messages(path: str | Path, topic_names: Iterable[str] | None = None):
@@ -46,6 +30,7 @@ def read_messages(path: str | Path, topic_names: Iterable[str] | None = None):
     wanted = set(topic_names) if topic_names is not None else None
     with open(p, "rb") as fh:
         reader = make_reader(fh, decoder_factories=[DecoderFactory()])
+        _check_encodings(reader, wanted)
         try:
             for schema, channel, message, decoded in reader.iter_decoded_messages(
                     topics=list(wanted) if wanted is not None else None, log_time_order=False):
@@ -55,8 +40,26 @@ def read_messages(path: str | Path, topic_names: Iterable[str] | None = None):
                            f"{err})") from None
 
 
+def _check_encodings(reader, wanted: set[str] | None) -> None:
+    """BagError for a channel (of the wanted topics) that is not cdr Float64MultiArray,
+    before the decoder fails on it as if the bag were damaged (finished bags)."""
+    try:
+        summary = reader.get_summary()
+    except Exception:        # no usable summary: the decoder will say what is wrong
+        return
+    if summary is None:
+        return
+    for ch in summary.channels.values():
+        if wanted is None or ch.topic in wanted:
+            schema = summary.schemas.get(ch.schema_id)
+            check_channel(ch.topic, ch.message_encoding, schema.name if schema else "")
+
+
 def read_rows(path: str | Path, topic_names: Iterable[str] | None = None) -> dict[str, list]:
-    """Per topic, every row of every message, decoded with the layout its labels name."""
+    """Per topic, every row of every message, decoded with the layout its labels name
+    (``topic_names`` None: every Float64MultiArray topic, not the view's)."""
+    if topic_names is None:
+        topic_names = multiarray_topics(path)
     rows: dict[str, list] = defaultdict(list)
     for topic, msg, _ in read_messages(path, topic_names):
         name, fields = codec.layout_of(msg)
@@ -67,19 +70,21 @@ def read_rows(path: str | Path, topic_names: Iterable[str] | None = None) -> dic
     return dict(rows)
 
 
+MULTIARRAY = "std_msgs/msg/Float64MultiArray"
+
+
+def multiarray_topics(path: str | Path) -> list[str]:
+    """The bag's std_msgs/Float64MultiArray topics (the teleop layouts) and every raw teleop
+    topic whatever its type (a wrong encoding on one is then named by the reader)."""
+    return [t.topic for t in inspect_bag(path, layouts=False).topics
+            if t.type == MULTIARRAY or t.topic in topics.ALL_TOPICS]
+
+
 def read_trajectory(path: str | Path, master_topic: str = topics.MASTER_TELEMETRY,
                     slave_topic: str = topics.SLAVE_TELEMETRY) -> Trajectory:
-    """The run's trajectory from the two telemetry topics, ordered by step index."""
-    rows = read_rows(path, [master_topic, slave_topic])
-    missing = [t for t in (master_topic, slave_topic) if not rows.get(t)]
-    if missing:
-        raise BagError(f"{path}: no telemetry on {', '.join(missing)}")
-    m = sorted(rows[master_topic], key=lambda r: r.k)
-    s = sorted(rows[slave_topic], key=lambda r: r.k)
-    try:
-        return Trajectory.from_rows(m, s)
-    except ValueError as err:
-        raise BagError(f"{path}: {err}") from None
+    """The run's trajectory from the two telemetry topics, ordered by step index
+    (:func:`teleop_bringup.bag_arrays.read_trajectory`)."""
+    return _read_arrays(path, master_topic, slave_topic)
 
 
 def message_counts(path: str | Path) -> dict[str, int]:
@@ -97,7 +102,6 @@ def message_counts(path: str | Path) -> dict[str, int]:
 
 
 # ---- inspection: finished or truncated, what each topic holds (teleop-bag info) -----------
-MCAP_MAGIC = b"\x89MCAP0\r\n"
 
 
 @dataclass
@@ -252,7 +256,7 @@ def inspect_bag(path: str | Path, layouts: bool = True) -> BagInfo:
             t = TopicInfo(ch.topic, schema.name if schema else "", ch.message_encoding,
                           st.channel_message_counts.get(cid, 0), _parse_qos(qos_text),
                           qos_text, ch.metadata.get("topic_type_hash", ""))
-            if layouts and t.count:
+            if layouts and t.count and t.type == MULTIARRAY:   # labels: the teleop layouts
                 try:
                     # log-time order: the first chunk is decoded, not all of them
                     for _s, _c, _m, msg in reader.iter_decoded_messages(topics=[ch.topic]):
@@ -304,8 +308,8 @@ class TopicTable:
     topic: str
     layout: str
     fields: tuple[str, ...]
-    data: "object"              # numpy array (rows, len(fields))
-    log_time: "object"          # numpy int64 array (rows,)
+    data: object              # numpy array (rows, len(fields))
+    log_time: object          # numpy int64 array (rows,)
 
     def columns(self) -> dict:
         return {f: self.data[:, i] for i, f in enumerate(self.fields)}
@@ -314,8 +318,11 @@ class TopicTable:
 def read_tables(path: str | Path, topic_names: Iterable[str] | None = None) -> dict[str,
                                                                                  TopicTable]:
     """Per topic, the rows of all its messages with the field names of their labels (a
-    topic whose messages change layout, or whose sizes do not add up, is a BagError)."""
+    topic whose messages change layout, or whose sizes do not add up, is a BagError).
+    ``topic_names`` None: every Float64MultiArray topic (not the view's, see view.py)."""
     import numpy as np
+    if topic_names is None:
+        topic_names = multiarray_topics(path)
     chunks: dict[str, list] = defaultdict(list)
     times: dict[str, list] = defaultdict(list)
     shape: dict[str, tuple[str, tuple[str, ...]]] = {}

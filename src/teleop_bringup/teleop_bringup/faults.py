@@ -17,7 +17,7 @@ import random
 import tempfile
 from collections import deque
 from pathlib import Path
-from typing import Callable
+from collections.abc import Callable
 
 import numpy as np
 
@@ -183,7 +183,10 @@ def run_lockstep_async(sc: Scenario, seed: int, garbage_rate: float = 0.0):
 
 # ---- the rows --------------------------------------------------------------------------
 DURATION = 30.0      # s of the paper scenario (free motion, contact from ~18 s, holding)
-BASE = ["channel.T1=0.05", "channel.T2=0.05"]
+# the fault matrix's scenario; docs/faults.md was generated with the sliding-mode boundary
+# layer of before issue 11 (φ = 0.05 rad/s; config/paper.yaml now assumes 0.5), kept here
+BASE = ["channel.T1=0.05", "channel.T2=0.05", "master.sliding.phi=0.05",
+        "slave.sliding.phi=0.05"]
 
 
 def _scenario(*sets: str, duration: float = DURATION) -> Scenario:
@@ -274,7 +277,7 @@ def bursty_loss() -> FaultRow:
     return _channel_row("bursty_loss", sets,
                         "bursty loss (Gilbert-Elliott, bursts of 10 samples on average, "
                         "~9 % lost)",
-                        lambda ev, f: (f"bursts held the last sample for their length; "
+                        lambda ev, f: ("bursts held the last sample for their length; "
                                        + _effect(ev)),
                         "test_faults.py::test_bursty_loss")
 

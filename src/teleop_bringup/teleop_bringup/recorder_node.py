@@ -8,8 +8,8 @@ Parameters (declared once, validated at construction):
 * ``types`` (string array, optional): one message type per topic, ``''`` or
   a missing array meaning ``std_msgs/msg/Float64MultiArray``.
 * ``summary_path`` (string, optional): where finish() writes a JSON summary
-  ``{"bag": path, "received": {topic: count}, "bytes": file_size,
-  "payload_bytes": n}``.
+  ``{"bag": path, "received": {topic: count}, "bytes": file_size, "payload_bytes": n,
+  "first_receive_ns"/"last_receive_ns": t, "view": {view topic: count}, ...}``.
 * ``chunk_size`` (int, bytes, default 512 KiB) and ``compression``
   (``zstd`` | ``lz4`` | ``none``, default ``zstd``).
 * ``durability`` (``volatile`` | ``transient_local``, default ``volatile``): the
@@ -22,6 +22,19 @@ Parameters (declared once, validated at construction):
   whoever stops the recorder writes before the signal (teleop-launch does, from the
   nodes' summaries): the drain then ends as soon as every count is reached (at most
   DRAIN_MAX_S), instead of after DRAIN_QUIET_S without a message.
+* ``view`` (``auto`` | ``sim`` | ``wall`` | ``none``, default ``auto``): also write the
+  per-sample view topics (teleop_bringup.view: one JointState/WrenchStamped/Clock message
+  per step, stamped with simulated time from the recording's start, or the wall clock),
+  built from the telemetry batches received; ``none``: the raw topics only.
+* ``foxglove`` (``[HOST:]PORT``, default ``''`` = none): serve the view live on a Foxglove
+  WebSocket server there (teleop_bringup.live_view), until the recorder stops.
+* ``run_id`` (string, default ''): record only the Float64MultiArray messages of this run
+  (their layout's ``run=<id>`` dimension, teleop_channel.codec); every other message on
+  the topics is dropped and counted (``foreign`` in the summary). '' records everything.
+
+A bag that cannot be written (a full disk, an I/O error) stops the recording at once: one
+line on stderr saying how much was recorded and that the partial bag is recoverable
+(``teleop-bag recover``), the summary's ``error``, exit status 1.
 
 Environment: ``TELEOP_RECORDER_PRIORITY=N`` (N > 0): ``main()`` gives all its
 threads (DDS receive threads and the one that writes the bag) SCHED_FIFO priority
@@ -53,7 +66,6 @@ finish.
 
 from __future__ import annotations
 
-import importlib
 import json
 import os
 import signal
@@ -62,28 +74,31 @@ import threading
 import time
 from contextlib import ExitStack
 from pathlib import Path
-from typing import Any, Dict, List, Optional
+from typing import Any, Optional
 
 import rclpy
 from rclpy.clock import ClockType
 from rclpy.exceptions import ParameterException, ParameterUninitializedException
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
-from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import (DurabilityPolicy, HistoryPolicy, LivelinessPolicy, QoSProfile,
                        ReliabilityPolicy)
 from rclpy.signals import SignalHandlerOptions
 
-from teleop_bringup.mcap_writer import (DEFAULT_CHUNK_SIZE, MessageDefinitionNotFoundError,
-                                        Ros2McapWriter, message_definition, qos_profiles_yaml,
-                                        type_hash)
+from teleop_channel.parameters import DescribedNode
+from teleop_scenario.cli import BadInput, Exit, RunFailed, command
 
-__all__ = ['DEFAULT_TYPE', 'RecorderNode', 'drain', 'drain_to', 'main', 'qos_to_dict']
+# the parameters (name -> default), also what teleop-launch checks --node-param against
+from teleop_bringup.launch_params import RECORDER_PARAMS
+from teleop_bringup.mcap_writer import (Ros2McapWriter, qos_profiles_yaml)
+from teleop_bringup.recorder_drain import DRAIN_MAX_S, DRAIN_QUIET_S, drain, drain_at_stop, drain_to
+from teleop_bringup.recorder_params import DEFAULT_TYPE, check_parameters, load_types
 
-DEFAULT_TYPE = 'std_msgs/msg/Float64MultiArray'
-NODE_NAME = 'teleop_recorder'
-DRAIN_QUIET_S = 0.3
-DRAIN_MAX_S = 2.0
+__all__ = ["DEFAULT_TYPE", "DRAIN_MAX_S", "DRAIN_QUIET_S", "RECORDER_PARAMS", "RecorderNode",
+           "drain", "drain_to", "main", "qos_to_dict"]
+
+PROG = "teleop-recorder"
+NODE_NAME = "teleop_recorder"
 # Messages taken straight from the subscriptions per executor wake-up (see _take_pending).
 TAKE_BATCH = 2000
 SERVICES_EVERY_S = 0.1
@@ -101,44 +116,30 @@ def _policy_str(enum_cls, value) -> str:
     try:
         return enum_cls(int(value)).short_key
     except (ValueError, AttributeError):
-        return 'unknown'
+        return "unknown"
 
 
 def _duration_ns(value) -> int:
-    ns = getattr(value, 'nanoseconds', value)
+    ns = getattr(value, "nanoseconds", value)
     return int(ns)
 
 
-def qos_to_dict(qos: QoSProfile) -> Dict[str, Any]:
+def qos_to_dict(qos: QoSProfile) -> dict[str, Any]:
     """rclpy QoSProfile -> the mapping mcap_writer.qos_profiles_yaml() serializes."""
     return {
-        'history': _policy_str(HistoryPolicy, qos.history),
-        'depth': int(qos.depth),
-        'reliability': _policy_str(ReliabilityPolicy, qos.reliability),
-        'durability': _policy_str(DurabilityPolicy, qos.durability),
-        'deadline': _duration_ns(qos.deadline),
-        'lifespan': _duration_ns(qos.lifespan),
-        'liveliness': _policy_str(LivelinessPolicy, qos.liveliness),
-        'liveliness_lease_duration': _duration_ns(qos.liveliness_lease_duration),
-        'avoid_ros_namespace_conventions': bool(qos.avoid_ros_namespace_conventions),
+        "history": _policy_str(HistoryPolicy, qos.history),
+        "depth": int(qos.depth),
+        "reliability": _policy_str(ReliabilityPolicy, qos.reliability),
+        "durability": _policy_str(DurabilityPolicy, qos.durability),
+        "deadline": _duration_ns(qos.deadline),
+        "lifespan": _duration_ns(qos.lifespan),
+        "liveliness": _policy_str(LivelinessPolicy, qos.liveliness),
+        "liveliness_lease_duration": _duration_ns(qos.liveliness_lease_duration),
+        "avoid_ros_namespace_conventions": bool(qos.avoid_ros_namespace_conventions),
     }
 
 
-def _import_message_class(type_name: str):
-    parts = type_name.split('/')
-    if len(parts) == 2:
-        parts = [parts[0], 'msg', parts[1]]
-    if len(parts) != 3 or not all(parts):
-        raise ValueError('invalid message type %r (expected pkg/msg/Type)' % type_name)
-    package, namespace, name = parts
-    try:
-        module = importlib.import_module('%s.%s' % (package, namespace))
-        return getattr(module, name)
-    except (ImportError, AttributeError) as exc:
-        raise ValueError('message type %r cannot be imported: %s' % (type_name, exc)) from None
-
-
-class RecorderNode(Node):
+class RecorderNode(DescribedNode):
     """Records raw messages of the ``topics`` parameter into an MCAP file (see module doc).
 
     Extra keyword arguments (``context=``, ``parameter_overrides=``,
@@ -150,72 +151,42 @@ class RecorderNode(Node):
         self._lock = threading.Lock()
         self._take_lock = threading.Lock()
         self._wait_set = None
-        self._taken_from: List[Any] = []     # (topic, subscription), in `topics` order
+        self._taken_from: list[Any] = []     # (topic, subscription), in `topics` order
         self._finished = False
+        self._summary_written = False
         self._writer: Optional[Ros2McapWriter] = None
 
-        bag_path = self.declare_parameter('bag_path', '').value
-        self.declare_parameter('topics', Parameter.Type.STRING_ARRAY)
-        self.declare_parameter('types', Parameter.Type.STRING_ARRAY)
-        summary_path = self.declare_parameter('summary_path', '').value
-        chunk_size = self.declare_parameter('chunk_size', DEFAULT_CHUNK_SIZE).value
-        compression = self.declare_parameter('compression', 'zstd').value
-        self._flush_period = self.declare_parameter('flush_period', 1.0).value
-        self._expected_path = self.declare_parameter('expected_path', '').value
-        durability = self.declare_parameter('durability', 'volatile').value
-        if durability not in ('volatile', 'transient_local'):
-            raise ValueError("parameter 'durability' must be volatile or transient_local, got %r"
-                             % (durability,))
+        spec = RECORDER_PARAMS
+        bag_path = self.declare_parameter("bag_path", spec["bag_path"]).value
+        self.declare_parameter("topics", Parameter.Type.STRING_ARRAY)
+        self.declare_parameter("types", Parameter.Type.STRING_ARRAY)
+        summary_path = self.declare_parameter("summary_path", spec["summary_path"]).value
+        chunk_size = self.declare_parameter("chunk_size", spec["chunk_size"]).value
+        compression = self.declare_parameter("compression", spec["compression"]).value
+        self._flush_period = self.declare_parameter("flush_period", spec["flush_period"]).value
+        self._expected_path = self.declare_parameter("expected_path",
+                                                     spec["expected_path"]).value
+        durability = self.declare_parameter("durability", spec["durability"]).value
+        self.run_id = self.declare_parameter("run_id", spec["run_id"]).value
+        self.error: Optional[str] = None      # why the recording stopped early (a bag error)
+        view_mode = self.declare_parameter("view", spec["view"]).value
+        foxglove = self.declare_parameter("foxglove", spec["foxglove"]).value
+        topics = self._string_array("topics")
+        types = check_parameters(bag_path, topics, self._string_array("types"), chunk_size,
+                                 self._flush_period, compression, durability, view_mode)
         self._qos = QoSProfile(
             history=SUBSCRIPTION_QOS.history, reliability=SUBSCRIPTION_QOS.reliability,
-            durability=(DurabilityPolicy.TRANSIENT_LOCAL if durability == 'transient_local'
+            durability=(DurabilityPolicy.TRANSIENT_LOCAL if durability == "transient_local"
                         else DurabilityPolicy.VOLATILE))
         self.scheduling = None
 
-        topics = self._string_array('topics')
-        types = self._string_array('types')
-
-        if not isinstance(bag_path, str) or not bag_path.strip():
-            raise ValueError("parameter 'bag_path' is required (a non-empty string)")
-        if not topics:
-            raise ValueError("parameter 'topics' must be a non-empty string array")
-        if any(not t.strip() for t in topics):
-            raise ValueError("parameter 'topics' contains an empty topic name: %r" % (topics,))
-        if len(set(topics)) != len(topics):
-            raise ValueError("parameter 'topics' has duplicates: %r" % (topics,))
-        if types and len(types) != len(topics):
-            raise ValueError("parameter 'types' must be empty or have one entry per topic "
-                             '(%d topics, %d types)' % (len(topics), len(types)))
-        if not isinstance(chunk_size, int) or chunk_size <= 0:
-            raise ValueError("parameter 'chunk_size' must be a positive integer (bytes), got %r"
-                             % (chunk_size,))
-        if not isinstance(self._flush_period, (int, float)) or not self._flush_period > 0:
-            raise ValueError("parameter 'flush_period' must be > 0 s, got %r"
-                             % (self._flush_period,))
-        if str(compression).lower() not in ('zstd', 'lz4', 'none', ''):
-            raise ValueError("parameter 'compression' must be zstd, lz4 or none, got %r"
-                             % (compression,))
-        types = [t.strip() or DEFAULT_TYPE for t in types] or [DEFAULT_TYPE] * len(topics)
-
         path = Path(bag_path).expanduser()
-        if path.suffix != '.mcap':
-            path = path.with_name(path.name + '.mcap')
+        if path.suffix != ".mcap":
+            path = path.with_name(path.name + ".mcap")
         self._summary_path = Path(summary_path).expanduser() if summary_path else None
 
-        # Everything that can fail on a bad type, before creating the file.
-        classes = {}
-        self._definitions: Dict[str, str] = {}
-        self._hashes: Dict[str, str] = {}
-        for type_name in set(types):
-            classes[type_name] = _import_message_class(type_name)
-            try:
-                self._definitions[type_name] = message_definition(type_name)
-            except MessageDefinitionNotFoundError as exc:
-                raise ValueError('no message definition for %r: %s' % (type_name, exc)) from None
-            try:
-                self._hashes[type_name] = type_hash(type_name)
-            except MessageDefinitionNotFoundError:
-                self._hashes[type_name] = ''  # taken from the publishers at the first message
+        # everything that can fail on a bad type, before creating the file
+        classes, self._definitions, self._hashes = load_types(types)
 
         resolved_topics = []
         for topic in topics:
@@ -223,21 +194,47 @@ class RecorderNode(Node):
                 # Relative names live in the node's namespace; record the real name.
                 resolved = self.resolve_topic_name(topic)
             except Exception as exc:
-                raise ValueError('invalid topic name %r: %s' % (topic, exc)) from None
+                raise ValueError("invalid topic name %r: %s" % (topic, exc)) from None
             if resolved in resolved_topics:
-                raise ValueError('topics %r: two resolve to %r' % (topics, resolved))
+                raise ValueError("topics %r: two resolve to %r" % (topics, resolved))
             resolved_topics.append(resolved)
 
-        self._types: Dict[str, str] = dict(zip(resolved_topics, types))
-        self._counts: Dict[str, int] = {t: 0 for t in resolved_topics}
+        self._types: dict[str, str] = dict(zip(resolved_topics, types))
+        self._counts: dict[str, int] = {t: 0 for t in resolved_topics}
+        self._foreign: dict[str, int] = {t: 0 for t in resolved_topics}
+        # run filter: the Float64MultiArray topics of a run with a run id
+        self._filtered = {t for t, ty in self._types.items() if self.run_id and ty == DEFAULT_TYPE}
         self._payload_bytes = 0
+        self._first_log = self._last_log = None      # receive times (ns) of the subscriptions'
         self._last_receive = time.monotonic()
         self._last_flush = self._last_receive
         self._clock = self.get_clock()
         self._clock_kind = self._clock.clock_type
+        self._view_errors = 0
+        self._open(path, chunk_size, compression, view_mode, foxglove)
+        self._subscribe(classes, path, view_mode)
+
+    def _open(self, path: Path, chunk_size: int, compression: str, view_mode: str,
+              foxglove: str) -> None:
+        """The bag writer, the view recorder and the live server."""
+        self._view = self._live = None
+        if foxglove:
+            from teleop_bringup.live_view import LiveView, parse_address
+            try:
+                self._live = LiveView(*parse_address(foxglove))
+            except Exception as exc:   # a bad address, the port in use
+                raise ValueError("parameter 'foxglove' = %r: %s" % (foxglove, exc)) from None
         self._writer = Ros2McapWriter(
             path, chunk_size=chunk_size,
-            compression=None if str(compression).lower() in ('none', '') else compression)
+            compression=None if str(compression).lower() in ("none", "") else compression)
+        if view_mode != "none" or self._live is not None:
+            from teleop_bringup.view_recording import ViewRecorder
+            self._view = ViewRecorder(self._writer if view_mode != "none" else None,
+                                      "auto" if view_mode == "none" else view_mode,
+                                      live=self._live, chunk_bytes=chunk_size)
+
+    def _subscribe(self, classes: dict, path: Path, view_mode: str) -> None:
+        """A raw subscription per topic (the writer is finished if one cannot be made)."""
         try:
             for topic, type_name in self._types.items():
                 sub = self.create_subscription(
@@ -247,12 +244,18 @@ class RecorderNode(Node):
         except BaseException:
             self._finished = True
             self._writer.finish()
+            if self._live is not None:
+                self._live.stop()
             raise
-        self.get_logger().info('recording %d topic(s) to %s: %s'
-                               % (len(self._types), path, ', '.join(self._types)))
+        self.get_logger().info("recording %d topic(s) to %s: %s%s"
+                               % (len(self._types), path, ", ".join(self._types),
+                                  "" if view_mode == "none" else " (and the view, %s time)"
+                                  % view_mode))
+        if self._live is not None:
+            self.get_logger().info("live view (Foxglove WebSocket): %s" % self._live.url)
 
     # ------------------------------------------------------------ helpers
-    def _string_array(self, name: str) -> List[str]:
+    def _string_array(self, name: str) -> list[str]:
         try:
             param = self.get_parameter(name)
         except ParameterUninitializedException:
@@ -260,11 +263,11 @@ class RecorderNode(Node):
         if param.type_ == Parameter.Type.NOT_SET:
             return []
         if param.type_ != Parameter.Type.STRING_ARRAY:
-            raise ValueError('parameter %r must be a string array' % name)
+            raise ValueError("parameter %r must be a string array" % name)
         return [str(v) for v in param.value]
 
     def _make_callback(self, topic: str):
-        def callback(data: bytes, info: Dict[str, Any]) -> None:
+        def callback(data: bytes, info: dict[str, Any]) -> None:
             self._on_message(topic, data, info)
             self._take_pending()
         return callback
@@ -332,23 +335,76 @@ class RecorderNode(Node):
             return time.time_ns()
         return clock.now().nanoseconds
 
-    def _on_message(self, topic: str, data: bytes, info: Dict[str, Any]) -> None:
+    def _on_message(self, topic: str, data: bytes, info: dict[str, Any]) -> None:
         log_time = self._now_ns()
         # DDS source timestamp (publisher clock at write); 0/None if the RMW has none.
-        publish_time = info.get('source_timestamp') or log_time
+        publish_time = info.get("source_timestamp") or log_time
+        if topic in self._filtered:
+            from teleop_channel.node_tools import wire_run_id
+            if wire_run_id(data) != self.run_id:
+                self._count_foreign(topic)
+                return
         with self._lock:
-            if self._finished:
+            if self._finished or self.error is not None:
                 return
             writer = self._writer
-            if not writer.has_topic(topic):
-                self._add_channel(topic)
-            writer.write(topic, data, log_time, publish_time)
-            self._counts[topic] += 1
-            self._payload_bytes += len(data)
-            now = self._last_receive = time.monotonic()
-            if now - self._last_flush >= self._flush_period:   # bounded loss on SIGKILL
-                writer.flush()
-                self._last_flush = now
+            try:
+                if not writer.has_topic(topic):
+                    self._add_channel(topic)
+                writer.write(topic, data, log_time, publish_time)
+                if self._first_log is None:
+                    self._first_log = log_time
+                self._last_log = log_time
+                self._counts[topic] += 1
+                self._payload_bytes += len(data)
+                if self._view is not None:
+                    self._offer_view(topic, data, log_time)
+                now = self._last_receive = time.monotonic()
+                if now - self._last_flush >= self._flush_period:   # bounded loss on SIGKILL
+                    if self._view is not None:
+                        self._view.flush()
+                    writer.flush()
+                    self._last_flush = now
+            except OSError as exc:
+                self._failed(exc)
+
+    def _count_foreign(self, topic: str) -> None:
+        self._foreign[topic] += 1
+        if sum(self._foreign.values()) == 1:
+            self.get_logger().warning(
+                "%s: dropped a message of another run (this run %r): another teleop run "
+                "shares this ROS domain" % (topic, self.run_id))
+
+    def _failed(self, exc: OSError) -> None:
+        """The bag cannot be written (ENOSPC, EIO, ...): stop recording, say what is kept."""
+        from teleop_scenario.cli import describe_os_error
+        path = self._writer.path
+        try:
+            size = path.stat().st_size
+        except OSError:
+            size = 0
+        n = sum(self._counts.values())
+        reason = describe_os_error(exc).split(": ", 1)[-1] if exc.filename else \
+            describe_os_error(exc)
+        self.error = (
+            f"cannot write the bag: {reason}; {n} message(s) recorded before ({size / 2**20:.2f}"
+            f" MiB on disk); the partial bag {path} is kept and recoverable: `teleop-bag "
+            f"recover {path} OUT.mcap` (OUT on a disk with free space)")
+        self._finished = True
+        try:
+            self._writer.abandon()
+        except Exception:
+            pass
+
+    def _offer_view(self, topic: str, data: bytes, log_time: int) -> None:
+        """The view takes what it needs; a message it cannot read is recorded all the same
+        (the raw topics are the record) and only warned about."""
+        try:
+            self._view.offer(topic, data, log_time)
+        except Exception as exc:
+            self._view_errors += 1
+            self.get_logger().warning("view: %s: message not in the view: %s" % (topic, exc),
+                                      throttle_duration_sec=1.0)
 
     def _add_channel(self, topic: str, *, receiving: bool = True) -> None:
         type_name = self._types[topic]
@@ -361,12 +417,12 @@ class RecorderNode(Node):
             # A message came but its publisher is not (yet) in the graph cache:
             # record what we asked for, which that publisher matched.
             profiles = [qos_to_dict(SUBSCRIPTION_QOS)]
-        local_hash = self._hashes.get(type_name, '')
+        local_hash = self._hashes.get(type_name, "")
         advertised = {str(p.topic_type_hash) for p in publishers
-                      if getattr(p.topic_type_hash, 'version', -1) >= 1}
+                      if getattr(p.topic_type_hash, "version", -1) >= 1}
         if local_hash and advertised and advertised != {local_hash}:
             self.get_logger().warning(
-                'topic %s: publishers advertise type hash(es) %s, local %s definition has %s'
+                "topic %s: publishers advertise type hash(es) %s, local %s definition has %s"
                 % (topic, sorted(advertised), type_name, local_hash))
         if not local_hash and len(advertised) == 1:
             local_hash = advertised.pop()
@@ -387,50 +443,83 @@ class RecorderNode(Node):
     def finished(self) -> bool:
         return self._finished
 
-    def expected_counts(self) -> Optional[Dict[str, int]]:
+    def expected_counts(self) -> Optional[dict[str, int]]:
         """The counts of ``expected_path`` (None: no such parameter or file, or unreadable)."""
         if not self._expected_path:
             return None
         try:
-            data = json.loads(Path(self._expected_path).read_text(encoding='utf-8'))
+            data = json.loads(Path(self._expected_path).read_text(encoding="utf-8"))
             return {str(t): int(n) for t, n in data.items()}
         except (OSError, ValueError, AttributeError, TypeError):
             return None
 
-    def received_counts(self) -> Dict[str, int]:
+    def foreign_counts(self) -> dict[str, int]:
+        """Messages of another run dropped, per topic (``run_id`` set)."""
+        return dict(self._foreign)
+
+    def received_counts(self) -> dict[str, int]:
         """Messages received (and written) per topic."""
         with self._lock:
             return dict(self._counts)
 
-    def finish(self) -> Optional[Dict[str, Any]]:
+    def finish(self) -> Optional[dict[str, Any]]:
         """Close the bag and write the summary; idempotent. Returns the summary dict."""
         with self._lock:
-            if self._finished or self._writer is None:
+            if self._writer is None or self._summary_written:
                 return None
-            self._finished = True
-            try:
-                for topic in self._types:
-                    if not self._writer.has_topic(topic):
-                        self._add_channel(topic, receiving=False)
-            finally:
-                self._writer.finish()
+            view_counts = {}
+            if not self._finished:
+                self._finished = True
+                try:
+                    try:
+                        for topic in self._types:
+                            if not self._writer.has_topic(topic):
+                                self._add_channel(topic, receiving=False)
+                        if self._view is not None:
+                            try:
+                                view_counts = self._view.finish()
+                            except Exception as exc:   # the raw topics are the record
+                                self._view_errors += 1
+                                self.get_logger().error("view: not finished: %s" % exc)
+                    finally:
+                        self._writer.finish()
+                except OSError as exc:      # the summary did not fit on the disk
+                    self._failed(exc)
+            if self._live is not None:
+                self._live.stop()
+            self._summary_written = True
             counts = dict(self._counts)
             payload = self._payload_bytes
         path = self._writer.path
+        try:
+            size = path.stat().st_size
+        except OSError:
+            size = 0
         summary = {
-            'bag': str(path),
-            'received': counts,
-            'bytes': path.stat().st_size,
-            'payload_bytes': payload,
+            "bag": str(path),
+            "received": counts,
+            "bytes": size,
+            "payload_bytes": payload,
+            "run_id": self.run_id,
+            "foreign": dict(self._foreign),
+            "error": self.error,
+            "peak_rss_kb": _peak_rss_kb(),
+            "first_receive_ns": self._first_log,
+            "last_receive_ns": self._last_log,
+            "view": view_counts if self._view is not None and self._view.writer else {},
+            "view_errors": self._view_errors,
         }
+        if self._live is not None:
+            summary["live_published"] = self._live.published
         if self._summary_path is not None:
             self._summary_path.parent.mkdir(parents=True, exist_ok=True)
-            tmp = self._summary_path.with_name(self._summary_path.name + '.tmp')
-            tmp.write_text(json.dumps(summary, indent=2) + '\n', encoding='utf-8')
+            tmp = self._summary_path.with_name(self._summary_path.name + ".tmp")
+            tmp.write_text(json.dumps(summary, indent=2) + "\n", encoding="utf-8")
             os.replace(tmp, self._summary_path)
         try:
-            self.get_logger().info('bag finished: %s (%d messages, %d bytes)'
-                                   % (path, sum(counts.values()), summary['bytes']))
+            if self.error is None:
+                self.get_logger().info("bag finished: %s (%d messages, %d bytes)"
+                                       % (path, sum(counts.values()), summary["bytes"]))
         except Exception:  # logging after rclpy shutdown
             pass
         return summary
@@ -442,54 +531,27 @@ class RecorderNode(Node):
             super().destroy_node()
 
 
-def drain(executor, node: RecorderNode, quiet_s: float = DRAIN_QUIET_S,
-          max_s: float = DRAIN_MAX_S, should_stop=lambda: False) -> None:
-    """Spin ``executor`` until ``node`` got nothing for ``quiet_s`` (at most ``max_s``)."""
-    start = time.monotonic()
-    deadline = start + max_s
-    while not should_stop():
-        now = time.monotonic()
-        if now >= deadline or now - max(start, node.last_receive_monotonic) >= quiet_s:
-            return
-        if not node.context.ok():
-            return
-        executor.spin_once(timeout_sec=min(0.05, quiet_s))
-
-
-def drain_to(node: RecorderNode, expected: Dict[str, int], max_s: float = DRAIN_MAX_S,
-             should_stop=lambda: False) -> bool:
-    """Record until every recorded topic of ``expected`` has its count (at most
-    ``max_s``); True if they all have. What main() does when the stopper said what was
-    published (topics this recorder does not record are ignored)."""
-    deadline = time.monotonic() + max_s
-    recorded = node.received_counts()
-    want = {}
-    for topic, n in expected.items():
-        try:
-            name = node.resolve_topic_name(topic)
-        except Exception:   # not a topic name: nothing to wait for
-            continue
-        if name in recorded:
-            want[name] = n
-    while not should_stop() and node.context.ok():
-        got = node.received_counts()
-        if all(got[t] >= n for t, n in want.items()):
-            return True
-        if time.monotonic() >= deadline:
-            return False
-        node.record_pending(0.01)
-    return False
-
-
 def _env_priority() -> int:
     try:
-        return int(os.environ.get('TELEOP_RECORDER_PRIORITY', '0') or 0)
+        return int(os.environ.get("TELEOP_RECORDER_PRIORITY", "0") or 0)
     except ValueError:
         return 0
 
 
-def main(args: Optional[List[str]] = None) -> int:
-    """Console entry point ``teleop-recorder``."""
+def _peak_rss_kb() -> int:
+    import resource
+    return int(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss)
+
+
+@command(PROG)
+def main(args: Optional[list[str]] = None) -> int:
+    """Console entry point ``teleop-recorder``: 0 once the bag is finished (a SIGINT or
+    SIGTERM is how a recording ends), 2 on a bad parameter, 1 if the bag could not be
+    written (the one-line error says how much was kept)."""
+    from teleop_channel.node_tools import node_help, wants_help
+    if wants_help(args):
+        return node_help(PROG, "The MCAP recorder node (bag_path and topics are required).",
+                         RECORDER_PARAMS, scenario=False)
     signals_seen = []
 
     def on_signal(signum, _frame):
@@ -509,8 +571,7 @@ def main(args: Optional[List[str]] = None) -> int:
         try:
             node = RecorderNode()
         except (ValueError, ParameterException, OSError) as exc:
-            rclpy.logging.get_logger(NODE_NAME).error('cannot start recording: %s' % exc)
-            return 2
+            raise BadInput("cannot start recording: %s" % " ".join(str(exc).split())) from None
         executor.add_node(node)
         priority = _env_priority()
         if priority > 0:
@@ -519,27 +580,14 @@ def main(args: Optional[List[str]] = None) -> int:
         # Record from the subscriptions directly (record_pending); spin the executor for
         # the node's services (parameters, type descriptions) every SERVICES_EVERY_S.
         next_spin = 0.0
-        while not signals_seen and rclpy.ok():
+        while not signals_seen and rclpy.ok() and node.error is None:
             node.record_pending(0.1)
             now = time.monotonic()
             if now >= next_spin:
                 executor.spin_once(timeout_sec=0.0)
                 next_spin = now + SERVICES_EVERY_S
-        if signals_seen and rclpy.ok():
-            expected = node.expected_counts()
-            if expected is not None:
-                t0 = time.monotonic()
-                if not drain_to(node, expected, should_stop=lambda: len(signals_seen) > 1):
-                    got = node.received_counts()
-                    short = {t: (got.get(node.resolve_topic_name(t), 0), n)
-                             for t, n in expected.items()
-                             if got.get(node.resolve_topic_name(t), n) < n}
-                    node.get_logger().warning(
-                        'stopping after %.1f s without every published message: %s'
-                        % (time.monotonic() - t0, ', '.join(
-                            '%s %d of %d' % (t, a, b) for t, (a, b) in short.items())))
-            else:
-                drain(executor, node, should_stop=lambda: len(signals_seen) > 1)
+        if signals_seen and rclpy.ok() and node.error is None:
+            drain_at_stop(executor, node, lambda: len(signals_seen) > 1)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
@@ -551,8 +599,10 @@ def main(args: Optional[List[str]] = None) -> int:
             rclpy.try_shutdown()
             for sig, handler in previous.items():
                 signal.signal(sig, handler)
-    return 0
+    if node is not None and node.error is not None:
+        raise RunFailed(node.error)
+    return Exit.OK
 
 
-if __name__ == '__main__':
+if __name__ == "__main__":
     sys.exit(main())

@@ -11,27 +11,35 @@ The lines are :class:`~teleop_channel.impairments.ImpairedLine` (directions 0 an
 scenario's ``channel.impairments``), which is exactly a DelayLine while every impairment is
 off, so there is one code path. With ``watchdog.in_lockstep`` each side also runs the
 link-loss watchdog on the step clock and steps in its safe state while it fires.
+
+Memory: the telemetry rows of :data:`CHUNK` steps at a time become numpy arrays (a chunk),
+which go to the ``sinks`` (a CSV writer, a metrics accumulator, ...) and, with ``keep``,
+into the run's preallocated trajectory (about 8 bytes per field a step); with
+``keep=False`` a run of any length needs the same memory.
 """
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Callable
+from collections.abc import Callable, Iterable
+
+import numpy as np
 
 from teleop_channel.delay import Inbox
 from teleop_channel.impairments import ImpairedLine, impairment_params
 from teleop_channel.watchdog import Watchdog
-from teleop_master.station import MasterStation, master_params
+from teleop_master.arm_station import make_master_station
 from teleop_plants.plant import diverging
-from teleop_slave.station import SlaveStation, slave_params
+from teleop_slave.arm_station import make_slave_station
 
 from teleop_scenario.config import Scenario
-from .trajectory import Trajectory
+from .trajectory import Trajectory, telemetry_layouts
 
+CHUNK = 4096         # steps per chunk handed to the sinks
 
 
 @dataclass
 class RunResult:
-    trajectory: Trajectory
+    trajectory: Trajectory | None   # None when run with keep=False
     diverged: bool
     diverged_at: float | None     # s
     # what the channel and the receivers did: per direction the ImpairmentCounts and the
@@ -39,11 +47,60 @@ class RunResult:
     faults: dict = field(default_factory=dict)   # (the per-step safe state: telemetry `safe`)
 
 
+class _Chunks:
+    """Telemetry rows gathered CHUNK steps at a time into arrays, for the sinks and the kept
+    trajectory (preallocated for the whole run)."""
+
+    def __init__(self, n: int, controller: str, keep: bool,
+                 sinks: Iterable[Callable[[Trajectory], None]], joints: tuple[str, ...] = ()):
+        self.sinks, self.controller, self.joints = list(sinks), controller, tuple(joints)
+        mt, st = telemetry_layouts(controller, self.joints)
+        wm, ws = mt.width, st.width
+        self.master = np.empty((n, wm)) if keep else None
+        self.slave = np.empty((n, ws)) if keep else None
+        self.m_rows: list = []
+        self.s_rows: list = []
+        self.done = 0
+
+    def add(self, m_tel, s_tel) -> None:
+        self.m_rows.append(m_tel)
+        self.s_rows.append(s_tel)
+        if len(self.m_rows) >= CHUNK:
+            self.flush()
+
+    def flush(self) -> None:
+        if not self.m_rows:
+            return
+        m, s = np.array(self.m_rows, dtype=float), np.array(self.s_rows, dtype=float)
+        self.m_rows, self.s_rows = [], []
+        a, b = self.done, self.done + len(m)
+        if self.master is not None:
+            self.master[a:b], self.slave[a:b] = m, s
+        self.done = b
+        chunk = Trajectory.from_arrays(m, s, self.controller, self.joints)
+        for sink in self.sinks:
+            sink(chunk)
+
+    def trajectory(self) -> Trajectory | None:
+        self.flush()
+        if self.master is None:
+            return None
+        return Trajectory.from_arrays(self.master[:self.done], self.slave[:self.done],
+                                      self.controller, self.joints)
+
+
 def run_reference(scenario: Scenario, steps: int | None = None,
-                  progress: Callable[[int, int], None] | None = None) -> RunResult:
-    """Run the scenario for ``steps`` samples (default: its duration)."""
+                  progress: Callable[[int, int], None] | None = None, *,
+                  sinks: Iterable[Callable[[Trajectory], None]] = (),
+                  keep: bool = True) -> RunResult:
+    """Run the scenario for ``steps`` samples (default: its duration).
+
+    Each chunk of steps goes, as a :class:`Trajectory`, to every callable of ``sinks`` in
+    step order; ``keep=False`` keeps no trajectory (``RunResult.trajectory`` is None)."""
     n = scenario.steps if steps is None else steps
-    master, slave = MasterStation(master_params(scenario)), SlaveStation(slave_params(scenario))
+    # the stations the scenario declares: 1-DOF plants, or n-joint arms (teleop_scenario.arm)
+    master, slave = make_master_station(scenario), make_slave_station(scenario)
+    diverged = _divergence(master, slave)
     params = impairment_params(scenario)
     rest_m, rest_s = master.layouts.rest_master_sample(), master.layouts.rest_slave_sample()
     to_slave = ImpairedLine(scenario.d1, params, 0, rest_m)
@@ -54,7 +111,7 @@ def run_reference(scenario: Scenario, steps: int | None = None,
     watch = scenario.watchdog_in_lockstep
     wd_m = Watchdog.for_lockstep(scenario.watchdog_timeout, scenario.dt, scenario.d2)
     wd_s = Watchdog.for_lockstep(scenario.watchdog_timeout, scenario.dt, scenario.d1)
-    m_rows, s_rows = [], []
+    chunks = _Chunks(n, scenario.controller, keep, sinks, getattr(master, "joints", ()))
     diverged_at = None
     for k in range(n):
         remote = master_inbox.take(k)
@@ -65,13 +122,13 @@ def run_reference(scenario: Scenario, steps: int | None = None,
         s_safe = wd_s.observe(k, remote.k) if watch else False
         s_sample, s_tel = slave.step(k, remote, s_safe)
         master_inbox.extend(to_master.send(s_sample))
-        m_rows.append(m_tel)
-        s_rows.append(s_tel)
-        if diverging(m_tel.x_m, m_tel.v_m, s_tel.x_s, s_tel.v_s, m_tel.tau_m, s_tel.tau_s):
+        chunks.add(m_tel, s_tel)
+        if diverged(m_tel, s_tel):
             diverged_at = m_tel.t
             break
         if progress is not None and k % 1000 == 0:
             progress(k, n)
+    trajectory = chunks.trajectory()
     faults = {
         "master_to_slave": dict(to_slave.counts.as_dict(), rx_stale=slave_inbox.stale),
         "slave_to_master": dict(to_master.counts.as_dict(), rx_stale=master_inbox.stale),
@@ -81,5 +138,13 @@ def run_reference(scenario: Scenario, steps: int | None = None,
             faults[f"{side}_watchdog"] = {
                 "entries": wd.entries, "safe_steps": wd.safe_steps,
                 "transitions": [(int(t.time), t.safe) for t in wd.transitions]}
-    return RunResult(Trajectory.from_rows(m_rows, s_rows, scenario.controller), diverged_at is not None, diverged_at,
-                     faults)
+    return RunResult(trajectory, diverged_at is not None, diverged_at, faults)
+
+
+def _divergence(master, slave) -> Callable:
+    """The stop criterion on a step's telemetry: |state| or |torque| > 1e3 or not finite
+    (every joint's, for arms: the stations' ``watched`` fields)."""
+    if not hasattr(master, "watched"):
+        return lambda m, s: diverging(m.x_m, m.v_m, s.x_s, s.v_s, m.tau_m, s.tau_s)
+    wm, ws = master.watched, slave.watched
+    return lambda m, s: diverging(*(getattr(m, f) for f in wm), *(getattr(s, f) for f in ws))

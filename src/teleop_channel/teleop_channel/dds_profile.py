@@ -63,7 +63,7 @@ def profile_xml(priority: int | None = DDS_PRIORITY, heartbeat_s: float = HEARTB
         raise ValueError(f"heartbeat period {heartbeat_s!r} s: must be > 0")
     sec = int(heartbeat_s)
     nsec = int(round((heartbeat_s - sec) * 1e9))
-    writer = (f"    <data_writer profile_name=\"teleop_writer\" is_default_profile=\"true\">\n"
+    writer = (f'    <data_writer profile_name="teleop_writer" is_default_profile="true">\n'
               f"      <times><heartbeatPeriod><sec>{sec}</sec><nanosec>{nsec}</nanosec>"
               f"</heartbeatPeriod></times>\n"
               f"    </data_writer>\n")
@@ -79,7 +79,7 @@ def profile_xml(priority: int | None = DDS_PRIORITY, heartbeat_s: float = HEARTB
             + ("        <non_blocking_send>true</non_blocking_send>\n"
                "        <maxInitialPeersRange>32</maxInitialPeersRange>\n" if kind == "UDPv4"
                else "") + rx +
-            f"      </transport_descriptor>" for tid, kind in used) + (
+            "      </transport_descriptor>" for tid, kind in used) + (
             "\n    </transport_descriptors>\n")
         threads = ("\n".join(_settings(t, priority, "        ") for t in PARTICIPANT_THREADS)
                    + "\n" if priority is not None else "")
@@ -91,14 +91,14 @@ def profile_xml(priority: int | None = DDS_PRIORITY, heartbeat_s: float = HEARTB
         locators = ("        <defaultUnicastLocatorList><locator><udpv4><address>127.0.0.1"
                     "</address></udpv4></locator></defaultUnicastLocatorList>\n"
                     if udp_only else "")
-        participant = (f"    <participant profile_name=\"teleop_realtime\" "
-                       f"is_default_profile=\"true\">\n      <rtps>\n{locators}"
+        participant = (f'    <participant profile_name="teleop_realtime" '
+                       f'is_default_profile="true">\n      <rtps>\n{locators}'
                        f"        <userTransports>{users}</userTransports>\n"
                        f"        <useBuiltinTransports>false</useBuiltinTransports>\n"
                        f"{threads}      </rtps>\n    </participant>\n")
-    return ("<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n"
+    return ('<?xml version="1.0" encoding="UTF-8"?>\n'
             "<!-- written by teleop-launch (teleop_channel.dds_profile) -->\n"
-            "<dds xmlns=\"http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles\">\n"
+            '<dds xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">\n'
             "  <profiles>\n" + transports + participant + writer + "  </profiles>\n</dds>\n")
 
 

@@ -24,19 +24,22 @@ import time
 
 from rclpy.node import Node
 
+from teleop_scenario.cli import Exit, command
 from teleop_scenario.ros_params import declare_scenario
 
-from teleop_control import registry
+from teleop_scenario.arm import layouts_for
 from teleop_plants import layouts
 
 from . import codec, topics
 from .guard import SampleGuard
 from .impairments import ImpairedLine, RealtimeImpairer, impairment_params
-from .node_tools import (EXIT_OK, IO_PRIORITY, REALTIME_SPIN, RELEASE_PRIORITY,
-                         SubscriptionWaiter, destroy_private, gate_open, owns_process,
-                         private_subscription, realtime_process, realtime_thread, run_node,
-                         sleep_until, take_all, wait_acked, wire_decode, wire_encode,
-                         wire_encode_rows, wire_parse, write_summary)
+from .node_params import RELAY_PARAMS, declare
+from .node_tools import (IO_PRIORITY, REALTIME_SPIN, RELEASE_PRIORITY, SubscriptionWaiter,
+                         destroy_private, foreign_warning, gate_open, owns_process,
+                         peak_rss_kb, private_subscription, realtime_process,
+                         realtime_thread, run_node, sleep_until, take_all, wait_acked,
+                         wire_encode, wire_encode_rows, wire_own, write_summary)
+from .parameters import DescribedNode
 from .release import ReleaseQueue
 from .station_node import MODES, codec_msg_type
 
@@ -60,9 +63,15 @@ class Direction:
         self.impairer = RealtimeImpairer(params, index, scenario.dt, delay)
         self.guard = SampleGuard(sequential=lockstep, max_ahead=int(round(1.0 / scenario.dt)))
         self.queue = ReleaseQueue(delay)
-        self.pub = node.create_publisher(codec_msg_type(), out_topic, qos if lockstep else
-                                         topics.teleop_qos(topics.realtime_depth(
-                                             1.0 / scenario.dt)))
+        if lockstep:
+            # a delivery message holds about one incoming batch: at most the lookahead D rows
+            depth = topics.history_depth(topics.message_bytes(max(1, int(steps)),
+                                                              out_layout.width))
+        else:
+            # real time: one sample per message, RECORDER_SLACK_S of them for a reader behind
+            depth = topics.realtime_depth(1.0 / scenario.dt,
+                                          topics.message_bytes(1, out_layout.width))
+        self.pub = node.create_publisher(codec_msg_type(), out_topic, topics.teleop_qos(depth))
         self.sub = None
         self.received = 0      # samples
         self.forwarded = 0     # samples
@@ -81,30 +90,29 @@ class Direction:
                 float(self.rejected + self.guard.rejected))
 
 
-class RelayNode(Node):
+class RelayNode(DescribedNode):
     def __init__(self, **kwargs):
         super().__init__("teleop_channel", **kwargs)
         sc = self.scenario = declare_scenario(self)
-        self.mode = self.declare_parameter("mode", "lockstep").value
+        self.mode = declare(self, RELAY_PARAMS, "mode")
         if self.mode not in MODES:
             from teleop_scenario.config import ConfigError
             raise ConfigError(f"mode = {self.mode!r}: must be one of {', '.join(MODES)}")
-        p = {key: self.declare_parameter(key, value).value for key, value in {
-            "master_in_topic": topics.MASTER_TO_CHANNEL, "slave_out_topic": topics.CHANNEL_TO_SLAVE,
-            "slave_in_topic": topics.SLAVE_TO_CHANNEL, "master_out_topic": topics.CHANNEL_TO_MASTER,
-        }.items()}
-        self.recorders = self.declare_parameter("recorders", 0).value
-        self.telemetry_every = self.declare_parameter("telemetry_every", 1000).value
-        telemetry_topic = self.declare_parameter("telemetry_topic",
-                                                 topics.CHANNEL_TELEMETRY).value
-        self.summary_path = self.declare_parameter("summary_path", "").value
+        p = {key: declare(self, RELAY_PARAMS, key) for key in (
+            "master_in_topic", "slave_out_topic", "slave_in_topic", "master_out_topic")}
+        self.recorders = declare(self, RELAY_PARAMS, "recorders")
+        self.telemetry_every = declare(self, RELAY_PARAMS, "telemetry_every")
+        telemetry_topic = declare(self, RELAY_PARAMS, "telemetry_topic")
+        self.summary_path = declare(self, RELAY_PARAMS, "summary_path")
+        self.run_id = declare(self, RELAY_PARAMS, "run_id")
+        self.foreign = 0          # messages of another run (another run id), dropped
         self.realtime_spin = REALTIME_SPIN
         self.scheduling: dict = {}
         self.steps = sc.steps
         qos = topics.teleop_qos()
         values = sc.values["channel"]
         lockstep = self.mode == "lockstep"
-        lay = registry.get(sc.controller).layouts   # the controller's sample layouts
+        lay = layouts_for(sc)   # the controller's sample layouts (per joint for arms)
         self.dirs = [
             Direction(self, 0, "master_to_slave", p["master_in_topic"], p["slave_out_topic"],
                       lay.master_sample, lay.master_delivery,
@@ -127,7 +135,7 @@ class RelayNode(Node):
             if self.mode == "realtime":     # the release thread takes them (node_tools)
                 private_subscription(self, d.sub)
         self.done = False
-        self.exit_code = EXIT_OK
+        self.exit_code = Exit.OK
         self._open = False
         self._finished = False
         self._qlock = threading.Lock()      # the release queues
@@ -143,7 +151,7 @@ class RelayNode(Node):
         self._gate_timer.cancel()
         if self.mode == "lockstep":
             for d in self.dirs:
-                d.pub.publish(wire_encode_rows(d.out_layout, d.line.opening(d.rest)))
+                d.pub.publish(wire_encode_rows(d.out_layout, d.line.opening(d.rest), self.run_id))
                 d.sent += 1
         else:
             if owns_process():      # not when sharing a process (in-process runs, tests)
@@ -156,6 +164,10 @@ class RelayNode(Node):
         destroy_private(self)
         return super().destroy_node()
 
+    def _on_foreign(self, d: Direction, theirs: str) -> None:
+        self.foreign += 1
+        foreign_warning(self.get_logger(), d.in_topic, theirs, self.run_id)
+
     def _on_sample(self, d: Direction, msg) -> None:
         """Executor callback: lock-step forwarding (in real time only if an executor took
         a message of a private subscription, which rclpy 7.1 never does)."""
@@ -165,7 +177,7 @@ class RelayNode(Node):
         if self.mode == "lockstep":
             rows = [row for s in admitted for row in d.line.send(s)]
             if rows:
-                d.pub.publish(wire_encode_rows(d.out_layout, rows))
+                d.pub.publish(wire_encode_rows(d.out_layout, rows, self.run_id))
                 d.sent += 1
                 d.forwarded += sum(1 for r in rows if r.valid)
         else:
@@ -183,7 +195,10 @@ class RelayNode(Node):
         if d.line.enabled:
             return False
         try:
-            data, n = codec.checked_data(d.in_layout, wire_parse(msg))
+            parsed = wire_own(msg, self.run_id, lambda theirs: self._on_foreign(d, theirs))
+            if parsed is None:          # another run's message: dropped and counted
+                return True
+            data, n = codec.checked_data(d.in_layout, parsed)
         except codec.DecodeError:
             return False
         w = d.in_layout.width
@@ -199,7 +214,7 @@ class RelayNode(Node):
         out = codec.delivered_flat(data, n, w, steps)
         d.received += n
         d.last_k = max(d.last_k, int(ks[-1]))
-        d.pub.publish(wire_encode(d.out_layout, out, n))
+        d.pub.publish(wire_encode(d.out_layout, out, n, self.run_id))
         d.sent += 1
         d.forwarded += n
         self._count_for_telemetry(n)
@@ -210,7 +225,10 @@ class RelayNode(Node):
     def _admit(self, d: Direction, msg) -> list:
         """The samples of a serialized message that pass the codec and the guard."""
         try:
-            samples = wire_decode(d.in_layout, msg)
+            parsed = wire_own(msg, self.run_id, lambda theirs: self._on_foreign(d, theirs))
+            if parsed is None:
+                return []
+            samples = codec.decode(d.in_layout, parsed)
         except codec.DecodeError as err:
             d.rejected += 1
             self.get_logger().warning(f"{d.in_topic}: dropped a message: {err}",
@@ -275,8 +293,8 @@ class RelayNode(Node):
             with self._qlock:
                 due = d.queue.pop_due(now)
             if due:
-                d.pub.publish(wire_encode_rows(
-                    d.out_layout, [layouts.Delivery(-1, True, s) for s in due]))
+                rows = [layouts.Delivery(-1, True, s) for s in due]
+                d.pub.publish(wire_encode_rows(d.out_layout, rows, self.run_id))
                 d.sent += 1
                 d.forwarded += len(due)
                 for s in due:
@@ -294,7 +312,7 @@ class RelayNode(Node):
         row = layouts.ChannelTelemetry(float(m.last_k), float(s.last_k), *m.stats(),
                                        *s.stats())
         with self._tel_lock:
-            self.pub_tel.publish(wire_encode_rows(layouts.CHANNEL_TELEMETRY, [row]))
+            self.pub_tel.publish(wire_encode_rows(layouts.CHANNEL_TELEMETRY, [row], self.run_id))
             self.telemetry_sent += 1
 
     def finish(self) -> None:
@@ -320,11 +338,15 @@ class RelayNode(Node):
                 "impairments": {d.name: d.counts.as_dict() for d in self.dirs},
                 "guard": {d.name: dict(d.guard.counts) for d in self.dirs},
                 "rejected": sum(d.rejected for d in self.dirs), "exit_code": self.exit_code,
+                "run_id": self.run_id, "foreign": self.foreign, "peak_rss_kb": peak_rss_kb(),
                 **({"scheduling": dict(self.scheduling)} if self.scheduling else {})}
 
 
+@command("teleop-channel")
 def main(args: list[str] | None = None) -> int:
-    return run_node(RelayNode, args)
+    return run_node(RelayNode, args, usage=(
+        "teleop-channel", "The delay-injecting channel relay between master and slave.",
+        RELAY_PARAMS))
 
 
 if __name__ == "__main__":

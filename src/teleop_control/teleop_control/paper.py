@@ -23,13 +23,15 @@ term and freezes its integral.
 """
 from __future__ import annotations
 
-from typing import Any, Mapping
+from typing import Any
+from collections.abc import Mapping
 
 from teleop_plants.laws import (ImpedanceParams, NominalModel, SlidingParams, sliding_term,
                                 target_acceleration)
 from teleop_plants.schema import nonnegative, positive
 
 from .base import BASE_CSV, ControllerSpec
+from .paper_arm import MasterArmImpedanceLaw, SlaveArmImpedanceLaw
 
 IMPEDANCE = {"m_bar": positive, "c_bar": nonnegative, "k_bar": nonnegative}
 SLIDING = {"k_g": nonnegative, "phi": positive}
@@ -177,10 +179,15 @@ def _spec(name: str, smc: bool, summary: str) -> ControllerSpec:
         make_slave=lambda values, dt: SlaveImpedanceLaw(values, dt, smc),
         master_telemetry_fields=("s_m", "switching"),
         slave_telemetry_fields=("a_m_T", "x_tilde", "s_s", "switching"),
-        csv_columns=PAPER_CSV, linear=True)
+        csv_columns=PAPER_CSV, linear=True,
+        make_master_arm=lambda values, dt: MasterArmImpedanceLaw(values, dt, smc),
+        make_slave_arm=lambda values, dt: SlaveArmImpedanceLaw(values, dt, smc))
 
 
 CONTROLLERS = (
     _spec("impedance", False, "the paper's impedance law on both sides (eqs. 18, 26)"),
     _spec("smc", True, "the paper's sliding-mode impedance law (eqs. 19-21, 24-27)"),
 )
+
+# the paper's controllers, by name (what the report reproduces and compares)
+CONTROLLER_NAMES = tuple(spec.name for spec in CONTROLLERS)

@@ -12,20 +12,28 @@ from __future__ import annotations
 
 import math
 import os
+import re
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Callable, Mapping
+from typing import Any
+from collections.abc import Mapping
 
 import yaml
 
 from teleop_plants.observer import MASTER_SIGN, SLAVE_SIGN, ObserverParams
-from teleop_plants.operator import OperatorParams
+from teleop_plants.operator import EXCITATION_QUANTITIES, Excitation, OperatorParams, multisine
 from teleop_plants.path import PathParams
 from teleop_plants.plant import PlantParams
 from teleop_plants.wall import WallParams
 
 from teleop_control import registry
 
+
+# The most steps (duration / dt) a scenario may have unless the caller raises the limit
+# (--max-steps): 10^7 is 2.8 h at 1 kHz. Memory no longer grows with the run (teleop-sim and
+# the nodes stream), but a mistyped duration or dt (1e9 s, dt = 1e-9) would otherwise run for
+# days and write a bag the size of the disk.
+MAX_STEPS = 10_000_000
 
 
 def delay_steps(delay: float, dt: float) -> int:
@@ -40,7 +48,7 @@ def delay_steps(delay: float, dt: float) -> int:
     return int(n)
 
 
-from teleop_plants.schema import (Check, ConfigError, boolean, finite,  # noqa: F401
+from teleop_plants.schema import (Check, ConfigError, boolean, finite,  # noqa: F401, E402
                                   integer_at_least, nonnegative, one_of, optional_nonnegative,
                                   optional_positive, positive, probability)
 
@@ -79,6 +87,19 @@ IMPAIRMENTS_SCHEMA = {
     "duplicate_max_lag": integer_at_least(1),   # the copy comes 1..this many samples later
 }
 
+# excitation: the transparency experiment (teleop_plants.operator.Excitation, docs/report):
+# a multisine added to the operator's hand; off in every run unless enabled.
+EXCITATION_SCHEMA = {
+    "enabled": boolean,
+    "quantity": one_of(*EXCITATION_QUANTITIES),   # position (rad) | force (N·m)
+    "rms": nonnegative,                     # steady-state RMS of e(t)
+    "omega_min": positive,                  # rad/s: the base line; one period is 2π/omega_min
+    "omega_max": positive,                  # rad/s: the highest line (about)
+    "lines": integer_at_least(1),           # log-spaced multiples of omega_min
+    "t_start": nonnegative,                 # s
+    "periods": integer_at_least(2),         # the first: fade-in and settling; the rest measured
+}
+
 SCHEMA: dict[str, Any] = {
     "dt": positive,
     "duration": positive,
@@ -94,6 +115,7 @@ SCHEMA: dict[str, Any] = {
     "path": {"t_rise": nonnegative, "rise_time": positive, "level": finite,
              "t_fall": nonnegative, "fall_time": positive},
     "cases": "cases",                      # a mapping name -> CASE_SCHEMA
+    "excitation": EXCITATION_SCHEMA,
 }
 
 
@@ -141,15 +163,39 @@ def _validate(schema: Mapping[str, Any], data: Any, prefix: str) -> dict[str, An
     return out
 
 
+# ---- YAML ---------------------------------------------------------------------------------
+class _Loader(getattr(yaml, "CSafeLoader", yaml.SafeLoader)):
+    """PyYAML's safe loader with YAML 1.2's floats: 1e-7 and 1E3 are numbers (YAML 1.1, which
+    PyYAML implements, wants a dot in the mantissa and reads them as strings). libyaml's
+    parser when PyYAML has it (the same objects, about 10x faster: every node process reads
+    the scenario at start-up); the resolvers, and so the floats, stay PyYAML's."""
+
+
+_Loader.yaml_implicit_resolvers = {k: list(v) for k, v in
+                                   yaml.SafeLoader.yaml_implicit_resolvers.items()}
+_Loader.add_implicit_resolver(
+    "tag:yaml.org,2002:float",
+    re.compile(r"^[-+]?(?:[0-9][0-9_]*)(?:\.[0-9_]*)?[eE][-+]?[0-9]+$"),
+    list("-+0123456789"))
+
+
+def yaml_load(text: str) -> Any:
+    """YAML as the scenario reads it (files and ``--set`` values alike)."""
+    return yaml.load(text, Loader=_Loader)
+
+
 # ---- overrides ---------------------------------------------------------------------------
 def parse_set(item: str) -> tuple[str, Any]:
-    """``section.key=value`` with the value parsed as YAML (so 0.1, true, smc, null work)."""
+    """``section.key=value`` with the value parsed as YAML (so 0.1, 1e-7, true, smc, null
+    work)."""
     if "=" not in item:
         raise ConfigError(f"--set {item!r}: expected section.key=value")
     key, text = item.split("=", 1)
     key = key.strip()
+    if not key:
+        raise ConfigError(f"--set {item!r}: expected section.key=value")
     try:
-        value = yaml.safe_load(text)
+        value = yaml_load(text)
     except yaml.YAMLError:
         raise ConfigError(f"--set {key} = {text!r}: not a valid value") from None
     if isinstance(value, str) and value.strip().lower() in ("nan", ".nan", "inf", "-inf"):
@@ -250,7 +296,16 @@ class Scenario:
 
     @property
     def operator(self) -> OperatorParams:
-        return OperatorParams(**self.values["operator"])
+        return OperatorParams(**self.values["operator"], excitation=self.excitation)
+
+    @property
+    def excitation(self) -> Excitation | None:
+        """The transparency experiment's multisine, None unless ``excitation.enabled``."""
+        e = self.values["excitation"]
+        if not e["enabled"]:
+            return None
+        return multisine(e["quantity"], e["rms"], e["omega_min"], e["omega_max"], e["lines"],
+                         e["t_start"], e["periods"], self.dt)
 
     @property
     def path(self) -> PathParams:
@@ -277,7 +332,7 @@ class Scenario:
         return flat
 
     @classmethod
-    def from_flat(cls, flat: Mapping[str, Any]) -> "Scenario":
+    def from_flat(cls, flat: Mapping[str, Any]) -> Scenario:
         """Rebuild a resolved scenario from ``to_flat()`` output (validated again)."""
         nested: dict[str, Any] = {}
         for key, value in flat.items():
@@ -288,12 +343,53 @@ class Scenario:
             node[parts[-1]] = value
         case = nested.get("case", "nominal")
         nested["cases"] = {case: {"m_hat_scale": 1.0, "c_hat_scale": 1.0}}  # already applied
+        if _arm_model(nested):
+            from . import arm
+            return cls(arm.validate(nested, SCHEMA, _validate, delay_steps))
         return cls(_finish(_validate(SCHEMA, nested, "")))
 
 
+_CHECK_TEXT = {"positive": "> 0", "nonnegative": ">= 0", "finite": "a finite number",
+               "optional_positive": "> 0 or null", "optional_nonnegative": ">= 0 or null",
+               "probability": "a probability in [0, 1]", "boolean": "true or false"}
+
+
+def describe_key(key: str) -> str:
+    """One line on a scenario key: where it comes from and what it must satisfy."""
+    def walk(schema: Any) -> Any:
+        rule = schema
+        for part in key.split("."):
+            rule = rule.get(part) if isinstance(rule, Mapping) else None
+        return rule
+    rule, source = walk(SCHEMA), "config/paper.yaml"
+    if rule is None:                       # a key of the n-joint arms' schema
+        from . import arm
+        rule, source = walk(arm.arm_schema(2, SCHEMA)), f"config/{arm.DEFAULT_FILE}"
+    name = getattr(rule, "__name__", "")
+    what = _CHECK_TEXT.get(name, "")
+    if name.startswith("per_joint_"):
+        what = "one value per joint" + (f", each {_CHECK_TEXT[name[10:]]}"
+                                        if name[10:] in _CHECK_TEXT else "")
+    if key == "controller":
+        what = "one of " + ", ".join(controller_names())
+    if key == "robots.model":
+        return ("scenario value robots.model: mass_damper (the 1-DOF plants of "
+                "config/paper.yaml, also when absent) or planar_arm (n-joint arms, "
+                "config/planar2.yaml); fixed at start")
+    return (f"scenario value {key} ({source}; units there)"
+            + (f": {what}" if what else "") + "; fixed at start")
+
+
 def flat_keys() -> list[str]:
-    """Every dotted key a resolved scenario carries (the nodes' parameter names)."""
-    return list(Scenario(_example_values()).to_flat())
+    """Every dotted key a resolved scenario carries (the nodes' parameter names): the
+    1-DOF scenario's, ``robots.model``, and those of the n-joint arms' default scenario."""
+    keys = list(Scenario(_example_values()).to_flat())
+    try:
+        from . import arm
+        arm_keys = list(load_scenario(default_config_path(arm.DEFAULT_FILE)).to_flat())
+    except ConfigError:                  # no arm scenario file installed
+        arm_keys = []
+    return keys + [k for k in ["robots.model"] + arm_keys if k not in keys]
 
 
 def _example_values() -> dict[str, Any]:
@@ -323,10 +419,21 @@ def _finish(values: dict[str, Any]) -> dict[str, Any]:
         obs = values[side]["observer"]
         if obs["m_hat"] is None or obs["c_hat"] is None:
             raise ConfigError(f"{side}.observer: model unresolved")
+    _check_excitation(values["excitation"], dt)
     check = registry.get(values["controller"]).check
     if check is not None:
         check(values)
     return values
+
+
+def _check_excitation(e: Mapping[str, Any], dt: float) -> None:
+    """The multisine's band: omega_min < omega_max below the Nyquist frequency π/dt."""
+    if e["omega_max"] <= e["omega_min"]:
+        raise ConfigError(f"excitation.omega_max = {e['omega_max']!r}: must be > "
+                          f"excitation.omega_min = {e['omega_min']!r}")
+    if e["omega_max"] >= math.pi / dt:
+        raise ConfigError(f"excitation.omega_max = {e['omega_max']!r}: must be below the "
+                          f"Nyquist frequency π/dt = {math.pi / dt:.6g} rad/s")
 
 
 def _resolve(values: dict[str, Any]) -> dict[str, Any]:
@@ -347,19 +454,20 @@ def _resolve(values: dict[str, Any]) -> dict[str, Any]:
     return values
 
 
-def default_config_path() -> Path:
-    """config/paper.yaml of the source tree, else the installed copy that the teleop_bringup
-    package ships in its share/ folder (colcon) or under sys.prefix/share (pip)."""
+def default_config_path(name: str = "paper.yaml") -> Path:
+    """config/paper.yaml (or config/``name``) of the source tree, else the installed copy
+    that the teleop_bringup package ships in its share/ folder (colcon) or under
+    sys.prefix/share (pip)."""
     here = Path(__file__).resolve()
-    candidates = [here.parents[3] / "config" / "paper.yaml"] if len(here.parents) > 3 else []
+    candidates = [here.parents[3] / "config" / name] if len(here.parents) > 3 else []
     try:
         from ament_index_python.packages import get_package_share_directory
         candidates.append(Path(get_package_share_directory("teleop_bringup")) / "config"
-                          / "paper.yaml")
+                          / name)
     except Exception:   # not a colcon install: no share/ entry for the package
         pass
     import sys
-    candidates.append(Path(sys.prefix) / "share" / "teleop_bringup" / "config" / "paper.yaml")
+    candidates.append(Path(sys.prefix) / "share" / "teleop_bringup" / "config" / name)
     for c in candidates:
         if c.is_file():
             return c
@@ -369,13 +477,14 @@ def default_config_path() -> Path:
 def read_yaml(path: str | os.PathLike) -> dict[str, Any]:
     p = Path(path)
     try:
-        text = p.read_text()
+        text = p.read_text(encoding="utf-8")
     except OSError as err:
         raise ConfigError(f"--config {str(p)!r}: cannot read ({err.strerror})") from None
+    except UnicodeDecodeError as err:
+        raise ConfigError(f"--config {str(p)!r}: not a text file (byte {err.start} is not "
+                          f"UTF-8)") from None
     try:
-        # libyaml's parser when PyYAML has it: the same objects, 10x faster (every node
-        # process reads this file at start-up)
-        data = yaml.load(text, Loader=getattr(yaml, "CSafeLoader", yaml.SafeLoader))
+        data = yaml_load(text)
     except yaml.YAMLError as err:
         raise ConfigError(f"--config {str(p)!r}: not valid YAML ({str(err).splitlines()[0]})") \
             from None
@@ -384,10 +493,22 @@ def read_yaml(path: str | os.PathLike) -> dict[str, Any]:
     return data
 
 
+def check_steps(values: Mapping[str, Any], max_steps: int | None) -> None:
+    """ConfigError if the scenario has more than ``max_steps`` steps (None: no limit)."""
+    steps = values["duration"] / values["dt"]
+    if max_steps is not None and steps > max_steps:
+        raise ConfigError(
+            f"duration = {values['duration']!r} s at dt = {values['dt']!r} s is {steps:.3g} "
+            f"steps, above the limit of {max_steps:,} ({max_steps * values['dt']:.6g} s at "
+            f"this dt); pass --max-steps N to raise it")
+
+
 def load_scenario(path: str | os.PathLike | None = None, *, case: str | None = None,
                   controller: str | None = None, duration: float | None = None,
-                  overrides: list[str] | tuple[str, ...] = ()) -> Scenario:
-    """Read, override, select and validate; raise ConfigError on anything that must not run."""
+                  overrides: list[str] | tuple[str, ...] = (),
+                  max_steps: int | None = MAX_STEPS) -> Scenario:
+    """Read, override, select and validate; raise ConfigError on anything that must not run
+    (including more than ``max_steps`` steps; None: no limit)."""
     data = read_yaml(path if path is not None else default_config_path())
     for item in overrides:
         key, value = parse_set(item)
@@ -398,11 +519,32 @@ def load_scenario(path: str | os.PathLike | None = None, *, case: str | None = N
         data["controller"] = controller
     if duration is not None:
         data["duration"] = duration
+    if _arm_model(data):
+        from . import arm
+        return Scenario(arm.validate(data, SCHEMA, _validate, delay_steps))
     values = _validate(SCHEMA, data, "")
+    check_steps(values, max_steps)
     return Scenario(_finish(_resolve(values)))
 
 
 def scenario_from_values(values: Mapping[str, Any]) -> Scenario:
     """Validate an in-memory nested mapping as if it had been read from a file."""
     import copy
-    return Scenario(_finish(_resolve(_validate(SCHEMA, copy.deepcopy(dict(values)), ""))))
+    data = copy.deepcopy(dict(values))
+    if _arm_model(data):
+        from . import arm
+        return Scenario(arm.validate(data, SCHEMA, _validate, delay_steps))
+    return Scenario(_finish(_resolve(_validate(SCHEMA, data, ""))))
+
+
+def _arm_model(data: dict[str, Any]) -> bool:
+    """True for a scenario of n-joint arms (teleop_scenario.arm); a ``robots`` section of the
+    1-DOF model (``model: mass_damper``, nothing else) is dropped: the paper's system."""
+    from .arm import robot_model
+    if robot_model(data) != "mass_damper":
+        return True
+    robots = data.pop("robots", None)
+    if robots is not None and set(robots) - {"model"}:
+        raise ConfigError(f"robots.{sorted(set(robots) - {'model'})[0]}: unknown key for "
+                          f"model mass_damper (known: model)")
+    return False

@@ -1,0 +1,211 @@
+"""Criteria on single runs and the phrasing of a verdict over a sweep (pure).
+
+A criterion on one run is a :class:`Check` (passed, failed, or not measurable). A claim
+(:mod:`.claims`) is judged on the runs the paper shows at the default delay, then on the
+delay sweep and, where it depends on it, the boundary-layer sweep, by :data:`THRESHOLDS`,
+which REPORT.md states. Every metric is read by its name in :mod:`.metrics`.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from collections.abc import Iterable
+
+from .metrics import RELEASE_MARGIN, SETTLING_BAND
+from .results import RunOutcome
+from .text import fmt, ms, pct
+
+# Lengths are relative to the free-motion range of the slave, |x_w| (rest at 0 to the wall).
+THRESHOLDS = {
+    "tracking": 0.02,        # free-motion tracking RMS <= 2 % of |x_w|
+    "robust_ratio": 0.5,     # claim 2: smc deviation from nominal <= 0.5 x the impedance law's
+    "onsets": 1,             # stable contact: no re-contact after a loss of contact
+    "settling_band": SETTLING_BAND,   # ... and the force settles within ±5 % of its held value
+    "estimation": 0.10,      # RMS(f - f_hat) <= 10 % of RMS(f), for f_h and for f_e
+}
+MARK = {True: "pass", False: "FAIL", None: "n/a"}
+
+
+@dataclass
+class Check:
+    """One criterion on one run: passed (True/False) or not measurable (None)."""
+
+    run: RunOutcome
+    passed: bool | None
+    text: str
+
+
+@dataclass
+class Claim:
+    title: str
+    paper: str                  # what the paper says, and where
+    verdict: str
+    numbers: list[str]
+
+
+def all_le(pairs: Iterable[tuple[float, float]]) -> bool | None:
+    """Every value <= its limit; None if a value is missing (NaN)."""
+    ok = True
+    for value, limit in pairs:
+        if value is None or math.isnan(value):
+            return None
+        ok &= value <= limit
+    return ok
+
+
+def _diverged(r: RunOutcome) -> Check:
+    return Check(r, False, f"diverged at {r.diverged_at:.2f} s")
+
+
+def check_tracking(r: RunOutcome, limit: float) -> Check:
+    """Free-motion tracking RMS within LIMIT (rad)."""
+    if r.diverged:
+        return _diverged(r)
+    v = r.value("tracking_rms_free_motion_rad")
+    return Check(r, all_le([(v, limit)]), f"free-motion tracking RMS {fmt(v)} rad")
+
+
+def contact_text(r: RunOutcome) -> str:
+    v = r.value
+    settled = v("settling_time_s")
+    return (f"{fmt(v('contact_onsets'))} contact onset(s) before the path withdraws "
+            f"({fmt(v('loss_of_contact_s'))} s out of contact after the first), "
+            + (f"settled after {fmt(settled)} s at {fmt(v('held_force_Nm'))} N·m ± "
+               f"{THRESHOLDS['settling_band']:.0%} (held {fmt(v('held_force_mean_Nm'))} ± "
+               f"{fmt(v('held_force_std_Nm'))} N·m)" if not math.isnan(settled) else
+               f"never settled within ±{THRESHOLDS['settling_band']:.0%} of "
+               f"{fmt(v('held_force_Nm'))} N·m")
+            + f", peak force at onset {fmt(v('peak_force_onset_Nm'))} N·m, peak penetration "
+            f"{fmt(v('peak_penetration_onset_rad'))} rad")
+
+
+def check_contact(r: RunOutcome) -> Check:
+    """Stable contact: one onset (no loss and re-contact) and the force settles."""
+    if r.diverged:
+        return _diverged(r)
+    onsets = r.value("contact_onsets")
+    if math.isnan(onsets) or onsets == 0:
+        return Check(r, None, "no wall contact")
+    passed = onsets <= THRESHOLDS["onsets"] and not math.isnan(r.value("settling_time_s"))
+    return Check(r, passed, contact_text(r))
+
+
+def check_estimation(r: RunOutcome) -> Check:
+    """RMS estimation error of f_h and f_e within the threshold of their RMS."""
+    if r.diverged:
+        return _diverged(r)
+    eh, ee = r.value("f_h_rel_error"), r.value("f_e_rel_error")
+    lim = THRESHOLDS["estimation"]
+    text = (f"RMS error f_h {fmt(r.value('f_h_rms_error_Nm'))} N·m ({pct(eh)} of RMS f_h), "
+            f"f_e {fmt(r.value('f_e_rms_error_Nm'))} N·m ({pct(ee)} of RMS f_e)")
+    return Check(r, all_le([(eh, lim), (ee, lim)]), text)
+
+
+# ---- conditions on a swept value -----------------------------------------------------------
+def describe_passing(passed: dict[float, bool | None], var: str, unit: str) -> str:
+    """The swept values that passed, as a condition on VAR: 'VAR <= x UNIT' when they are the
+    lowest ones, 'VAR >= x UNIT' when they are the highest ones, else the list; '' if none
+    passed. Values without a verdict (None) are left out."""
+    ds = sorted(d for d, p in passed.items() if p is not None)
+    good = [d for d in ds if passed[d]]
+    if not good:
+        return ""
+    if good == ds[:len(good)]:
+        return f"{var} ≤ {ms(good[-1])} {unit}"
+    if good == ds[-len(good):]:
+        return f"{var} ≥ {ms(good[0])} {unit}"
+    return f"{var} ∈ {{" + ", ".join(ms(d) for d in good) + f"}} {unit}"
+
+
+def describe_delays(passed: dict[float, bool | None]) -> str:
+    """The delays (ms) that passed, as a condition: 'T1 = T2 <= 10 ms' or a list."""
+    return describe_passing(passed, "T1 = T2", "ms")
+
+
+def describe_phis(passed: dict[float, bool | None]) -> str:
+    """The boundary layers (rad/s) that passed, as a condition: 'φ >= 0.4 rad/s' or a list."""
+    return describe_passing(passed, "φ", "rad/s")
+
+
+def phi_text(phi_m: float, phi_s: float) -> str:
+    return f"φ = {ms(phi_m)} rad/s" if phi_m == phi_s else \
+        f"φ_m = {ms(phi_m)} rad/s, φ_s = {ms(phi_s)} rad/s"
+
+
+def verdict(primary: list[Check], sweep: dict[float, Check], scope: str,
+            phis: dict[float, Check] | None = None, assumed: str = "",
+            phi_scope: str = "") -> str:
+    """holds / does not hold / holds only when ..., from the primary checks (what the paper
+    shows) and the delay sweep (the same criterion at other delays).
+
+    With PHIS (the same criterion in the boundary-layer sweep, keyed by φ in rad/s) the
+    verdict on the primary checks names the scenario's φ (ASSUMED, e.g. 'φ = 0.5 rad/s')
+    and a clause on the φ sweep (PHI_SCOPE: which runs it is) follows: '**holds** with the
+    assumed φ = 0.5 rad/s (...); **holds only when φ ≥ 0.4 rad/s** (...)'."""
+    prim = [c.passed for c in primary]
+    if not prim:
+        return "cannot be judged: the runs it needs produced no readable bag"
+    if all(p is None for p in prim):
+        return "cannot be judged: the runs have no measurable value for this criterion"
+    prim_ok = all(p for p in prim if p is not None) and None not in prim
+    sweep_pass = {d: c.passed for d, c in sweep.items()}
+    judged = {d: p for d, p in sweep_pass.items() if p is not None}
+    bad = sorted(d for d, p in judged.items() if not p)
+    cond = describe_delays(sweep_pass)
+    w = f" with the assumed {assumed}" if phis and assumed else ""
+    if prim_ok:
+        if not bad:
+            head = f"**holds**{w}" + (f" ({scope}, and at every swept delay)" if judged else
+                                      f" ({scope})")
+        else:
+            head = (f"**holds only when {cond}**{w} ({scope}; fails at "
+                    f"{', '.join(ms(d) for d in bad)} ms)")
+    else:
+        failed = [c.run.name for c in primary if c.passed is False]
+        if cond:
+            head = (f"**does not hold**{w} at the default delay ({', '.join(failed)}); in the "
+                    f"delay sweep it **holds only when {cond}**")
+        else:
+            also = "; it fails at every swept delay too" if judged else ""
+            head = f"**does not hold**{w} ({', '.join(failed) or scope}{also})"
+    return head + (f"; {phi_clause(phis, phi_scope)}" if phis else "")
+
+
+def phi_clause(phis: dict[float, Check], scope: str) -> str:
+    """What the boundary-layer sweep says about one criterion (the second half of a verdict):
+    where it passes as a condition on φ, and where it fails."""
+    passed = {p: c.passed for p, c in phis.items()}
+    judged = sorted(p for p, ok in passed.items() if ok is not None)
+    where = f"φ sweep: {scope}" if scope else "φ sweep"
+    if not judged:
+        return f"the φ sweep has no measurable value for this criterion ({where})"
+    span = (f"φ = {ms(judged[0])} rad/s" if len(judged) == 1 else
+            f"φ = {ms(judged[0])}-{ms(judged[-1])} rad/s")
+    bad = [p for p in judged if not passed[p]]
+    if not bad:
+        return f"it holds at every swept φ too ({span}; {where})"
+    if len(bad) == len(judged):
+        return f"it fails at every swept φ too ({span}; {where})"
+    return (f"**holds only when {describe_phis(passed)}** ({where}; fails at φ = "
+            f"{', '.join(ms(p) for p in bad)} rad/s)")
+
+
+def criteria_text(x_w: float) -> dict[str, str]:
+    """Each criterion in words (REPORT.md's list and the claims' first line)."""
+    x = abs(x_w)
+    return {
+        "tracking": f"RMS of x_s − kp·x_m(t − T1) over the free-motion window ≤ "
+                    f"{THRESHOLDS['tracking']:.0%} of |x_w| = {THRESHOLDS['tracking'] * x:.4g} "
+                    "rad",
+        "robustness": "in every off-nominal Table 2 case, the sliding-mode run's RMS deviation "
+                      "of x_s from its own nominal-case run over the free-motion window ≤ "
+                      f"{THRESHOLDS['robust_ratio']:g} × the impedance law's (the ratio is "
+                      "printed for every window)",
+        "contact": f"not diverged, at most {THRESHOLDS['onsets']} contact onset before the "
+                   "path withdraws (no loss of contact and re-contact), and the contact force "
+                   f"settles within ±{THRESHOLDS['settling_band']:.0%} of its held value "
+                   "before the path withdraws",
+        "estimation": f"RMS(f − f̂) ≤ {THRESHOLDS['estimation']:.0%} of RMS(f) over the run, "
+                      "for the operator force f_h and the environment force f_e",
+        "margin": f"{RELEASE_MARGIN:g} s",
+    }
