@@ -20,7 +20,6 @@ from __future__ import annotations
 from .arm import ArmParams, WallSpec
 from .joint_laws import ArmModel
 from .momentum import MomentumObserver
-from .mujoco_arm import MujocoArm
 
 
 def _scaled(scale: float, M: list[list[float]]) -> list[list[float]]:
@@ -33,6 +32,9 @@ class ArmSide:
     def __init__(self, arm: ArmParams, gravity: float, dt: float, q0, sign: float,
                  nominal: tuple[float, float], observer_gain, observer_model: tuple[float, float],
                  wall: WallSpec | None = None):
+        # MuJoCo (and its GL bindings, about 0.1 s) only when an arm is built: every node
+        # process imports this module, 1-DOF runs never need it
+        from .mujoco_arm import MujocoArm
         self.mj = MujocoArm(arm, gravity, dt, q0, wall)
         self.dt = float(dt)
         damping = [float(d) for d in arm.damping]

@@ -25,19 +25,22 @@ Lists travel to the nodes as ROS array parameters (flat keys, as every scenario 
 """
 from __future__ import annotations
 
-from typing import Any
+from typing import TYPE_CHECKING, Any
 from collections.abc import Mapping
 
-import numpy as np
-
 from teleop_control import registry
-from teleop_plants.arm import ArmParams, WallSpec, tip_position
-from teleop_plants.arm_side import ArmSide
 from teleop_plants.joint_layouts import arm_layout_set
 from teleop_plants.layouts import LayoutSet
 from teleop_plants.schema import (ConfigError, finite, nonnegative, one_of,
                                   optional_nonnegative, optional_positive, positive)
-from teleop_plants.task_path import TaskOperator, TaskPath
+
+if TYPE_CHECKING:
+    from teleop_plants.arm import ArmParams, WallSpec
+    from teleop_plants.arm_side import ArmSide
+    from teleop_plants.task_path import TaskOperator, TaskPath
+# The arm's models (numpy, MuJoCo) are imported where an arm scenario needs them: every
+# node process loads a scenario through this module, and a 1-DOF run never needs them
+# (numpy alone is about 0.09 s of a node's start-up).
 
 MODELS = ("mass_damper", "planar_arm")
 ARM_MODEL = "planar_arm"
@@ -193,6 +196,7 @@ def _resolve(values: dict[str, Any]) -> dict[str, Any]:
 def _finish(values: dict[str, Any], delay_steps) -> dict[str, Any]:
     """Cross-key checks: whole-sample delays and duration, the path, the wall, a controller
     with an n-joint form."""
+    from teleop_plants.task_path import TaskPath
     dt = values["dt"]
     for name in ("T1", "T2"):
         try:
@@ -213,6 +217,8 @@ def _finish(values: dict[str, Any], delay_steps) -> dict[str, Any]:
         obs = values[side]["observer"]
         if obs["m_scale"] is None or obs["c_scale"] is None:
             raise ConfigError(f"{side}.observer: model unresolved")
+    import numpy as np
+    from teleop_plants.arm import tip_position
     q0 = np.asarray(values["robots"]["q0"]) * values["scale"]["kp"]
     tip = tip_position(_arm(values, "slave"), q0)
     wall = values["wall"]
@@ -233,6 +239,7 @@ def arm_controllers() -> tuple[str, ...]:
 
 # ---- typed views ----------------------------------------------------------------------------
 def _arm(values: Mapping[str, Any], side: str) -> ArmParams:
+    from teleop_plants.arm import ArmParams
     a = values[side]["arm"]
     return ArmParams(*(tuple(float(x) for x in a[k])
                        for k in ("length", "mass", "com", "inertia", "damping")))
@@ -266,6 +273,7 @@ def initial_angles(scenario, side: str) -> tuple[float, ...]:
 
 
 def wall_spec(scenario) -> WallSpec:
+    from teleop_plants.arm import WallSpec
     w = scenario.values["wall"]
     return WallSpec(x_w=float(w["x_w"]), radius=float(w["radius"]),
                     solref=tuple(float(x) for x in w["solref"]),
@@ -273,12 +281,14 @@ def wall_spec(scenario) -> WallSpec:
 
 
 def task_path(scenario) -> TaskPath:
+    from teleop_plants.task_path import TaskPath
     p = scenario.values["path"]
     return TaskPath(tuple(float(x) for x in p["times"]), tuple(float(x) for x in p["x"]),
                     tuple(float(x) for x in p["y"]), tuple(p["phases"]))
 
 
 def task_operator(scenario) -> TaskOperator:
+    from teleop_plants.task_path import TaskOperator
     o = scenario.values["operator"]
     return TaskOperator(k_h=float(o["k_h"]), b_h=float(o["b_h"]))
 
@@ -286,6 +296,7 @@ def task_operator(scenario) -> TaskOperator:
 def arm_side(scenario, side: str, sign: float, wall: WallSpec | None = None) -> ArmSide:
     """The arm of ``side`` ("master"/"slave") with its models and observer (sign: the
     observer's sigma, teleop_plants.momentum)."""
+    from teleop_plants.arm_side import ArmSide
     values = scenario.values[side]
     nom, obs = values["nominal"], values["observer"]
     return ArmSide(arm_params(scenario, side), gravity(scenario), scenario.dt,
