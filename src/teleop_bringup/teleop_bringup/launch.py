@@ -40,10 +40,9 @@ from teleop_scenario.cli import (ArgumentParser, BadInput, Exit, add_scenario_ar
 
 from . import domain as domains
 from .launch_timings import format_timings, phase_timings
-from .launch_params import (NODES, bag_destination, check_foxglove, parse_node_params,
-                            view_params, write_params)
+from .launch_params import (LATE_WARN, NODES, bag_destination, check_foxglove,
+                            parse_node_params, view_params, write_params)
 from .live_view import DEFAULT_ADDRESS, parse_address
-from .readback import LATE_WARN, read_back
 
 PROG = "teleop-launch"
 MODES = ("lockstep", "realtime")
@@ -389,6 +388,9 @@ class Launcher:
                 return self.fail(Exit.FAILED, f"timed out after {self.timeout:g} s; still "
                                               f"running: {', '.join(stuck)}")
         self.show_progress()
+        # the read-back's modules (numpy, mcap: 0.1-0.2 s) load while the recorder finishes
+        # the bag, on the core the finished stations left free
+        threading.Thread(target=_import_readback, daemon=True, name="prefetch").start()
         # every publisher is done and acknowledged: tell the recorder what was published,
         # so that it finishes as soon as it has all of it, and wait for its summary
         self._write_expected()
@@ -475,6 +477,7 @@ class Launcher:
             extra += max(0, r - s)
             mark = "  LOST" if r < s else "  EXTRA" if r > s else ""
             print(f"{topic:34s} {s:10d} {r:10d}{mark}")
+        from .readback import read_back
         try:
             back = read_back(self.bag, self.scenario, self.mode, self.run_id,
                              late_bound=self.late_bound, late_warn=self.late_warn,
@@ -519,6 +522,10 @@ class Launcher:
         if extra:
             out.append(f"the bag holds {extra} message(s) more than were published")
         return out
+
+
+def _import_readback() -> None:
+    from . import readback  # noqa: F401
 
 
 def _count(value) -> int:

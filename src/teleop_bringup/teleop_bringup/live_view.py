@@ -16,8 +16,10 @@ the run loses the oldest messages (the SDK's per-client backlog of 1024).
 """
 from __future__ import annotations
 
-from .mcap_writer import message_definition
-from .view import VIEW_TOPICS, ViewBatch
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from .view import ViewBatch
 
 __all__ = ["DEFAULT_ADDRESS", "LiveView", "parse_address"]
 
@@ -54,6 +56,11 @@ class LiveView:
     def __init__(self, host: str = DEFAULT_HOST, port: int = DEFAULT_PORT,
                  name: str = "teleop"):
         import foxglove
+
+        # here, not at the top: teleop-launch imports this module for parse_address
+        # before it starts the nodes, and the view's module imports numpy
+        from .mcap_writer import message_definition
+        from .view import VIEW_TOPICS
         self._context = foxglove.Context()
         self._server = foxglove.start_server(name=name, host=host, port=port,
                                              context=self._context)

@@ -20,9 +20,8 @@ from pathlib import Path
 import numpy as np
 
 from .bag_arrays import TrajectoryStream, iter_trajectory, read_trajectory
+from .launch_params import LATE_WARN   # the launcher's --late-warn default (a fraction)
 from .metrics import Metrics, MetricsAccumulator
-
-LATE_WARN = 0.001        # warn when more than this fraction of the steps were late
 
 
 class Histogram:
