@@ -24,19 +24,23 @@ def _imported(module: str, call: str = "") -> set[str]:
 
 
 def test_the_launcher_starts_the_nodes_before_it_imports_numpy_or_mcap():
-    assert _imported("teleop_bringup.launch") == set()
+    call = ("from teleop_scenario.config import load_scenario\n"
+            "teleop_bringup.launch.build_parser()\n"
+            "load_scenario(None)")
+    assert _imported("teleop_bringup.launch", call) == set()
 
 
 @pytest.mark.parametrize("module", ["teleop_master.master_node", "teleop_slave.slave_node",
                                     "teleop_channel.relay_node"])
-def test_a_1dof_node_never_imports_numpy_or_mujoco(module):
+def test_a_1dof_node_never_imports_mujoco(module):
+    """(numpy: rclpy's own service messages import it when the node is created)"""
     call = ("from teleop_scenario.config import load_scenario\n"
             "from teleop_master.arm_station import make_master_station\n"
             "from teleop_slave.arm_station import make_slave_station\n"
             "from teleop_scenario.arm import layouts_for\n"
             "s = load_scenario(None)\n"
             "make_master_station(s); make_slave_station(s); layouts_for(s)")
-    assert _imported(module, call) == set()
+    assert "mujoco" not in _imported(module, call)
 
 
 def test_an_arm_scenario_still_builds_its_mujoco_side():

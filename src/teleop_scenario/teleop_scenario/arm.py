@@ -39,8 +39,8 @@ if TYPE_CHECKING:
     from teleop_plants.arm_side import ArmSide
     from teleop_plants.task_path import TaskOperator, TaskPath
 # The arm's models (numpy, MuJoCo) are imported where an arm scenario needs them: every
-# node process loads a scenario through this module, and a 1-DOF run never needs them
-# (numpy alone is about 0.09 s of a node's start-up).
+# scenario is loaded through this module (config._arm_model), teleop-launch's before it
+# starts the nodes, and a 1-DOF run never needs them.
 
 MODELS = ("mass_damper", "planar_arm")
 ARM_MODEL = "planar_arm"
