@@ -166,6 +166,14 @@ class LoadSampler:
         return {"min": xs[0], "median": xs[len(xs) // 2], "max": xs[-1], "samples": self.samples}
 
 
+def compile_sources() -> None:
+    """Write the sources' bytecode first: with PYTHONDONTWRITEBYTECODE set (this machine's
+    shells have it) every node process of every launch would otherwise compile each module
+    changed since its last .pyc (about 40 ms of CPU per process on a fresh clone)."""
+    import compileall
+    compileall.compile_dir(str(HERE.parent / "src"), quiet=1)
+
+
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--quick", action="store_true", help="fewer and shorter runs (smoke test)")
@@ -173,6 +181,7 @@ def main(argv=None) -> int:
     p.add_argument("--out", default=str(HERE / "results.json"))
     a = p.parse_args(argv)
     t0 = time.time()
+    compile_sources()
     res = {"machine": machine(), "quick": a.quick, "started": time.strftime(
         "%Y-%m-%d %H:%M:%S"), "ros_domain_id": os.environ["ROS_DOMAIN_ID"],
         "nice": os.nice(0), "plan": plan(a.quick)}
