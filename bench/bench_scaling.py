@@ -6,15 +6,15 @@
   (start-up, finishing, report) and the part proportional to the length follow from a
   least-squares line through the points.
 * concurrency: 1, 2 and 4 launches of the 50 s scenario started at the same moment, each
-  on its own ROS_DOMAIN_ID: the wall time of each (median) and of all of them (the
-  makespan), the throughput in simulated seconds per wall second, and whether every run
-  was lossless (teleop-launch's own check) and bit-exact against the reference simulator.
+  on a free ROS domain of its own (the launcher picks it): the wall time of each (median)
+  and of all of them (the makespan), the throughput in simulated seconds per wall second,
+  and whether every run was lossless (teleop-launch's own check) and bit-exact against
+  the reference simulator.
 
 ``python bench/bench_scaling.py [--lengths 10 50 200] [--concurrency 1 2 4]``
 """
 from __future__ import annotations
 
-import os
 import subprocess
 import tempfile
 import time
@@ -46,20 +46,22 @@ def length_run(duration: float) -> dict:
             **{f"launcher_{k}_s": v for k, v in launcher_timings(proc.stderr).items()}}
 
 
-def domains(n: int) -> list[int]:
-    """n ROS domain ids in 1..100, starting at this benchmark's own."""
-    base = int(os.environ.get("ROS_DOMAIN_ID", str(1 + os.getpid() % 100)))
-    return [((base - 1 + i) % 100) + 1 for i in range(n)]
+def _free_domain_env() -> dict:
+    """A launch's environment without ROS_DOMAIN_ID: each launcher takes a free domain of
+    its own (teleop_bringup.domain's locks; TELEOP_DOMAIN_RANGE narrows the ids), never one
+    another run on this machine holds."""
+    env = ros_env()
+    env.pop("ROS_DOMAIN_ID", None)
+    return env
 
 
 def concurrent_run(n: int, duration: float = 50.0) -> dict:
     with tempfile.TemporaryDirectory(prefix="bench-scaling-") as tmp:
         bags = [Path(tmp) / f"run{i}.mcap" for i in range(n)]
         t0 = time.time()
-        procs = [subprocess.Popen(_launch_cmd(duration, bag),
-                                  env=ros_env({"ROS_DOMAIN_ID": str(d)}),
+        procs = [subprocess.Popen(_launch_cmd(duration, bag), env=_free_domain_env(),
                                   stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
-                 for bag, d in zip(bags, domains(n))]
+                 for bag in bags]
         walls, statuses = [], []
         for p in procs:
             p.communicate(timeout=300 + 5 * duration)
