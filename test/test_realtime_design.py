@@ -76,8 +76,9 @@ def _batch(lay, k0: int, n: int):
                                 1.7e9) for k in range(k0, k0 + n)]
 
 
+@pytest.mark.parametrize("run_id", ["", "3f2a"])
 @pytest.mark.parametrize("direction", ["master", "slave"])
-def test_batch_forwarding_gives_the_bytes_and_counters_of_row_by_row(direction):
+def test_batch_forwarding_gives_the_bytes_and_counters_of_row_by_row(direction, run_id):
     lay = registry.get("smc").layouts
     inl, outl = ((lay.master_sample, lay.master_delivery) if direction == "master"
                  else (lay.slave_sample, lay.slave_delivery))
@@ -87,13 +88,16 @@ def test_batch_forwarding_gives_the_bytes_and_counters_of_row_by_row(direction):
     k0 = 0
     for _ in range(100):
         n = random.randint(1, 60)
-        raw = wire_encode_rows(inl, _batch(inl, k0, n))
+        raw = wire_encode_rows(inl, _batch(inl, k0, n), run_id)
         admitted = [s for s in wire_decode(inl, raw) if rows_guard.admit(s)]
-        ref = wire_encode_rows(outl, [d for s in admitted for d in rows_line.send(s)])
-        data, m = codec.checked_data(inl, wire_parse(raw))
+        ref = wire_encode_rows(outl, [d for s in admitted for d in rows_line.send(s)], run_id)
+        parsed = wire_parse(raw)
+        assert codec.run_of(parsed) == run_id
+        data, m = codec.checked_data(inl, parsed)
         assert fast_guard.admit_run(data[0], m)
         steps = fast_line.send_run(int(data[0]), m)
-        assert wire_encode(outl, codec.delivered_flat(data, m, inl.width, steps), m) == ref
+        out = wire_encode(outl, codec.delivered_flat(data, m, inl.width, steps), m, run_id)
+        assert out == ref
         assert (fast_guard.accepted, fast_guard.counts, fast_line.counts.sent) == (
             rows_guard.accepted, rows_guard.counts, rows_line.counts.sent)
         k0 += n
