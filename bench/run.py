@@ -84,6 +84,20 @@ def _recorder(repeats: int) -> dict:
     return r
 
 
+def _memory(lengths) -> dict:
+    """bench_memory in a process of its own: Linux keeps a process's peak RSS across fork
+    and exec (ru_maxrss), so every process this one (grown by the sections before) started
+    itself would report at least this one's peak (measured: teleop-sim, the launcher and
+    the read-back all "153 MB" in a --quick run)."""
+    import subprocess
+    proc = subprocess.run([sys.executable, str(HERE / "bench_memory.py"), "--durations",
+                           *(f"{d:g}" for d in lengths)], capture_output=True, text=True,
+                          timeout=3600 + 10 * sum(lengths))
+    if proc.returncode != 0:
+        raise RuntimeError(f"bench_memory.py failed ({proc.returncode}): {proc.stderr[-800:]}")
+    return json.loads(proc.stdout[proc.stdout.index("{"):])
+
+
 def run_section(name: str, p: dict) -> dict:
     if name == "reference":
         import bench_reference
@@ -117,8 +131,7 @@ def run_section(name: str, p: dict) -> dict:
             return {"missing": f"bench/bench_stability.py: {err}"}
         return bench_stability.run(repeats=p["stability_repeats"])
     if name == "memory":
-        import bench_memory
-        return bench_memory.run(p["memory_lengths"])
+        return _memory(p["memory_lengths"])
     raise ValueError(name)
 
 
