@@ -7,6 +7,9 @@ startup (processes, imports, discovery, until the first message is recorded), st
 The real-time factor is simulated seconds per stepping second; the end-to-end factor
 counts the whole wall time. Each run is checked bit-exact against the reference simulator.
 ``--config config/planar2.yaml``: the same for the 2-DOF arms (MuJoCo slave) of issue 15.
+teleop-launch --timings splits the rest further (launcher_*_s: the interpreter's start,
+finishing = the last acknowledgements, the recorder's drain and the bag's close, report =
+reading the bag back and the metrics, reaping = waiting for the processes' exit).
 """
 from __future__ import annotations
 
@@ -44,6 +47,15 @@ def bag_span(path: Path) -> tuple[float, float, int]:
             max(ci.message_end_time for ci in raw) / 1e9, count)
 
 
+def launcher_timings(stderr: str) -> dict:
+    """teleop-launch --timings' line as {phase: s}."""
+    for line in stderr.splitlines():
+        if line.startswith("timings: "):
+            return {k: float(v.split()[0]) for k, v in
+                    (part.split(" ", 1) for part in line[9:].split(", "))}
+    return {}
+
+
 def bit_exact(bag: Path, reference) -> bool:
     from teleop_bringup.bag_reader import read_trajectory
     from teleop_bringup.trajectory import columns_equal
@@ -73,9 +85,12 @@ def one_run(duration: float = DURATION, env_extra: dict | None = None, tree=None
         env = ros_env(env_extra, tree)
         cpu0 = _children_cpu()
         t0 = time.time()
-        proc = run_cmd([PY, "-m", "teleop_bringup.launch", "--quiet", "--mode", "lockstep",
-                    "--duration", f"{duration:g}", "--bag", str(bag), *args]
-                   + (["--config", config] if config else []), env, timeout)
+        cmd = [PY, "-m", "teleop_bringup.launch", "--quiet", "--mode", "lockstep",
+               "--duration", f"{duration:g}", "--bag", str(bag), *args]
+        cmd += ["--config", config] if config else []
+        if tree is None:
+            cmd.append("--timings")           # older trees may not have it
+        proc = run_cmd(cmd, env, timeout)
         wall = time.time() - t0
         cpu = _children_cpu() - cpu0
         if proc.returncode != 0:
@@ -86,6 +101,7 @@ def one_run(duration: float = DURATION, env_extra: dict | None = None, tree=None
                "realtime_factor": duration / (last - first),
                "end_to_end_factor": duration / wall, "bag_bytes": bag.stat().st_size,
                "cpu_s": cpu}
+        out.update({f"launcher_{k}_s": v for k, v in launcher_timings(proc.stderr).items()})
         if tree is not None:
             out["bit_exact"] = bit_exact_with(tree, bag, duration)
         elif reference is not None:
@@ -94,9 +110,10 @@ def one_run(duration: float = DURATION, env_extra: dict | None = None, tree=None
 
 
 def summarise(runs: list[dict]) -> dict:
-    keys = ("wall_s", "startup_s", "stepping_s", "after_s", "realtime_factor",
-            "end_to_end_factor", "messages", "bag_bytes", "cpu_s")
-    s = {k: median([r[k] for r in runs]) for k in keys}
+    keys = ["wall_s", "startup_s", "stepping_s", "after_s", "realtime_factor",
+            "end_to_end_factor", "messages", "bag_bytes", "cpu_s"]
+    keys += sorted({k for r in runs for k in r if k.startswith("launcher_")})
+    s = {k: median([r.get(k) for r in runs]) for k in keys}
     s["repeats"] = len(runs)
     if any("bit_exact" in r for r in runs):
         s["bit_exact"] = all(r.get("bit_exact", False) for r in runs)

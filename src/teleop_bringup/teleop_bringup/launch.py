@@ -32,21 +32,23 @@ from dataclasses import dataclass, field
 from datetime import datetime
 from pathlib import Path
 
-from teleop_channel import topics
-from teleop_channel.node_tools import RECORDER_PRIORITY, RECORDER_PRIORITY_ENV
+from teleop_channel import dds_profile, topics
+from teleop_channel.node_tools import (RECORDER_PRIORITY, RECORDER_PRIORITY_ENV,
+                                       realtime_permitted)
 from teleop_scenario.cli import (ArgumentParser, BadInput, Exit, add_scenario_arguments,
                                  command, scenario_from_args)
 
 from . import domain as domains
 from .divergence import describe as describe_divergence, find as find_divergence
-from .launch_params import (NODES, bag_destination, check_foxglove, parse_node_params,
-                            view_params, write_params)
+from .launch_params import (LATE_WARN, NODES, bag_destination, check_foxglove,
+                            parse_node_params, view_params, write_params)
+from .launch_timings import format_timings, phase_timings
 from .live_view import DEFAULT_ADDRESS, parse_address
-from .readback import LATE_WARN, read_back
 
 PROG = "teleop-launch"
 MODES = ("lockstep", "realtime")
 STATIONS = ("master", "slave", "channel")
+POLL_S = 0.01               # how often the launcher looks at its children
 
 
 @dataclass
@@ -64,6 +66,7 @@ class LaunchResult:
     summaries: dict = field(default_factory=dict)   # each node's summary (counts, peak RSS)
     readback: object = None                          # readback.ReadBack
     error: str | None = None                          # the one-line reason of a failure
+    timings: dict = field(default_factory=dict)       # phase -> s (Launcher.timings)
 
 
 def build_parser() -> ArgumentParser:
@@ -82,6 +85,9 @@ def build_parser() -> ArgumentParser:
     p.add_argument("--timeout", type=float, metavar="S",
                    help="give up after S wall seconds (default: generous for the mode)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.add_argument("--timings", action="store_true",
+                   help="print where the wall time went (start-up, stepping, finishing, "
+                        "report...) on stderr at the end")
     p.add_argument("--no-view", dest="view", action="store_false",
                    help="record the raw topics only, without the per-sample view topics "
                         "(/teleop/view/..., /clock; see docs/view.md)")
@@ -179,6 +185,9 @@ class Launcher:
         self._signal: int | None = None
         self.diverged_at: float | None = None
         self.result = LaunchResult(Exit.FAILED, bag, run_id=self.run_id)
+        self.dds_profiles: dict[str, Path] = {}
+        self.marks: dict[str, float] = {}      # wall-clock times of the run's phases
+        self.run_dir: Path | None = None
 
     # -- output ---------------------------------------------------------------------------
     def echo(self, text: str) -> None:
@@ -210,15 +219,39 @@ class Launcher:
 
     # -- processes ------------------------------------------------------------------------
     def child_env(self, name: str, env: dict[str, str]) -> dict[str, str]:
-        """Real-time mode: the recorder's threads get a SCHED_FIFO priority (where
+        """Every node: the Fast DDS profile (writers' heartbeat; in real time the Fast
+        DDS threads' priority: teleop_channel.dds_profile). Real-time mode: the
+        recorder's threads get a SCHED_FIFO priority (where
         permitted): a receive thread preempted while holding a shared-memory port lock that
         the plant loops' sends also take stalled both loops for up to 100 ms under load, and
         a starved writing thread fell behind the publishers' history and lost messages.
-        The station and relay nodes raise their own threads (teleop_channel.node_tools)."""
+        The station and relay nodes raise their other threads themselves
+        (teleop_channel.node_tools)."""
+        env = dict(env)
         if name == "recorder" and self.mode == "realtime":
-            env = dict(env)
             env.setdefault(RECORDER_PRIORITY_ENV, str(RECORDER_PRIORITY))
+        profile = self.dds_profiles.get("recorder" if name == "recorder" else "nodes")
+        if profile is not None:
+            env = dds_profile.profile_environment(env, profile)
         return env
+
+    def write_dds_profiles(self, run_dir: Path) -> dict[str, Path]:
+        """The Fast DDS profiles (teleop_channel.dds_profile), {"nodes": path,
+        "recorder": path}: the writers' heartbeat; in real-time mode, where SCHED_FIFO is
+        permitted, the Fast DDS threads' priority (unless TELEOP_DDS_PRIORITY=0), and the
+        recorder on UDP only: no shared-memory port of the recorder's, whose lock the
+        loops' sends would take and which Fast DDS cuts off for good when its reader
+        does not answer for 1 s (a stalled recorder stalled the loops, then got
+        nothing more). None of them with TELEOP_DDS_PROFILE=0."""
+        if not dds_profile.profile_wanted(os.environ):
+            return {}
+        priority = dds_profile.configured_priority(os.environ)
+        if self.mode != "realtime" or priority == 0 or not realtime_permitted():
+            priority = None
+        realtime = self.mode == "realtime"
+        return {"nodes": dds_profile.write_profile(run_dir / "fastdds.xml", priority),
+                "recorder": dds_profile.write_profile(run_dir / "fastdds_recorder.xml",
+                                                      priority, udp_only=realtime)}
 
     def start(self, name: str, params: Path, env: dict[str, str]) -> None:
         module, _ = NODES[name]
@@ -246,6 +279,7 @@ class Launcher:
 
     def run(self) -> int:
         start = time.monotonic()
+        self.marks["start"] = time.time()
         own_domain = self.domain is None      # not given: take a free one for this run
         if own_domain:
             self.domain = domains.acquire(dict(os.environ))
@@ -254,10 +288,16 @@ class Launcher:
         finally:
             if own_domain:
                 self.domain.release()
+        self.marks["end"] = time.time()
         self.result.status = status
         self.result.diverged_at = self.diverged_at
         self.result.wall_time = time.monotonic() - start
+        self.result.timings = self.timings()
         return status
+
+    def timings(self) -> dict:
+        """Where the wall time went, s per phase (launch_timings.phase_timings)."""
+        return phase_timings(self.marks, self.bag)
 
     def _run(self) -> int:
         env = ros_environment(os.environ, self.domain.id)
@@ -267,6 +307,8 @@ class Launcher:
             params = run_dir / "params.yaml"
             write_params(params, self.scenario, self.mode, self.bag, run_dir, self.node_params,
                          self.run_id, self.view)
+            self.dds_profiles = self.write_dds_profiles(run_dir)
+            self.run_dir = run_dir
             where = self.domain.describe()
             self.echo(f"{PROG}: {self.scenario.case} case, {self.scenario.controller} "
                       f"controller, {self.mode} mode, {self.scenario.duration:g} s; {where}; "
@@ -280,15 +322,49 @@ class Launcher:
             prev_term = signal.signal(signal.SIGTERM, self._on_signal)
             try:
                 status = self._supervise(params, env)
+                self.marks["bag_finished"] = time.time()
+                self.result.summaries = _summaries(run_dir)
+                if status == Exit.OK or self.diverged_at is not None:
+                    # the bag is finished: read it while the processes shut down
+                    status = self._report()
+                self.marks["reported"] = time.time()
+                status = self._reap(status)
             finally:
                 self.stop(STATIONS, grace=5.0)
                 self.stop(["recorder"], grace=15.0)
                 signal.signal(signal.SIGINT, previous)
                 signal.signal(signal.SIGTERM, prev_term)
-            self.result.summaries = _summaries(run_dir)
-            if status != Exit.OK and self.diverged_at is None:
-                return status
-            return self._report()
+            return status
+
+    def _summary_path(self, name: str) -> Path:
+        return self.run_dir / f"{name}.json"
+
+    def _finished(self, name: str) -> bool:
+        """A node is finished when it wrote a summary with exit code 0 (after every
+        subscriber acknowledged what it published) or exited cleanly; its process may
+        still be shutting down (checked by _reap). A summary with another exit code
+        leaves the verdict to the process's exit status."""
+        if self.children[name].proc.poll() == 0:
+            return True
+        try:
+            summary = json.loads(self._summary_path(name).read_text())
+        except (OSError, ValueError):
+            return False
+        return summary.get("exit_code", 0) == 0
+
+    def _reap(self, status: int, grace: float = 10.0) -> int:
+        """Wait for the children to exit on their own (they were finished); a failure
+        there (a nonzero status after the summary) fails the run."""
+        deadline = time.monotonic() + grace
+        for name, c in self.children.items():
+            try:
+                rc = c.proc.wait(timeout=max(0.0, deadline - time.monotonic()))
+            except subprocess.TimeoutExpired:
+                continue          # the finally's stop() ends it
+            if rc not in (0, Exit.DIVERGED) and status == Exit.OK:
+                status = self.fail(Exit.FAILED, f"node '{name}' ({NODES[name][1]}) failed "
+                                                f"while shutting down: {c.describe_exit()}")
+        return status
 
     def _on_signal(self, signum, frame) -> None:
         self._signal = signum
@@ -298,7 +374,7 @@ class Launcher:
             self.start(name, params, self.child_env(name, env))
         deadline = time.monotonic() + self.timeout
         while True:
-            time.sleep(0.05)
+            time.sleep(POLL_S)
             self.show_progress()
             if self._signal is not None:
                 return self._interrupted()
@@ -306,17 +382,46 @@ class Launcher:
                 rc = c.proc.poll()
                 if rc is not None and (rc != 0 or name == "recorder"):
                     return self._died(name, c)
-            if all(self.children[n].proc.poll() == 0 for n in STATIONS):
+            if all(self._finished(n) for n in STATIONS):
                 break
             if time.monotonic() > deadline:
                 stuck = [n for n in STATIONS if self.children[n].proc.poll() is None]
                 return self.fail(Exit.FAILED, f"timed out after {self.timeout:g} s; still "
                                               f"running: {', '.join(stuck)}")
         self.show_progress()
-        # every publisher is done and acknowledged: let the recorder drain and finish
-        self.stop(["recorder"], grace=30.0)
+        # the read-back's modules (numpy, mcap: 0.1-0.2 s) load while the recorder finishes
+        # the bag, on the core the finished stations left free
+        threading.Thread(target=_import_readback, daemon=True, name="prefetch").start()
+        # every publisher is done and acknowledged: tell the recorder what was published,
+        # so that it finishes as soon as it has all of it, and wait for its summary
+        self._write_expected()
+        return self._finish_recorder()
+
+    def _write_expected(self) -> None:
+        sent: dict[str, int] = {}
+        for n in STATIONS:
+            try:
+                sent.update(json.loads(self._summary_path(n).read_text())["sent"])
+            except (OSError, ValueError, KeyError):
+                pass            # no summary: the recorder falls back to its quiet drain
+        tmp = self.run_dir / "expected.json.tmp"
+        tmp.write_text(json.dumps(sent))
+        os.replace(tmp, self.run_dir / "expected.json")
+
+    def _finish_recorder(self, grace: float = 30.0) -> int:
+        """SIGINT the recorder; done when its summary is written (the bag is finished
+        before it) or it exited."""
         rec = self.children["recorder"]
-        if rec.proc.returncode != 0:
+        if rec.proc.poll() is None:
+            rec.proc.send_signal(signal.SIGINT)
+        deadline = time.monotonic() + grace
+        while not self._summary_path("recorder").exists() and rec.proc.poll() is None:
+            if time.monotonic() > deadline:
+                rec.proc.kill()
+                rec.proc.wait()
+                break
+            time.sleep(POLL_S)
+        if rec.proc.poll() not in (None, 0):
             return self._died("recorder", rec)
         return Exit.OK
 
@@ -373,6 +478,7 @@ class Launcher:
             extra += max(0, r - s)
             mark = "  LOST" if r < s else "  EXTRA" if r > s else ""
             print(f"{topic:34s} {s:10d} {r:10d}{mark}")
+        from .readback import read_back
         try:
             back = read_back(self.bag, self.scenario, self.mode, self.run_id,
                              late_bound=self.late_bound, late_warn=self.late_warn,
@@ -422,6 +528,10 @@ class Launcher:
         return out
 
 
+def _import_readback() -> None:
+    from . import readback  # noqa: F401
+
+
 def _count(value) -> int:
     return sum(value.values()) if isinstance(value, dict) else int(value or 0)
 
@@ -442,6 +552,10 @@ def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     scenario = scenario_from_args(args)
     node_params = parse_node_params(args.node_params)
+    try:
+        dds_profile.configured_priority(os.environ)
+    except ValueError as err:
+        raise BadInput(str(err)) from None
     if args.late_bound is not None and not args.late_bound > 0:
         raise BadInput(f"--late-bound {args.late_bound!r}: must be > 0 s")
     if not 0.0 <= args.late_warn <= 1.0:
@@ -463,11 +577,15 @@ def main(argv: list[str] | None = None) -> int:
     timeout = args.timeout or (120.0 + (2.0 if args.mode == "realtime" else 1.0)
                                * scenario.duration)
     try:
-        return Launcher(scenario, args.mode, bag, timeout, args.quiet, node_params,
-                        view_params(args.mode, args.view, args.foxglove), domain=domain,
-                        late_bound=args.late_bound, late_warn=args.late_warn).run()
+        launcher = Launcher(scenario, args.mode, bag, timeout, args.quiet, node_params,
+                            view_params(args.mode, args.view, args.foxglove), domain=domain,
+                            late_bound=args.late_bound, late_warn=args.late_warn)
+        status = launcher.run()
     finally:
         domain.release()
+    if args.timings:
+        print(format_timings(launcher.result.timings), file=sys.stderr, flush=True)
+    return status
 
 
 if __name__ == "__main__":

@@ -18,8 +18,12 @@ from teleop_channel.node_params import RELAY_PARAMS, STATION_PARAMS, coerce
 from teleop_scenario.cli import BadInput, check_output_path
 from teleop_scenario.config import flat_keys, yaml_load
 
-# the same table as teleop_bringup.recorder_node.RECORDER_PARAMS (that module imports rclpy)
-from .mcap_writer import DEFAULT_CHUNK_SIZE
+# the same table as teleop_bringup.recorder_node.RECORDER_PARAMS (that module imports rclpy);
+# chunk_size is mcap_writer.DEFAULT_CHUNK_SIZE (a test pins it): not imported from there,
+# for mcap's writer costs the launcher 0.05-0.1 s before it can start the nodes
+DEFAULT_CHUNK_SIZE = 512 * 1024
+# real time: the launcher warns when more than this fraction of the steps were late
+LATE_WARN = 0.001
 
 NODES = {   # process name -> (module, ROS node name)
     "recorder": ("teleop_bringup.recorder_node", "teleop_recorder"),
@@ -31,6 +35,7 @@ RECORDER_PARAMS: dict[str, Any] = {
     "bag_path": "", "topics": [""], "types": [""], "summary_path": "",
     "chunk_size": DEFAULT_CHUNK_SIZE, "compression": "zstd", "flush_period": 1.0,
     "durability": "volatile", "run_id": "", "view": "auto", "foxglove": "", "view_arm": "",
+    "expected_path": "",
 }
 STATION_TOPICS = ("in_topic", "out_topic", "telemetry_topic")
 PARAMS = {
@@ -40,7 +45,8 @@ PARAMS = {
     "recorder": RECORDER_PARAMS,
 }
 SET_BY_LAUNCHER = {"mode": "--mode", "run_id": "the launcher (one per run)",
-                   "bag_path": "--bag", "summary_path": "the launcher"}
+                   "bag_path": "--bag", "summary_path": "the launcher",
+                   "expected_path": "the launcher"}
 
 
 def parse_node_params(items: list[str]) -> dict[str, dict]:
@@ -87,7 +93,7 @@ def bag_destination(path: str | Path) -> Path:
     return check_output_path("--bag", p, make_folder=True)
 
 
-class _NoAliasDumper(yaml.SafeDumper):
+class _NoAliasDumper(getattr(yaml, "CSafeDumper", yaml.SafeDumper)):   # libyaml if there
     """rcl's params parser refuses YAML anchors/aliases: write shared sections out in full."""
 
     def ignore_aliases(self, data):
@@ -120,6 +126,9 @@ def check_foxglove(address: str) -> tuple[str, int]:
 
 def _view_arm(scenario) -> dict:
     """The recorder's ``view_arm`` of an arm scenario (joints, link lengths), else none."""
+    from teleop_scenario.arm import is_arm
+    if not is_arm(scenario):     # the 1-DOF launcher's start imports no numpy (arm_view's)
+        return {}
     from .arm_view import ArmView
     arm = ArmView.of_scenario(scenario)
     return {"view_arm": arm.to_json()} if arm is not None else {}
@@ -142,7 +151,8 @@ def write_params(path: Path, scenario, mode: str, bag: Path, run_dir: Path,
         "teleop_recorder": {"ros__parameters": {
             "bag_path": str(bag), "topics": list(topics.ALL_TOPICS),
             "durability": "transient_local", "run_id": run_id,
-            "summary_path": str(run_dir / "recorder.json"), **(view or view_params(mode)),
+            "summary_path": str(run_dir / "recorder.json"),
+            "expected_path": str(run_dir / "expected.json"), **(view or view_params(mode)),
             **_view_arm(scenario)}},
     }
     for node, values in (extra or {}).items():

@@ -16,8 +16,10 @@ the run loses the oldest messages (the SDK's per-client backlog of 1024).
 """
 from __future__ import annotations
 
-from .mcap_writer import message_definition
-from .view import VIEW_TOPICS, ViewBatch, ViewTopic
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from .view import ViewBatch, ViewTopic
 
 __all__ = ["DEFAULT_ADDRESS", "LiveView", "parse_address"]
 
@@ -49,16 +51,22 @@ class LiveView:
         Where to listen (port 0: any free port, see :attr:`port`).
     name : str
         The server name clients show.
-    topics : tuple of ViewTopic
-        The channels advertised from the start (the run's view topics: the 1-DOF ones by
-        default, an arm run's from teleop_bringup.arm_view); a batch of another topic
-        advertises its channel when it comes.
+    topics : tuple of ViewTopic, optional
+        The channels advertised from the start (the run's view topics: the 1-DOF ones,
+        ``view.VIEW_TOPICS``, by default, an arm run's from teleop_bringup.arm_view); a
+        batch of another topic advertises its channel when it comes.
     """
 
     def __init__(self, host: str = DEFAULT_HOST, port: int = DEFAULT_PORT,
-                 name: str = "teleop", topics: tuple[ViewTopic, ...] = VIEW_TOPICS):
+                 name: str = "teleop", topics: tuple[ViewTopic, ...] | None = None):
         import foxglove
-        self._foxglove = foxglove
+
+        # here, not at the top: teleop-launch imports this module for parse_address
+        # before it starts the nodes, and the view's module imports numpy
+        from .mcap_writer import message_definition
+        from .view import VIEW_TOPICS
+        self._foxglove, self._definition = foxglove, message_definition
+        topics = VIEW_TOPICS if topics is None else topics
         self._context = foxglove.Context()
         self._server = foxglove.start_server(name=name, host=host, port=port,
                                              context=self._context)
@@ -74,7 +82,7 @@ class LiveView:
         if channel is None:
             fg = self._foxglove
             schema = fg.Schema(name=vt.type_name, encoding="ros2msg",
-                               data=message_definition(vt.type_name).encode())
+                               data=self._definition(vt.type_name).encode())
             channel = self._channels[vt.topic] = fg.Channel(
                 vt.topic, schema=schema, message_encoding="cdr", context=self._context)
         return channel

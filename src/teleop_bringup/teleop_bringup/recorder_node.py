@@ -18,6 +18,10 @@ Parameters (declared once, validated at construction):
 * ``flush_period`` (float, s, default 1.0): the chunk in progress is closed and handed
   to the OS at least this often while messages arrive, so a SIGKILL loses at most about
   this much of the recording (``teleop-bag recover`` restores the rest).
+* ``expected_path`` (string, optional): a JSON file ``{topic: messages published}`` that
+  whoever stops the recorder writes before the signal (teleop-launch does, from the
+  nodes' summaries): the drain then ends as soon as every count is reached (at most
+  DRAIN_MAX_S), instead of after DRAIN_QUIET_S without a message.
 * ``view`` (``auto`` | ``sim`` | ``wall`` | ``none``, default ``auto``): also write the
   per-sample view topics (teleop_bringup.view: one JointState/WrenchStamped/Clock message
   per step, stamped with simulated time from the recording's start, or the wall clock),
@@ -58,8 +62,9 @@ them; topics that never received anything are added (with the QoS of the
 publishers known by then) at finish().
 
 ``python -m teleop_bringup.recorder_node --ros-args -p bag_path:=run.mcap
--p topics:=[/a,/b]``; SIGINT or SIGTERM: drain (spin until no message came
-for 0.3 s, at most 2 s; a second signal cuts the drain short), then finish.
+-p topics:=[/a,/b]``; SIGINT or SIGTERM: drain (until the expected counts are in, or
+no message came for 0.3 s; at most 2 s; a second signal cuts the drain short), then
+finish.
 """
 
 from __future__ import annotations
@@ -89,14 +94,14 @@ from teleop_scenario.cli import BadInput, Exit, RunFailed, command
 # the parameters (name -> default), also what teleop-launch checks --node-param against
 from teleop_bringup.launch_params import RECORDER_PARAMS
 from teleop_bringup.mcap_writer import (Ros2McapWriter, qos_profiles_yaml)
+from teleop_bringup.recorder_drain import DRAIN_MAX_S, DRAIN_QUIET_S, drain, drain_at_stop, drain_to
 from teleop_bringup.recorder_params import DEFAULT_TYPE, check_parameters, load_types
 
-__all__ = ["DEFAULT_TYPE", "RECORDER_PARAMS", "RecorderNode", "drain", "main", "qos_to_dict"]
+__all__ = ["DEFAULT_TYPE", "DRAIN_MAX_S", "DRAIN_QUIET_S", "RECORDER_PARAMS", "RecorderNode",
+           "drain", "drain_to", "main", "qos_to_dict"]
 
 PROG = "teleop-recorder"
 NODE_NAME = "teleop_recorder"
-DRAIN_QUIET_S = 0.3
-DRAIN_MAX_S = 2.0
 # Messages taken straight from the subscriptions per executor wake-up (see _take_pending).
 TAKE_BATCH = 2000
 SERVICES_EVERY_S = 0.1
@@ -162,6 +167,8 @@ class RecorderNode(DescribedNode):
         chunk_size = self.declare_parameter("chunk_size", spec["chunk_size"]).value
         compression = self.declare_parameter("compression", spec["compression"]).value
         self._flush_period = self.declare_parameter("flush_period", spec["flush_period"]).value
+        self._expected_path = self.declare_parameter("expected_path",
+                                                     spec["expected_path"]).value
         durability = self.declare_parameter("durability", spec["durability"]).value
         self.run_id = self.declare_parameter("run_id", spec["run_id"]).value
         self.error: Optional[str] = None      # why the recording stopped early (a bag error)
@@ -446,6 +453,16 @@ class RecorderNode(DescribedNode):
     def finished(self) -> bool:
         return self._finished
 
+    def expected_counts(self) -> Optional[dict[str, int]]:
+        """The counts of ``expected_path`` (None: no such parameter or file, or unreadable)."""
+        if not self._expected_path:
+            return None
+        try:
+            data = json.loads(Path(self._expected_path).read_text(encoding="utf-8"))
+            return {str(t): int(n) for t, n in data.items()}
+        except (OSError, ValueError, AttributeError, TypeError):
+            return None
+
     def foreign_counts(self) -> dict[str, int]:
         """Messages of another run dropped, per topic (``run_id`` set)."""
         return dict(self._foreign)
@@ -524,20 +541,6 @@ class RecorderNode(DescribedNode):
             super().destroy_node()
 
 
-def drain(executor, node: RecorderNode, quiet_s: float = DRAIN_QUIET_S,
-          max_s: float = DRAIN_MAX_S, should_stop=lambda: False) -> None:
-    """Spin ``executor`` until ``node`` got nothing for ``quiet_s`` (at most ``max_s``)."""
-    start = time.monotonic()
-    deadline = start + max_s
-    while not should_stop():
-        now = time.monotonic()
-        if now >= deadline or now - max(start, node.last_receive_monotonic) >= quiet_s:
-            return
-        if not node.context.ok():
-            return
-        executor.spin_once(timeout_sec=min(0.05, quiet_s))
-
-
 def _env_priority() -> int:
     try:
         return int(os.environ.get("TELEOP_RECORDER_PRIORITY", "0") or 0)
@@ -594,7 +597,7 @@ def main(args: Optional[list[str]] = None) -> int:
                 executor.spin_once(timeout_sec=0.0)
                 next_spin = now + SERVICES_EVERY_S
         if signals_seen and rclpy.ok() and node.error is None:
-            drain(executor, node, should_stop=lambda: len(signals_seen) > 1)
+            drain_at_stop(executor, node, lambda: len(signals_seen) > 1)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:

@@ -148,6 +148,15 @@ def _data(msg: Any) -> Sequence[float]:
 
 def decode(layout: Layout, msg: Any, *, check_finite: bool = True) -> list[Any]:
     """The rows of ``msg``; DecodeError if its labels, sizes or values do not fit ``layout``."""
+    data, n = checked_data(layout, msg, check_finite=check_finite)
+    return rows_from_flat(layout, data, n)
+
+
+def checked_data(layout: Layout, msg: Any, *,
+                 check_finite: bool = True) -> tuple[Sequence[float], int]:
+    """(flat values, rows) of ``msg`` after every check of :func:`decode` (DecodeError if
+    one fails), without building the rows: what a relay that forwards whole batches
+    needs."""
     d0, d1 = _dims(msg)
     name, field_text = _label(d0, "dim[0]"), _label(d1, "dim[1]")
     if name != layout.name:
@@ -172,7 +181,7 @@ def decode(layout: Layout, msg: Any, *, check_finite: bool = True) -> list[Any]:
         _check_deliveries(data, width)
     else:
         _check_indices(data[0::width], "k", lowest=0.0)
-    return rows_from_flat(layout, data, n)
+    return data, n
 
 
 def _check_indices(values: Sequence[float], what: str, lowest: float) -> None:
@@ -219,6 +228,20 @@ def _check_deliveries(data: Sequence[float], width: int) -> None:
         if dk < last:
             raise DecodeError(f"deliver_k {dk:g} after {last:g}: out of order")
         last = dk
+
+
+def delivered_flat(data: Sequence[float], n: int, width: int, delay_steps: int) -> array:
+    """The flat values of ``n`` samples (``data``: n rows of ``width`` values, k first)
+    delivered D = ``delay_steps`` steps after they were sent: per row deliver_k = k + D,
+    valid = 1, then the sample; what :func:`flatten` gives for
+    ``Delivery(k + D, True, sample)`` rows, built column by column."""
+    out_width = width + 2
+    out = array("d", bytes(8 * n * out_width))
+    out[0::out_width] = array("d", [k + delay_steps for k in data[0::width]])
+    out[1::out_width] = array("d", [1.0]) * n
+    for j in range(width):
+        out[2 + j::out_width] = data[j::width]
+    return out
 
 
 def rows_from_flat(layout: Layout, data: Sequence[float], n: int) -> list[Any]:

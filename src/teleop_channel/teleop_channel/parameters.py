@@ -40,6 +40,8 @@ NODE_PARAMETERS = {
     "run_id": "identity of the run: traffic of another run is ignored and counted",
     "view": "recorder: the per-sample view topics: auto, sim (simulated time), wall (wall "
             "clock) or none (docs/view.md)",
+    "expected_path": "recorder: a JSON file of the messages published per topic, written "
+                     "before the stop signal: the drain ends when every count is in",
     "foxglove": "recorder: serve the view live on a Foxglove WebSocket server at [HOST:]PORT "
                 "('' none)",
     "view_arm": "recorder: an n-joint arm run's joints and link lengths (JSON, set by "

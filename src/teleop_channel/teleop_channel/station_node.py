@@ -43,11 +43,13 @@ from .guard import DeliveryGuard, lockstep_guard
 from .impairments import impairment_params
 from .node_params import STATION_PARAMS, declare
 from .node_tools import (DEMOTE_AFTER, IO_PRIORITY, LOOP_PRIORITY, REALTIME_SPIN,
-                         demote_thread, foreign_warning, gate_open, owns_process, peak_rss_kb,
-                         progress_line, realtime_process, realtime_thread, sleep_until,
+                         demote_thread, destroy_private, foreign_warning, gate_open,
+                         owns_process, peak_rss_kb, private_subscription, progress_line,
+                         realtime_process, realtime_thread, sleep_until, take_all,
                          wait_acked, wire_encode_rows, wire_own, write_summary)
 from .parameters import DescribedNode
-from .topics import history_depth, message_bytes, teleop_qos
+from .topics import (RECORDER_SLACK_S, history_depth, message_bytes, realtime_depth,
+                     teleop_qos)
 from .watchdog import Watchdog
 
 MODES = ("lockstep", "realtime")
@@ -119,9 +121,15 @@ class StationNode(DescribedNode):
         self.pub_out = self.create_publisher(codec_msg_type(), topics["out_topic"], out_qos)
         self.pub_tel = self.create_publisher(codec_msg_type(), topics["telemetry_topic"],
                                              tel_qos)
-        # raw: the callback gets the serialized bytes (node_tools.wire_decode parses them)
+        # raw: the callback gets the serialized bytes (node_tools.wire_own parses them).
+        # Real time: the stepping thread takes the deliveries itself (no executor sees the
+        # subscription), so that no other Python thread of this process runs while the
+        # loop steps (node_tools.private_subscription).
         self.sub_in = self.create_subscription(codec_msg_type(), topics["in_topic"],
                                                self._on_delivery, qos, raw=True)
+        self.taken_by_loop = 0          # deliveries the real-time loop took itself
+        if self.mode == "realtime":
+            private_subscription(self, self.sub_in)
         self.sent = {topics["out_topic"]: 0, topics["telemetry_topic"]: 0}
         self.rejected = 0
         self.k = 0
@@ -138,13 +146,20 @@ class StationNode(DescribedNode):
         self._stall_timer = self.create_timer(1.0, self._check_stall)
 
     def _publisher_qos(self):
-        """The samples' and the telemetry's QoS: histories capped by bytes (topics)."""
-        lockstep = self.mode == "lockstep"
-        out_rows = self.batch_cap if lockstep else 1
-        tel_rows = self.lockstep_telemetry_batch if lockstep else self.telemetry_batch
-        return (teleop_qos(history_depth(message_bytes(out_rows, self.sample_layout.width))),
-                teleop_qos(history_depth(message_bytes(tel_rows,
-                                                       self.telemetry_layout.width))))
+        """The samples' and the telemetry's QoS: histories capped by bytes (topics); in
+        real time they keep RECORDER_SLACK_S of messages for a reader behind, within the
+        same cap."""
+        out_bytes = message_bytes(self.batch_cap if self.mode == "lockstep" else 1,
+                                  self.sample_layout.width)
+        if self.mode == "lockstep":
+            tel_bytes = message_bytes(self.lockstep_telemetry_batch,
+                                      self.telemetry_layout.width)
+            return teleop_qos(history_depth(out_bytes)), teleop_qos(history_depth(tel_bytes))
+        rate = 1.0 / self.scenario.dt
+        batch = max(1, self.telemetry_batch)
+        tel_bytes = message_bytes(batch, self.telemetry_layout.width)
+        return (teleop_qos(realtime_depth(rate, out_bytes)),
+                teleop_qos(realtime_depth(rate / batch, tel_bytes)))
 
     # -- start and stop ------------------------------------------------------------------
     def _check_gate(self) -> None:
@@ -182,7 +197,9 @@ class StationNode(DescribedNode):
             self._thread.join(timeout=5.0)
         try:
             self._flush_telemetry()
-            wait_acked((self.pub_out, self.pub_tel))
+            # real time: a recorder behind gets up to the writers' slack to catch up
+            wait_acked((self.pub_out, self.pub_tel),
+                       RECORDER_SLACK_S if self.mode == "realtime" else 5.0)
         except Exception:   # interrupted: the context may be gone, nothing to wait for
             pass
         write_summary(self.summary_path, self.summary())
@@ -194,10 +211,15 @@ class StationNode(DescribedNode):
                 "foreign": self.foreign, "peak_rss_kb": peak_rss_kb(),
                 "decode_errors": self.decode_errors, "guard": dict(self.guard.counts),
                 "stale": self.inbox.stale, "exit_code": self.exit_code,
+                "taken_by_loop": self.taken_by_loop,
                 "watchdog": None if wd is None else {
                     "entries": wd.entries, "safe_steps": wd.safe_steps,
                     "transitions": [list(t) for t in wd.transitions[:200]]},
                 **({"scheduling": dict(self.scheduling)} if self.scheduling else {})}
+
+    def destroy_node(self):
+        destroy_private(self)
+        return super().destroy_node()
 
     # -- data in ------------------------------------------------------------------------
     def _on_foreign(self, theirs: str) -> None:
@@ -205,17 +227,28 @@ class StationNode(DescribedNode):
         foreign_warning(self.get_logger(), self.topics["in_topic"], theirs, self.run_id)
 
     def _on_delivery(self, msg) -> None:
+        """Executor callback (lock-step; in real time only if an executor took a message
+        of the private subscription, which rclpy 7.1 never does)."""
+        admitted = self._admit(msg)
+        if self.mode == "lockstep":
+            self.inbox.extend(admitted)
+            self._advance()
+        else:
+            self._hold(admitted, time.time())
+
+    def _admit(self, msg) -> list:
+        """The deliveries of a serialized message that pass the codec and the guard."""
         try:
             parsed = wire_own(msg, self.run_id, self._on_foreign)
             if parsed is None:
-                return
+                return []
             deliveries = codec.decode(self.delivery_layout, parsed)
         except codec.DecodeError as err:
             self.decode_errors += 1
             self.rejected += 1
             self.get_logger().warning(f"{self.topics['in_topic']}: dropped a message: {err}",
                                       throttle_duration_sec=1.0)
-            return
+            return []
         with self._lock:
             admitted = self.guard.filter(deliveries, self.k)
         if len(admitted) != len(deliveries):
@@ -224,17 +257,24 @@ class StationNode(DescribedNode):
             self.get_logger().warning(
                 f"{self.topics['in_topic']}: dropped {len(reasons)} row(s): "
                 f"{', '.join(sorted(set(reasons)))} step index", throttle_duration_sec=1.0)
-        if self.mode == "lockstep":
-            self.inbox.extend(admitted)
-            self._advance()
-        else:
-            now = time.time()
-            with self._lock:
-                for d in admitted:
-                    before = self.inbox.held
-                    self.inbox.offer(d.sample)
-                    if self.inbox.held is not before:
-                        self._remote_delay = now - d.sample.stamp
+        return admitted
+
+    def _hold(self, admitted, arrival: float) -> None:
+        """Real time: the newest admitted sample becomes the held one; its delivered delay
+        is ``arrival`` (s, system clock) minus its sender's stamp."""
+        with self._lock:
+            for d in admitted:
+                before = self.inbox.held
+                self.inbox.offer(d.sample)
+                if self.inbox.held is not before:
+                    self._remote_delay = arrival - d.sample.stamp
+
+    def _take_deliveries(self) -> None:
+        """Real time, in the stepping thread: every delivery queued on the subscription.
+        Arrival = the DDS reception time of the message (when it reached this process)."""
+        for raw, arrival in take_all(self.sub_in):
+            self.taken_by_loop += 1
+            self._hold(self._admit(raw), arrival)
 
     # -- lock-step ----------------------------------------------------------------------
     def _advance(self) -> None:
@@ -265,11 +305,12 @@ class StationNode(DescribedNode):
         if self.k >= self.steps:
             self.done = True
 
-    def _counted(self, tel):
-        """The telemetry row with this receiver's counters filled in."""
+    def _counted(self, tel, **more):
+        """The telemetry row with this receiver's counters (and ``more`` fields) filled in."""
         g = self.guard.counts
         return tel._replace(rx_rejected=float(self.rejected - g["stale"] - g["duplicate"]),
-                            rx_stale=float(g["stale"] + g["duplicate"] + self.inbox.stale))
+                            rx_stale=float(g["stale"] + g["duplicate"] + self.inbox.stale),
+                            **more)
 
     def _diverged(self, tel) -> bool:
         if not diverging(*(getattr(tel, f) for f in self._watched)):
@@ -329,16 +370,17 @@ class StationNode(DescribedNode):
                     self.get_logger().warning(
                         f"step {k} is {lateness:.2f} s late: the machine cannot hold the "
                         f"real-time schedule; the loop continues at normal priority")
+                self._take_deliveries()
                 with self._lock:
                     remote, delay = self.inbox.held, self._remote_delay
                 safe = wd.observe(time.monotonic(), remote.k)
                 self._log_link(wd, safe)
                 sample, tel = self.station.step(k, remote, safe)
-                tel = self._counted(tel)
                 sample = sample._replace(stamp=time.time())
                 self.pub_out.publish(wire_encode_rows(self.sample_layout, [sample], self.run_id))
                 self.sent[out_topic] += 1
-                telemetry.append(tel._replace(lateness=lateness, remote_delay=delay))
+                tel = self._counted(tel, lateness=lateness, remote_delay=delay)
+                telemetry.append(tel)
                 if self._diverged(tel):
                     return
                 self.k = k + 1

@@ -27,12 +27,25 @@ QOS_DEPTH = 5000
 # length, and the history still covers far more than a matched reader can fall behind.
 HISTORY_BYTES = 16 * 2 ** 20
 MIN_DEPTH = 64
+# Real time: a writer keeps this many seconds of its messages for a reader that fell behind
+# (the recorder, starved by the real-time work above it): 5000 messages are 5 s at 1 kHz.
+RECORDER_SLACK_S = 30.0
 
 
 def history_depth(message_bytes: int) -> int:
     """The depth of a publisher whose messages are about ``message_bytes`` long: QOS_DEPTH,
     or fewer so that the history holds at most HISTORY_BYTES (never below MIN_DEPTH)."""
     return max(MIN_DEPTH, min(QOS_DEPTH, HISTORY_BYTES // max(1, int(message_bytes))))
+
+
+def realtime_depth(messages_per_s: float, message_bytes: int,
+                   slack_s: float = RECORDER_SLACK_S) -> int:
+    """A real-time writer's history depth (messages): ``slack_s`` of its messages at
+    ``messages_per_s`` (1/s), never less than QOS_DEPTH, and never more than HISTORY_BYTES
+    of messages of about ``message_bytes`` (B) hold (nor below MIN_DEPTH): 30,000 messages
+    of about 0.4 kB for a 1 kHz sample topic, 12 MB."""
+    wanted = max(QOS_DEPTH, int(messages_per_s * slack_s + 0.5))
+    return max(MIN_DEPTH, min(wanted, HISTORY_BYTES // max(1, int(message_bytes))))
 
 
 def message_bytes(rows: int, width: int) -> int:

@@ -164,9 +164,11 @@ def _validate(schema: Mapping[str, Any], data: Any, prefix: str) -> dict[str, An
 
 
 # ---- YAML ---------------------------------------------------------------------------------
-class _Loader(yaml.SafeLoader):
+class _Loader(getattr(yaml, "CSafeLoader", yaml.SafeLoader)):
     """PyYAML's safe loader with YAML 1.2's floats: 1e-7 and 1E3 are numbers (YAML 1.1, which
-    PyYAML implements, wants a dot in the mantissa and reads them as strings)."""
+    PyYAML implements, wants a dot in the mantissa and reads them as strings). libyaml's
+    parser when PyYAML has it (the same objects, about 10x faster: every node process reads
+    the scenario at start-up); the resolvers, and so the floats, stay PyYAML's."""
 
 
 _Loader.yaml_implicit_resolvers = {k: list(v) for k, v in
