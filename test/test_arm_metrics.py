@@ -79,7 +79,7 @@ def test_compute_and_the_generic_accumulator_are_the_streamed_one(run):
 
 
 def _held_bytes(acc: ArmMetricsAccumulator) -> int:
-    held = sum(v.nbytes for p in acc._pending for v in p.values())
+    held = sum(v.nbytes for p in acc._queue.pieces for v in p.values())
     return held + (acc._tail.nbytes if acc._tail is not None else 0)
 
 

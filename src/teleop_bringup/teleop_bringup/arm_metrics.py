@@ -35,6 +35,8 @@ from teleop_plants.arm import task_forces
 from teleop_plants.joint_layouts import joint_field
 from teleop_scenario import arm as arm_scenario
 
+from .blocks import BlockQueue
+
 REACHING_TIME = 1.0   # s
 
 
@@ -207,8 +209,7 @@ class ArmMetricsAccumulator:
         self.wall = arm_scenario.wall_spec(scenario)
         self.windows = arm_scenario.task_path(scenario).windows()
         self.steps = 0
-        self._pending: list[dict[str, np.ndarray]] = []
-        self._pending_n = 0
+        self._queue = BlockQueue()
         self._tail: np.ndarray | None = None   # the last d1 rows of [q_m, p_m]
         self._sq = {k: _Sq() for k in ("q", "p", "tau_e", "tau_e_c", "f_c", "f_h")}
         self._hold = [0, 0.0, 0.0]             # count, mean, M2 (merged block by block)
@@ -229,17 +230,9 @@ class ArmMetricsAccumulator:
         n = len(piece["t"])
         if not n:
             return
-        self._pending.append(piece)
-        self._pending_n += n
-        while self._pending_n >= self.block:
-            self._block(self._take(self.block))
-
-    def _take(self, n: int) -> dict[str, np.ndarray]:
-        joined = {c: np.concatenate([p[c] for p in self._pending]) for c in self._pending[0]}
-        rest = {c: v[n:] for c, v in joined.items()}
-        self._pending = [rest] if len(rest["t"]) else []
-        self._pending_n = len(rest["t"])
-        return {c: v[:n] for c, v in joined.items()}
+        self._queue.put(piece, n)
+        while self._queue.n >= self.block:
+            self._block(self._queue.take(self.block))
 
     def _delayed(self, master: np.ndarray) -> np.ndarray:
         """The master's rows d1 steps earlier (NaN before the run's start); keeps the tail."""
@@ -305,8 +298,8 @@ class ArmMetricsAccumulator:
 
     def result(self, diverged: bool = False) -> ArmMetrics:
         """The metrics of everything added so far (ValueError if nothing was)."""
-        if self._pending_n:
-            self._block(self._take(self._pending_n))
+        if self._queue.n:
+            self._block(self._queue.take(self._queue.n))
         if not self.steps:
             raise ValueError("no steps to compute metrics of")
         cnt, mean, m2 = self._hold

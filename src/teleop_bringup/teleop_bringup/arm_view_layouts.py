@@ -18,15 +18,13 @@ Curves: Foxglove message paths (``/teleop/view/slave/joint_states.position[1]``,
 """
 from __future__ import annotations
 
-import argparse
 import json
 import sys
 from dataclasses import dataclass
-from pathlib import Path
 
 from .arm_view import ArmView, arm_view_topics
 from .view import VIEW_PREFIX
-from .view_layouts import COLORS, plotjuggler_layout
+from .view_layouts import COLORS, plotjuggler_layout, write_layouts
 
 __all__ = ["ARM_FILES", "ArmCurve", "ArmPanel", "arm_panels", "render"]
 
@@ -162,18 +160,9 @@ def render(joints: tuple[str, ...] | None = None) -> dict[str, str]:
 
 
 def main(argv: list[str] | None = None) -> int:
-    p = argparse.ArgumentParser(prog="python -m teleop_bringup.arm_view_layouts",
-                                description="Write the Foxglove and PlotJuggler layouts of "
-                                "an arm run's view topics (config/planar2.yaml's joints).")
-    p.add_argument("--out", default="docs", help="directory (default: docs)")
-    args = p.parse_args(argv)
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
-    for name, text in render().items():
-        (out / name).write_text(text, encoding="utf-8")
-        print(f"wrote {out / name}")
-    return 0
-
+    return write_layouts("python -m teleop_bringup.arm_view_layouts", "Write the Foxglove "
+                         "and PlotJuggler layouts of an arm run's view topics "
+                         "(config/planar2.yaml's joints).", render, argv)
 
 if __name__ == "__main__":
     sys.exit(main())

@@ -27,6 +27,8 @@ import numpy as np
 from teleop_scenario.arm import is_arm
 from teleop_scenario.config import Scenario
 
+from .blocks import BlockQueue
+
 REACHING_TIME = 1.0   # s; the sliding variables start at 0, so this only skips start-up
 
 
@@ -76,8 +78,7 @@ class MetricsAccumulator:
         self.hold_from, self.hold_to = path.t_rise + path.rise_time, path.t_fall
         self.x_w = scenario.wall.x_w
         self.steps = 0
-        self._pending: list[dict[str, np.ndarray]] = []
-        self._pending_n = 0
+        self._queue = BlockQueue()
         self._x_m_tail = np.empty(0)          # the last d1 values of x_m (the delayed master)
         self._sq = {"track": [0.0, 0], "f_h": [0.0, 0], "f_e": [0.0, 0]}
         self._hold = [0, 0.0, 0.0]            # count, mean, M2 (merged block by block)
@@ -93,17 +94,9 @@ class MetricsAccumulator:
         n = len(piece["t"])
         if not n:
             return
-        self._pending.append(piece)
-        self._pending_n += n
-        while self._pending_n >= BLOCK:
-            self._block(self._take(BLOCK))
-
-    def _take(self, n: int) -> dict[str, np.ndarray]:
-        joined = {c: np.concatenate([p[c] for p in self._pending]) for c in self._pending[0]}
-        rest = {c: v[n:] for c, v in joined.items()}
-        self._pending = [rest] if len(rest["t"]) else []
-        self._pending_n = len(rest["t"])
-        return {c: v[:n] for c, v in joined.items()}
+        self._queue.put(piece, n)
+        while self._queue.n >= BLOCK:
+            self._block(self._queue.take(BLOCK))
 
     def _block(self, b: dict[str, np.ndarray]) -> None:
         n, d1 = len(b["t"]), self.d1
@@ -149,8 +142,8 @@ class MetricsAccumulator:
 
     def result(self, diverged: bool = False) -> Metrics:
         """The metrics of everything added so far."""
-        if self._pending_n:
-            self._block(self._take(self._pending_n))
+        if self._queue.n:
+            self._block(self._queue.take(self._queue.n))
         cnt, mean, m2 = self._hold
         peaks = self._peak_s or {}
         return Metrics(

@@ -166,19 +166,22 @@ def render() -> dict[str, str]:
             PLOTJUGGLER_FILE: plotjuggler_layout()}
 
 
-def main(argv: list[str] | None = None) -> int:
-    p = argparse.ArgumentParser(prog="python -m teleop_bringup.view_layouts",
-                                description="Write the Foxglove and PlotJuggler layouts of "
-                                "the view topics (Figs. 3-6).")
+def write_layouts(prog: str, description: str, render_files, argv: list[str] | None) -> int:
+    """The layout writer's command line: ``render_files()`` -> {file name: text} into --out."""
+    p = argparse.ArgumentParser(prog=prog, description=description)
     p.add_argument("--out", default="docs", help="directory (default: docs)")
     args = p.parse_args(argv)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    for name, text in render().items():
+    for name, text in render_files().items():
         (out / name).write_text(text, encoding="utf-8")
         print(f"wrote {out / name}")
     return 0
 
+
+def main(argv: list[str] | None = None) -> int:
+    return write_layouts("python -m teleop_bringup.view_layouts", "Write the Foxglove and "
+                         "PlotJuggler layouts of the view topics (Figs. 3-6).", render, argv)
 
 if __name__ == "__main__":
     sys.exit(main())
