@@ -141,6 +141,7 @@ def test_a_user_domain_in_use_is_shared_and_said_so(tmp_path):
     b = domains.acquire({"TELEOP_DOMAIN_RANGE": "41-42"}, tmp_path)
     c = domains.acquire({"TELEOP_DOMAIN_RANGE": "41-42"}, tmp_path)
     assert {a.id, b.id} == {41, 42} and c.shared           # all taken: shared, said so
+    assert "no free one in the range: shared" in c.describe() and "free one, chosen" in a.describe()
     for d in (a, b, c):
         d.release()
 
@@ -197,8 +198,9 @@ def test_two_launches_on_one_domain_are_never_a_silent_mix(tmp_path, ros_domain_
 @pytest.mark.slow
 def test_two_launches_without_a_domain_get_their_own(tmp_path, ros_domain_id):
     env = {k: v for k, v in os.environ.items() if k != "ROS_DOMAIN_ID"}
-    # the session's domain and the next: the ids least likely to be used by anyone else
-    lo = min(ros_domain_id, 99)
+    # the two ids after the session's (which the session holds: a range with it would leave
+    # one free domain for two launches): the ids least likely to be used by anyone else
+    lo = ros_domain_id + 1 if ros_domain_id <= 98 else 1
     env["TELEOP_DOMAIN_RANGE"] = f"{lo}-{lo + 1}"
     procs = {n: _launch(a, env, tmp_path / f"{n}.mcap") for n, a in RUNS.items()}
     outs = {n: p.communicate(timeout=300) for n, p in procs.items()}

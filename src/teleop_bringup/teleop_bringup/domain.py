@@ -43,8 +43,11 @@ class Domain:
         return self.fd is None
 
     def describe(self) -> str:
-        if self.chosen:
+        if self.chosen and not self.shared:
             return f"ROS_DOMAIN_ID={self.id} (a free one, chosen for this run)"
+        if self.chosen:
+            return (f"ROS_DOMAIN_ID={self.id} (no free one in the range: shared with another "
+                    f"run on this machine, kept apart by the run ids)")
         if self.shared:
             return (f"ROS_DOMAIN_ID={self.id} (yours; another run on this machine uses it "
                     f"too: the runs are kept apart by their run ids)")
