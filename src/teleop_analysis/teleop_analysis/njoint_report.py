@@ -79,16 +79,11 @@ def file_cases(config: str = CONFIG) -> dict[str, dict[str, float]]:
                 .values["cases"])
 
 
-def reference(cases: dict) -> str:
-    """The exact-model case's name."""
-    return reference_case(cases)
-
-
 def plan_runs(duration: float | None = None, overrides=()) -> list[Run]:
     """The runs of the experiment, every scenario validated (ConfigError if one is bad):
     every controller in the exact-model case, the paper's two in the file's other cases."""
     cases = file_cases()
-    ref = reference(cases)
+    ref = reference_case(cases)
     plan = [Run(c, ref, _scenario(c, ref, duration, overrides)) for c in CONTROLLERS]
     return plan + [Run(c, case, _scenario(c, case, duration, overrides))
                    for c in CASE_CONTROLLERS for case in cases if case != ref]
@@ -253,7 +248,7 @@ def verdict(runs: list[Run]) -> tuple[str, list[str]]:  # noqa: C901 (one table 
     reference bit for bit."""
     rows, passed = [], []
     for r in runs:
-        if r.case != reference(file_cases()) or r.controller not in CASE_CONTROLLERS:
+        if r.case != reference_case(file_cases()) or r.controller not in CASE_CONTROLLERS:
             continue
         m = r.metrics
         if m is None:
@@ -322,7 +317,7 @@ def run(out: Path, duration: float | None = None, max_delay: bool = True,
     for i, r in enumerate(plan, 1):
         echo(f"run {i}/{len(plan)}: {r.name}, {r.scenario.duration:g} s simulated")
         runs.append(launch(r, bags, echo))
-    ref = reference(file_cases())
+    ref = reference_case(file_cases())
     nominal = [r for r in runs if r.case == ref and r.cols is not None]
     base = plan[1].scenario if len(plan) > 1 else plan[0].scenario
     figures = []
@@ -343,7 +338,7 @@ def run(out: Path, duration: float | None = None, max_delay: bool = True,
 
 
 def _markdown(runs, base, figures, stab_lines, stab, word, rows, wall, max_delay) -> str:
-    ref = reference(file_cases())
+    ref = reference_case(file_cases())
     nom = {r.controller: r for r in runs if r.case == ref and r.metrics is not None}
     v = base.values
     ch = v["channel"]
@@ -410,7 +405,7 @@ def _probe(controller: str, case: str, overrides: list[str], seconds: float = 3.
 
 def _cases_sentence(runs: list[Run]) -> str:
     """What the model-error cases did, from the runs."""
-    ref = reference(file_cases())
+    ref = reference_case(file_cases())
     out = []
     for case in dict.fromkeys(r.case for r in runs if r.case != ref):
         rs = [r for r in runs if r.case == case]
@@ -459,7 +454,7 @@ def _paper_echo_gain(mu: float) -> float:
 def cases_text(runs: list[Run], stab: dict | None = None) -> list[str]:
     """Table 2's cases on the arms, and what makes the over-estimated model diverge."""
     cases = file_cases()
-    ref, heavy = reference(cases), heaviest_case(cases)
+    ref, heavy = reference_case(cases), heaviest_case(cases)
     mu = {name: c["m_hat_scale"] for name, c in cases.items()}
     lighter = [c for c in cases if c not in (ref, heavy)]
     over = [r for r in runs if r.case == heavy and r.diverged_at is not None]

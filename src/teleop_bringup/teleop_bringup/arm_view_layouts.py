@@ -24,7 +24,7 @@ from dataclasses import dataclass
 
 from .arm_view import ArmView, arm_view_topics
 from .view import VIEW_PREFIX
-from .view_layouts import COLORS, plotjuggler_layout, write_layouts
+from .view_layouts import plot_panel, plotjuggler_layout, write_layouts
 
 __all__ = ["ARM_FILES", "ArmCurve", "ArmPanel", "arm_panels", "render"]
 
@@ -119,16 +119,7 @@ def foxglove_layout(panels: tuple[ArmPanel, ...]) -> dict:
     """The layout as Foxglove exports it: the panels two to a row."""
     config = {}
     for panel in panels:
-        cfg = {
-            "foxglovePanelTitle": panel.title,
-            "paths": [{"value": c.foxglove_path(), "enabled": True, "label": c.label,
-                       "color": COLORS[i % len(COLORS)], "timestampMethod": "receiveTime"}
-                      for i, c in enumerate(panel.curves)],
-            "showLegend": True, "legendDisplay": "floating", "showPlotValuesInLegend": False,
-            "showXAxisLabels": True, "showYAxisLabels": True, "isSynced": True,
-            "xAxisVal": "timestamp", "xAxisLabel": "time (s)", "yAxisLabel": panel.y_label,
-            "sidebarDimension": 240,
-        }
+        cfg = plot_panel(panel.title, panel.curves, panel.y_label)
         if panel.x_curve is not None:
             cfg.update(xAxisVal="custom", xAxisLabel=panel.x_curve.label, isSynced=False,
                        xAxisPath={"value": panel.x_curve.foxglove_path(), "enabled": True})

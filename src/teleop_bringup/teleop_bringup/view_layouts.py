@@ -96,21 +96,26 @@ def check_panels(panels=PANELS) -> None:
             assert curve.field in fields, (curve.topic, curve.field)
 
 
+def plot_panel(title: str, curves, y_label: str) -> dict:
+    """One Foxglove Plot panel's config: the curves against the receive time (the stamps)."""
+    return {
+        "foxglovePanelTitle": title,
+        "paths": [{"value": c.foxglove_path(), "enabled": True, "label": c.label,
+                   "color": COLORS[i % len(COLORS)], "timestampMethod": "receiveTime"}
+                  for i, c in enumerate(curves)],
+        "showLegend": True, "legendDisplay": "floating", "showPlotValuesInLegend": False,
+        "showXAxisLabels": True, "showYAxisLabels": True, "isSynced": True,
+        "xAxisVal": "timestamp", "xAxisLabel": "time (s)", "yAxisLabel": y_label,
+        "sidebarDimension": 240,
+    }
+
+
 def foxglove_layout(panels=PANELS) -> dict:
     """The layout as Foxglove exports it: Fig. 3 | Fig. 6 (f_h) over Figs. 4-5 | Fig. 6
     (f_e), the torques below."""
     config = {}
     for panel in panels:
-        config[f"Plot!{panel.key}"] = {
-            "foxglovePanelTitle": panel.title,
-            "paths": [{"value": c.foxglove_path(), "enabled": True, "label": c.label,
-                       "color": COLORS[i % len(COLORS)], "timestampMethod": "receiveTime"}
-                      for i, c in enumerate(panel.curves)],
-            "showLegend": True, "legendDisplay": "floating", "showPlotValuesInLegend": False,
-            "showXAxisLabels": True, "showYAxisLabels": True, "isSynced": True,
-            "xAxisVal": "timestamp", "xAxisLabel": "time (s)", "yAxisLabel": panel.y_label,
-            "sidebarDimension": 240,
-        }
+        config[f"Plot!{panel.key}"] = plot_panel(panel.title, panel.curves, panel.y_label)
     ids = [f"Plot!{p.key}" for p in panels]
 
     def row(a, b):
