@@ -53,7 +53,8 @@ def parse_node_params(items: list[str]) -> dict[str, dict]:
     """``NODE:NAME=VALUE`` items as {ROS node name: {parameter: value}}, each value checked
     against the node's parameter and converted to its type (BadInput otherwise)."""
     out: dict[str, dict] = {}
-    scenario = set(flat_keys())
+    # flat_keys loads the arms' scenario (0.13 s with numpy): only when there is an item
+    scenario = set(flat_keys()) if items else set()
     for item in items:
         node, sep, rest = item.partition(":")
         name, eq, text = rest.partition("=")

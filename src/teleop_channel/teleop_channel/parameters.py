@@ -10,7 +10,7 @@ from __future__ import annotations
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.node import Node
 
-from teleop_scenario.config import describe_key, flat_keys
+from teleop_scenario.config import describe_key, flat_keys, one_dof_keys
 
 NODE_PARAMETERS = {
     "mode": "lockstep (deterministic, as fast as possible) or realtime (1/dt against the "
@@ -48,17 +48,36 @@ NODE_PARAMETERS = {
                 "teleop-launch for arm scenarios): the view's arm topics with the tip forces; "
                 "'' the view from the telemetry",
 }
-_SCENARIO = None
+# rclpy's own parameters (declared through DescribedNode too): no description of ours
+RCLPY_PARAMETERS = ("use_sim_time", "start_type_description_service")
+_KEYS: dict[str, set[str]] = {}
+
+
+def _scenario_keys(which: str) -> set[str]:
+    """``one_dof``: the 1-DOF scenario's keys and ``robots.model`` (no file read, well
+    under 1 ms); ``all``:
+    flat_keys(), which also loads and validates the arms' default scenario (numpy and the
+    task-space path with it: 0.1 s of a node's start-up, so only asked when needed)."""
+    if which not in _KEYS:
+        if which == "one_dof":
+            _KEYS[which] = set(one_dof_keys()) | {"robots.model"}
+        else:
+            _KEYS[which] = set(flat_keys())
+    return _KEYS[which]
 
 
 def describe(name: str) -> str:
-    """The description of a node or scenario parameter ('' if it has none)."""
-    global _SCENARIO
-    if _SCENARIO is None:
-        _SCENARIO = set(flat_keys())
-    if name in _SCENARIO:
+    """The description of a node or scenario parameter ('' if it has none). A scenario
+    key's description wins over a node parameter's of the same name (there is none)."""
+    if name in _scenario_keys("one_dof"):
         return describe_key(name)
-    return NODE_PARAMETERS.get(name, "")
+    if name in NODE_PARAMETERS:
+        return NODE_PARAMETERS[name]
+    if name in RCLPY_PARAMETERS:
+        return ""
+    if name in _scenario_keys("all"):
+        return describe_key(name)
+    return ""
 
 
 class DescribedNode(Node):

@@ -30,6 +30,7 @@ from __future__ import annotations
 
 import threading
 import time
+from operator import attrgetter
 from typing import Any
 from collections.abc import Callable
 
@@ -107,6 +108,8 @@ class StationNode(DescribedNode):
                          if self.mode == "lockstep" and sc.watchdog_in_lockstep else None)
         self.station = make_station(self.scenario)
         self._watched = getattr(self.station, "watched", watched)   # per joint for arms
+        get = attrgetter(*self._watched)   # a tuple of the watched values (> 1 field)
+        self._watched_values = get if len(self._watched) > 1 else lambda tel: (get(tel),)
         lay = self.station.layouts     # the controller's layouts (teleop_control)
         if side == "master":
             self.sample_layout, self.delivery_layout = lay.master_sample, lay.slave_delivery
@@ -115,6 +118,8 @@ class StationNode(DescribedNode):
             self.sample_layout, self.delivery_layout = lay.slave_sample, lay.master_delivery
             self.telemetry_layout, rest_sample = lay.slave_telemetry, lay.rest_master_sample()
         self.inbox = Inbox(rest_sample)
+        fields = self.telemetry_layout.row._fields
+        self._i_rejected, self._i_stale = fields.index("rx_rejected"), fields.index("rx_stale")
         qos = teleop_qos()
         out_qos, tel_qos = self._publisher_qos()
         self.topics = topics
@@ -308,12 +313,22 @@ class StationNode(DescribedNode):
     def _counted(self, tel, **more):
         """The telemetry row with this receiver's counters (and ``more`` fields) filled in."""
         g = self.guard.counts
-        return tel._replace(rx_rejected=float(self.rejected - g["stale"] - g["duplicate"]),
-                            rx_stale=float(g["stale"] + g["duplicate"] + self.inbox.stale),
-                            **more)
+        rejected = float(self.rejected - g["stale"] - g["duplicate"])
+        stale = float(g["stale"] + g["duplicate"] + self.inbox.stale)
+        if more:
+            return tel._replace(rx_rejected=rejected, rx_stale=stale, **more)
+        # lock-step, every step: nothing to change while both counters are 0 (the fields'
+        # layout default, 0.0, which the stations leave), else the two fields set by
+        # position (their indices from the layout's field names), at a third of _replace's
+        # cost
+        if rejected == 0.0 and stale == 0.0:
+            return tel
+        values = list(tel)
+        values[self._i_rejected], values[self._i_stale] = rejected, stale
+        return tel._make(values)
 
     def _diverged(self, tel) -> bool:
-        if not diverging(*(getattr(tel, f) for f in self._watched)):
+        if not diverging(*self._watched_values(tel)):
             return False
         self.get_logger().error(f"diverged at t = {tel.t:.3f} s (|state| or |torque| > 1e3 or "
                                 f"not finite); stopping")

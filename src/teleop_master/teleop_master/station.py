@@ -20,7 +20,7 @@ from collections.abc import Mapping
 
 from teleop_control import registry
 from teleop_plants.observer import ObserverParams, observer_estimate, observer_init, observer_update
-from teleop_plants.operator import OperatorParams, operator_force
+from teleop_plants.operator import OperatorParams, operator_force_at
 from teleop_plants.path import PathParams, desired
 from teleop_plants.plant import ExternalForce, PlantParams, PlantState, rk4_step
 
@@ -57,11 +57,23 @@ class MasterStation:
         self.law = spec.make_master(params.values, params.dt)
         self._sample = self.layouts.master_sample.row
         self._telemetry = self.layouts.master_telemetry.row
+        self._path_memo: dict[float, tuple[float, float]] = {}
+
+    def _desired(self, t: float) -> tuple[float, float]:
+        """x_d(t), x_d'(t), memoised: a step evaluates the path at t three times, at
+        t + dt/2 twice and at t + dt once (RK4's stages); a pure function, so the memo
+        (keyed by the exact float t, kept for the current step) changes no bit."""
+        memo = self._path_memo
+        found = memo.get(t)
+        if found is None:
+            found = memo[t] = desired(self.p.path, t)
+        return found
 
     def _operator(self, t: float, x: float, v: float) -> float:
         if self._hand is not None:
             return self._hand(t, x, v)
-        return operator_force(self.p.operator, self.p.path, t, x, v)
+        x_d, v_d = self._desired(t)
+        return operator_force_at(self.p.operator, x_d, v_d, t, x, v)
 
     def step(self, k: int, remote, safe: bool = False):
         """Step k with the held slave sample; ``safe``: the safe state (module doc).
@@ -70,11 +82,12 @@ class MasterStation:
             raise ValueError(f"master stepped out of order: expected step {self.k}, got {k}")
         p = self.p
         t = k * p.dt
+        self._path_memo.clear()
         x, v = self.state.x, self.state.v
         f_h_hat = observer_estimate(p.observer, self.obs, v)
         tau, f_e_hat_T, sample_extra, tel_extra = self.law.step(k, x, v, f_h_hat, remote, safe)
 
-        x_d, v_d = desired(p.path, t)
+        x_d, v_d = self._desired(t)
         f_h = self._operator(t, x, v)
         sample = self._sample(float(k), t, x, v, f_h_hat, f_e_hat_T, *sample_extra)
         telemetry = self._telemetry(

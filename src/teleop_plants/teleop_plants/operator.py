@@ -107,6 +107,13 @@ class OperatorParams:
 def operator_force(op: OperatorParams, path: PathParams, t: float, x: float, v: float) -> float:
     """The operator's force f_h on the master at time t, position x and velocity v."""
     x_d, v_d = desired(path, t)
+    return operator_force_at(op, x_d, v_d, t, x, v)
+
+
+def operator_force_at(op: OperatorParams, x_d: float, v_d: float, t: float, x: float,
+                      v: float) -> float:
+    """:func:`operator_force` with the desired path's x_d(t), x_d'(t) given (rad, rad/s):
+    the same arithmetic, for a caller that evaluated the path at t already."""
     ex = op.excitation
     if ex is None:
         return op.k_h * (x_d - x) + op.b_h * (v_d - v)

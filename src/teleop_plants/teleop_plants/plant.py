@@ -11,7 +11,6 @@ Units: x in rad, v in rad/s, forces and torques in N·m, m in kg·m², c in N·m
 """
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from collections.abc import Callable
 
@@ -46,10 +45,17 @@ def rk4_step(params: PlantParams, state: PlantState, t: float, dt: float, tau: f
     """Advance the plant from t to t + dt with tau held (classic fourth-order Runge-Kutta)."""
     x, v = state.x, state.v
     h = 0.5 * dt
-    k1x, k1v = plant_derivative(params, t, x, v, tau, f_ext)
-    k2x, k2v = plant_derivative(params, t + h, x + h * k1x, v + h * k1v, tau, f_ext)
-    k3x, k3v = plant_derivative(params, t + h, x + h * k2x, v + h * k2v, tau, f_ext)
-    k4x, k4v = plant_derivative(params, t + dt, x + dt * k3x, v + dt * k3v, tau, f_ext)
+    m, c = params.m, params.c
+    # plant_derivative inlined (the same operations in the same order: bit for bit; the
+    # stepping is the hot path of every run): k_x = v, k_v = (tau + f_ext - c v) / m
+    k1x = v
+    k1v = (tau + f_ext(t, x, v) - c * v) / m
+    k2x = v + h * k1v
+    k2v = (tau + f_ext(t + h, x + h * k1x, k2x) - c * k2x) / m
+    k3x = v + h * k2v
+    k3v = (tau + f_ext(t + h, x + h * k2x, k3x) - c * k3x) / m
+    k4x = v + dt * k3v
+    k4v = (tau + f_ext(t + dt, x + dt * k3x, k4x) - c * k4x) / m
     s = dt / 6.0
     return PlantState(x + s * (k1x + 2.0 * k2x + 2.0 * k3x + k4x),
                       v + s * (k1v + 2.0 * k2v + 2.0 * k3v + k4v))
@@ -61,4 +67,12 @@ DIVERGENCE_LIMIT = 1e3
 
 def diverging(*values: float) -> bool:
     """True if any value is not finite or exceeds DIVERGENCE_LIMIT in magnitude."""
-    return any(not math.isfinite(v) or abs(v) > DIVERGENCE_LIMIT for v in values)
+    # called for every step of every run: three builtins instead of a generator. A NaN or
+    # an infinity makes the sum NaN or infinite (so does an overflow of the sum, which
+    # needs values far beyond the limit); with every value finite, max and min decide.
+    if not values:
+        return False
+    total = sum(values)
+    if total - total != 0.0:
+        return True
+    return max(values) > DIVERGENCE_LIMIT or min(values) < -DIVERGENCE_LIMIT

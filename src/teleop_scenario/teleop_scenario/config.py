@@ -380,10 +380,16 @@ def describe_key(key: str) -> str:
             + (f": {what}" if what else "") + "; fixed at start")
 
 
+def one_dof_keys() -> list[str]:
+    """The dotted keys of a resolved 1-DOF scenario, from the schema alone (no file read)."""
+    return list(Scenario(_example_values()).to_flat())
+
+
 def flat_keys() -> list[str]:
     """Every dotted key a resolved scenario carries (the nodes' parameter names): the
-    1-DOF scenario's, ``robots.model``, and those of the n-joint arms' default scenario."""
-    keys = list(Scenario(_example_values()).to_flat())
+    1-DOF scenario's, ``robots.model``, and those of the n-joint arms' default scenario
+    (read and validated from its file: numpy and the arm modules load with it)."""
+    keys = one_dof_keys()
     try:
         from . import arm
         arm_keys = list(load_scenario(default_config_path(arm.DEFAULT_FILE)).to_flat())
