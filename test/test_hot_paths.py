@@ -17,7 +17,9 @@ from std_msgs.msg import Float64MultiArray
 from teleop_channel import codec
 from teleop_channel.node_tools import _wire_header, wire_encode_rows
 from teleop_channel.parameters import NODE_PARAMETERS, RCLPY_PARAMETERS, describe
+from teleop_channel.guard import DeliveryGuard
 from teleop_control import registry
+from teleop_plants.layouts import Delivery
 from teleop_plants.plant import DIVERGENCE_LIMIT, PlantParams, PlantState, diverging, rk4_step
 from teleop_scenario.config import describe_key, flat_keys
 
@@ -110,3 +112,69 @@ def test_every_parameter_keeps_its_description():
     for name in names:
         want = describe_key(name) if name in keys else NODE_PARAMETERS.get(name, "")
         assert describe(name) == want, name
+
+
+def _plain_rows(layout, data, n):
+    width, row = layout.width, layout.row
+    if layout.delivered:
+        return [Delivery(int(data[i * width]), data[i * width + 1] == 1.0,
+                         row(*data[i * width + 2:(i + 1) * width])) for i in range(n)]
+    return [row(*data[i * width:(i + 1) * width]) for i in range(n)]
+
+
+@settings(max_examples=50)
+@given(st.sampled_from([LAY.master_sample, LAY.slave_delivery, LAY.master_telemetry]),
+       st.integers(0, 20), st.data())
+def test_rows_from_flat_equals_row_by_row(layout, n, draw):
+    values = draw.draw(st.lists(finite, min_size=n * layout.width, max_size=n * layout.width))
+    data = array("d", values)
+    got = codec.rows_from_flat(layout, data, n)
+    assert got == _plain_rows(layout, data, n)
+    assert [type(r) for r in got] == [type(r) for r in _plain_rows(layout, data, n)]
+
+
+def test_a_huge_but_finite_message_is_not_refused():
+    lay = LAY.master_sample
+    row = lay.row(*([0.0] + [1e308] * (lay.width - 1)))
+    raw = wire_encode_rows(lay, [row, row._replace(k=1.0)])
+    assert len(codec.decode(lay, deserialize_message(raw, Float64MultiArray))) == 2
+    bad = wire_encode_rows(lay, [row._replace(t=math.nan)])
+    try:
+        codec.decode(lay, deserialize_message(bad, Float64MultiArray))
+    except codec.DecodeError as err:
+        assert "NaN or Inf" in str(err)
+    else:
+        raise AssertionError("a NaN passed")
+
+
+def _guard_state(g):
+    return (dict(g.counts), g.accepted, g.last_deliver, g.newest)
+
+
+@settings(max_examples=300)
+@given(st.integers(1, 5), st.integers(0, 3), st.integers(-3, 30), st.integers(-2, 30),
+       st.integers(-2, 30), st.lists(st.tuples(st.integers(-2, 40), st.booleans(),
+                                                st.integers(-1, 40)), max_size=6),
+       st.booleans())
+def test_admit_run_equals_admitting_row_by_row(delay, extra, k_now, last_deliver, newest,
+                                               rows, consecutive):
+    """Whenever admit_run takes a message, admitting its rows one by one takes every row and
+    leaves the same state; when it does not, it changed nothing."""
+    if consecutive and rows:       # the common shape, so that the True branch is exercised
+        d0, k0 = rows[0][0], rows[0][0] - delay - (rows[0][2] % (extra + 1))
+        rows = [(d0 + i, True, k0 + i) for i in range(len(rows))]
+    sample = LAY.master_sample.row
+    deliveries = [Delivery(d, v, sample(*([float(k)] + [0.0] * (len(sample._fields) - 1))))
+                  for d, v, k in rows]
+    fast, slow = DeliveryGuard(delay, max_ahead=8, max_extra_steps=extra), \
+        DeliveryGuard(delay, max_ahead=8, max_extra_steps=extra)
+    for g in (fast, slow):
+        g._last_deliver, g._newest = last_deliver, float(newest)
+    before = _guard_state(fast)
+    took = fast.admit_run([float(d) for d, _, _ in rows], [1.0 if v else 0.0 for _, v, _ in rows],
+                          [float(k) for _, _, k in rows], k_now)
+    admitted = slow.filter(deliveries, k_now)
+    if took:
+        assert admitted == deliveries and _guard_state(fast) == _guard_state(slow)
+    else:
+        assert _guard_state(fast) == before

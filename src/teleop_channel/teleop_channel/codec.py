@@ -175,7 +175,8 @@ def checked_data(layout: Layout, msg: Any, *,
     data = _data(msg)
     if len(data) != n * width:
         raise DecodeError(f"{len(data)} values for {n} rows of {width} fields")
-    if check_finite and not all(map(math.isfinite, data)):
+    # the sum of finite values is finite unless it overflows: only then look value by value
+    if check_finite and not math.isfinite(sum(data)) and not all(map(math.isfinite, data)):
         raise DecodeError("NaN or Inf in the data")
     if layout.delivered:
         _check_deliveries(data, width)
@@ -206,7 +207,7 @@ def _deliveries_fine(deliver, valid, ks) -> bool:
 
 def _check_deliveries(data: Sequence[float], width: int) -> None:
     deliver, valid, ks = data[0::width], data[1::width], data[2::width]
-    if not all(v == 0.0 or v == 1.0 for v in valid):
+    if valid.count(0.0) + valid.count(1.0) != len(valid):
         raise DecodeError("valid: not 0 or 1")
     _check_indices(deliver, "deliver_k", lowest=-1.0)
     _check_indices(ks, "k", lowest=-1.0)
@@ -245,17 +246,15 @@ def delivered_flat(data: Sequence[float], n: int, width: int, delay_steps: int) 
 
 
 def rows_from_flat(layout: Layout, data: Sequence[float], n: int) -> list[Any]:
+    """The rows of n x width flat values (built column-wise: zip over the columns' slices
+    and the row types' _make, a third faster than a slice and a call per row)."""
     width, row = layout.width, layout.row
-    out = []
+    data = data[:n * width]
     if layout.delivered:
-        for i in range(n):
-            base = i * width
-            out.append(Delivery(int(data[base]), data[base + 1] == 1.0,
-                                row(*data[base + 2:base + width])))
-    else:
-        for i in range(n):
-            out.append(row(*data[i * width:(i + 1) * width]))
-    return out
+        samples = map(row._make, zip(*[data[i::width] for i in range(2, width)]))
+        return list(map(Delivery._make, zip(map(int, data[0::width]),
+                                            [v == 1.0 for v in data[1::width]], samples)))
+    return list(map(row._make, zip(*[data[i::width] for i in range(width)])))
 
 
 def iter_rows(layout: Layout, messages: Iterable[Any]) -> Iterable[Any]:

@@ -32,8 +32,9 @@ only newer than the last one and not absurdly far ahead; reasons ``stale``, ``du
 """
 from __future__ import annotations
 
+import operator
 from typing import Any
-from collections.abc import Iterable
+from collections.abc import Iterable, Sequence
 
 from teleop_plants.layouts import Delivery
 
@@ -118,6 +119,36 @@ class DeliveryGuard:
             self._last_deliver = d.deliver_k
         if d.valid:
             self._newest = d.sample.k
+        return True
+
+    def admit_run(self, deliver: Sequence[float], valid: Sequence[float],
+                  ks: Sequence[float], k_now: int) -> bool:
+        """Lock-step: admit a message's n deliveries at once, given as columns (deliver_k,
+        valid, sample k), when they have the shape of every correct run's: all valid,
+        deliver_k = d, d + 1, ..., d + n - 1 and k = deliver_k - L with one lag L; and when
+        the first and the last row pass :meth:`check` (every row between then passes too:
+        along such a run each check is monotone). The state then is what admitting them
+        one by one leaves. False, with nothing changed or counted, for anything else (the
+        caller then admits them one by one)."""
+        n = len(deliver)
+        if not self.lockstep or n == 0 or len(valid) != n or len(ks) != n:
+            return False
+        d0, k0 = deliver[0], ks[0]
+        lag = d0 - k0
+        if (min(valid) != 1.0 or deliver[-1] - d0 != n - 1 or ks[-1] - k0 != n - 1
+                or not all(map(operator.lt, deliver, deliver[1:]))
+                or not all(map(operator.lt, ks, ks[1:]))):
+            return False
+        if (d0 < 0 or d0 < self._last_deliver or d0 < k_now
+                or deliver[-1] > k_now + self.max_ahead
+                or lag < self.delay or lag > self.delay + self.max_extra
+                or k0 <= self._newest):
+            return False
+        self.accepted += n
+        self._last_deliver = int(deliver[-1])
+        self._newest = ks[-1]
+        self.last_reason = None
+        self.last_reasons = []
         return True
 
     def filter(self, deliveries: Iterable[Delivery], k_now: int) -> list[Delivery]:

@@ -247,14 +247,21 @@ class StationNode(DescribedNode):
             parsed = wire_own(msg, self.run_id, self._on_foreign)
             if parsed is None:
                 return []
-            deliveries = codec.decode(self.delivery_layout, parsed)
+            lay = self.delivery_layout
+            data, n = codec.checked_data(lay, parsed)
+            deliveries = codec.rows_from_flat(lay, data, n)
         except codec.DecodeError as err:
             self.decode_errors += 1
             self.rejected += 1
             self.get_logger().warning(f"{self.topics['in_topic']}: dropped a message: {err}",
                                       throttle_duration_sec=1.0)
             return []
+        w = lay.width
         with self._lock:
+            # lock-step: a correct run's message is admitted as one run (guard.admit_run,
+            # the same result as row by row at a fraction of the cost)
+            if self.guard.admit_run(data[0::w], data[1::w], data[2::w], self.k):
+                return deliveries
             admitted = self.guard.filter(deliveries, self.k)
         if len(admitted) != len(deliveries):
             reasons = self.guard.last_reasons

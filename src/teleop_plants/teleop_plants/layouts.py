@@ -18,7 +18,7 @@ from __future__ import annotations
 
 from collections import namedtuple
 from dataclasses import dataclass
-from functools import lru_cache
+from functools import cached_property, lru_cache
 from typing import NamedTuple
 
 
@@ -111,11 +111,13 @@ class Layout:
     row: type
     delivered: bool = False
 
-    @property
+    # cached: asked for every message and row on the hot paths (the instance is frozen,
+    # so the cached values can never go stale)
+    @cached_property
     def fields(self) -> tuple[str, ...]:
         return (DELIVERY_PREFIX if self.delivered else ()) + tuple(self.row._fields)
 
-    @property
+    @cached_property
     def width(self) -> int:
         return len(self.fields)
 
