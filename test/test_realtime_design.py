@@ -149,3 +149,88 @@ def test_private_subscription_is_taken_by_its_owner_only(ros_context):
         ex.shutdown()
     finally:
         node.destroy_node()
+
+
+def test_the_stations_start_together_however_late_one_matches(ros_context):
+    """The relay's opening starts both real-time loops: a station matched long before the
+    other (its discovery done first) no longer starts alone, seconds ahead in its step
+    indices (every delivery then refused as 'future' or 'late' for the whole run)."""
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.parameter import Parameter
+    from teleop_bringup.inprocess import scenario_parameters
+    from teleop_channel.relay_node import RelayNode
+    from teleop_master.master_node import MasterNode
+    from teleop_scenario.config import load_scenario
+    from teleop_slave.slave_node import SlaveNode
+    params = scenario_parameters(load_scenario(duration=2.0)) + [
+        Parameter("mode", value="realtime"), Parameter("recorders", value=0),
+        Parameter("run_id", value="aligned1")]
+    ex = SingleThreadedExecutor(context=ros_context)
+    nodes = [MasterNode(context=ros_context, parameter_overrides=params),
+             RelayNode(context=ros_context, parameter_overrides=params)]
+    try:
+        for n in nodes:
+            ex.add_node(n)
+        late_by = time.monotonic() + 1.5           # the slave comes 1.5 s after the rest
+        while time.monotonic() < late_by:
+            ex.spin_once(timeout_sec=0.02)
+        assert nodes[0].loop_t0 is None             # the master waits for the opening
+        nodes.append(SlaveNode(context=ros_context, parameter_overrides=params))
+        ex.add_node(nodes[-1])
+        master, _, slave = nodes
+        deadline = time.monotonic() + 30
+        while not (master.done and slave.done) and time.monotonic() < deadline:
+            ex.spin_once(timeout_sec=0.02)
+        assert master.loop_t0 is not None and slave.loop_t0 is not None
+        assert abs(master.loop_t0 - slave.loop_t0) < 0.2
+        assert master.k == slave.k == 2000
+        assert master.guard.counts["future"] == slave.guard.counts["late"] == 0
+    finally:
+        for n in nodes:
+            n.done = True
+            n.finish()
+        for n in nodes:
+            n.destroy_node()
+        ex.shutdown()
+
+
+def test_a_warning_per_dropped_message_is_throttled_by_the_node():
+    """rclpy's own throttle costs milliseconds a call (inspect); the nodes' costs a clock
+    read, and lets one warning per key and period through."""
+    from teleop_channel.node_tools import throttled_warning
+
+    class Logger:
+        def __init__(self):
+            self.lines = []
+
+        def warning(self, text):
+            self.lines.append(text)
+    log, now = Logger(), [100.0]
+    built = []
+    for i in range(1000):
+        now[0] += 0.01                         # 1000 drops in 10 s
+        throttled_warning(log, ("t", "rows"), lambda i=i: built.append(i) or f"drop {i}",
+                          clock=lambda: now[0])
+        throttled_warning(log, ("t", "decode"), f"bad {i}", period=5.0, clock=lambda: now[0])
+    assert len([x for x in log.lines if x.startswith("drop")]) == 10
+    assert len([x for x in log.lines if x.startswith("bad")]) == 2
+    assert len(built) == 10                    # the text is built only when it is logged
+
+
+def test_deferred_lines_reach_an_rclpy_logger_in_order(ros_context):
+    """Warnings, infos and errors handed over by a real-time thread are logged by flush(),
+    in order, through a real rclpy logger (which refuses one call site of two severities)."""
+    from rclpy.node import Node
+    from teleop_channel.node_tools import DeferredLog
+    node = Node("test_deferred_log", context=ros_context)
+    try:
+        log = DeferredLog(node.get_logger())
+        for i in range(3):
+            log.warning(f"w{i}")
+            log.info(f"i{i}")
+            log.error(f"e{i}")
+        log.flush()
+        log.flush()                              # nothing left: no-op
+        assert not log._pending
+    finally:
+        node.destroy_node()

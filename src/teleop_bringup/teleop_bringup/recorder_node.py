@@ -413,8 +413,9 @@ class RecorderNode(DescribedNode):
             self._view.offer(topic, data, log_time)
         except Exception as exc:
             self._view_errors += 1
-            self.get_logger().warning("view: %s: message not in the view: %s" % (topic, exc),
-                                      throttle_duration_sec=1.0)
+            from teleop_channel.node_tools import throttled_warning
+            throttled_warning(self.get_logger(), (id(self), "view", topic),
+                              "view: %s: message not in the view: %s" % (topic, exc))
 
     def _add_channel(self, topic: str, *, receiving: bool = True) -> None:
         type_name = self._types[topic]

@@ -37,7 +37,8 @@ from .node_params import RELAY_PARAMS, declare
 from .node_tools import (IO_PRIORITY, REALTIME_SPIN, RELEASE_PRIORITY, SubscriptionWaiter,
                          destroy_private, foreign_warning, gate_open, owns_process,
                          peak_rss_kb, private_subscription, realtime_process,
-                         realtime_thread, run_node, sleep_until, take_all, wait_acked,
+                         realtime_thread, run_node, sleep_until, take_all,
+                         throttled_warning, wait_acked, DeferredLog,
                          wire_encode, wire_encode_rows, wire_own, write_summary)
 from .parameters import DescribedNode
 from .release import ReleaseQueue
@@ -141,6 +142,9 @@ class RelayNode(DescribedNode):
         self._qlock = threading.Lock()      # the release queues
         self._thread: threading.Thread | None = None
         self._gate_timer = self.create_timer(0.01, self._check_gate)
+        # the release thread never calls rclpy's logger (node_tools.DeferredLog)
+        self.log = DeferredLog(self.get_logger())
+        self._log_timer = self.create_timer(0.1, self.log.flush)
 
     def _check_gate(self) -> None:
         if self._open or not gate_open([(d.pub, 1 + self.recorders) for d in self.dirs]
@@ -154,6 +158,12 @@ class RelayNode(DescribedNode):
                 d.pub.publish(wire_encode_rows(d.out_layout, d.line.opening(d.rest), self.run_id))
                 d.sent += 1
         else:
+            # real time: an empty delivery message to each station opens the run; both
+            # stations start their loops when it arrives (station_node._check_gate), so
+            # their step indices are a few ms apart however long each one's discovery took
+            for d in self.dirs:
+                d.pub.publish(wire_encode(d.out_layout, (), 0, self.run_id))
+                d.sent += 1
             if owns_process():      # not when sharing a process (in-process runs, tests)
                 self.scheduling["process"] = realtime_process(IO_PRIORITY)
             self._thread = threading.Thread(target=self._release_loop, daemon=True,
@@ -166,7 +176,7 @@ class RelayNode(DescribedNode):
 
     def _on_foreign(self, d: Direction, theirs: str) -> None:
         self.foreign += 1
-        foreign_warning(self.get_logger(), d.in_topic, theirs, self.run_id)
+        foreign_warning(self.log, d.in_topic, theirs, self.run_id)
 
     def _on_sample(self, d: Direction, msg) -> None:
         """Executor callback: lock-step forwarding (in real time only if an executor took
@@ -231,14 +241,14 @@ class RelayNode(DescribedNode):
             samples = codec.decode(d.in_layout, parsed)
         except codec.DecodeError as err:
             d.rejected += 1
-            self.get_logger().warning(f"{d.in_topic}: dropped a message: {err}",
-                                      throttle_duration_sec=1.0)
+            throttled_warning(self.log, (id(self), d.in_topic, "decode"),
+                              f"{d.in_topic}: dropped a message: {err}")
             return []
         admitted = [s for s in samples if d.guard.admit(s)]
         if len(admitted) != len(samples):
-            self.get_logger().warning(f"{d.in_topic}: dropped {len(samples) - len(admitted)} "
-                                      f"sample(s): stale, duplicate or out-of-sequence step "
-                                      f"index", throttle_duration_sec=1.0)
+            throttled_warning(self.log, (id(self), d.in_topic, "rows"), lambda: (
+                f"{d.in_topic}: dropped {len(samples) - len(admitted)} sample(s): stale, "
+                f"duplicate or out-of-sequence step index"))
         d.received += len(admitted)
         if admitted:
             d.last_k = max(d.last_k, int(admitted[-1].k))
@@ -266,6 +276,17 @@ class RelayNode(DescribedNode):
         s before the earliest release, sleeps to that release on the monotonic timer
         (finer than the wait set's timeout), busy-waits the last ``realtime_spin`` s, then
         publishes all that is due, one message per direction."""
+        try:
+            self._release_until_done()
+        except Exception as err:    # a dead release thread must say so, not go quiet
+            import traceback
+            traceback.print_exc()
+            self.log.error(f"the release thread failed: {type(err).__name__}: "
+                                    f"{err}; stopping")
+            self.exit_code = Exit.FAILED
+            self.done = True
+
+    def _release_until_done(self) -> None:
         self.scheduling["release"] = realtime_thread(RELEASE_PRIORITY)
         spin = self.realtime_spin
         waiter = SubscriptionWaiter(self.context, [d.sub for d in self.dirs])
@@ -328,6 +349,7 @@ class RelayNode(DescribedNode):
                        topics.RECORDER_SLACK_S if self.mode == "realtime" else 5.0)
         except Exception:   # interrupted: the context may be gone, nothing to wait for
             pass
+        self.log.flush()
         write_summary(self.summary_path, self.summary())
 
     def summary(self) -> dict:

@@ -47,7 +47,8 @@ from .node_tools import (DEMOTE_AFTER, IO_PRIORITY, LOOP_PRIORITY, REALTIME_SPIN
                          demote_thread, destroy_private, foreign_warning, gate_open,
                          owns_process, peak_rss_kb, private_subscription, progress_line,
                          realtime_process, realtime_thread, sleep_until, take_all,
-                         wait_acked, wire_encode_rows, wire_own, write_summary)
+                         throttled_warning, wait_acked, wire_encode_rows, wire_own,
+                         write_summary, DeferredLog)
 from .parameters import DescribedNode
 from .topics import (RECORDER_SLACK_S, history_depth, message_bytes, realtime_depth,
                      teleop_qos)
@@ -133,6 +134,7 @@ class StationNode(DescribedNode):
         self.sub_in = self.create_subscription(codec_msg_type(), topics["in_topic"],
                                                self._on_delivery, qos, raw=True)
         self.taken_by_loop = 0          # deliveries the real-time loop took itself
+        self.loop_t0: float | None = None   # real time: the loop's first deadline (s, epoch)
         if self.mode == "realtime":
             private_subscription(self, self.sub_in)
         self.sent = {topics["out_topic"]: 0, topics["telemetry_topic"]: 0}
@@ -141,6 +143,7 @@ class StationNode(DescribedNode):
         self.done = False
         self.exit_code = Exit.OK
         self._open = False
+        self._relay_open = False        # real time: the relay's opening arrived
         self._finished = False
         self._last_progress = time.monotonic()
         self._lock = threading.Lock()
@@ -149,6 +152,9 @@ class StationNode(DescribedNode):
         self._thread: threading.Thread | None = None
         self._gate_timer = self.create_timer(0.01, self._check_gate)
         self._stall_timer = self.create_timer(1.0, self._check_stall)
+        # every log line goes through here: the stepping thread never calls rclpy's logger
+        self.log = DeferredLog(self.get_logger())
+        self._log_timer = self.create_timer(0.1, self.log.flush)
 
     def _publisher_qos(self):
         """The samples' and the telemetry's QoS: histories capped by bytes (topics); in
@@ -171,6 +177,8 @@ class StationNode(DescribedNode):
         if self._open or not gate_open(((self.pub_out, 1 + self.recorders),
                                         (self.pub_tel, self.recorders)), (self.sub_in,)):
             return
+        if self.mode == "realtime" and not self._relay_opened():
+            return
         self._open = True
         self._gate_timer.cancel()
         self._last_progress = time.monotonic()
@@ -183,12 +191,30 @@ class StationNode(DescribedNode):
                                             name="teleop_step")
             self._thread.start()
 
+    def _relay_opened(self) -> bool:
+        """Real time: whether the relay's opening, its first message on this station's
+        input, arrived (taken here, before the loop runs). Both stations start at it: a
+        station whose own discovery finished first waited otherwise alone, and started
+        seconds before the other (Fast DDS's participant announcements, 3 s apart after
+        the first five, were measured missed), its step indices then that far ahead,
+        beyond the receivers' tolerance of 1 s: every delivery refused, for the whole run."""
+        for raw, arrival in take_all(self.sub_in):
+            try:
+                own = wire_own(raw, self.run_id, self._on_foreign) is not None
+            except codec.DecodeError:
+                own = False
+            if own:
+                self._relay_open = True
+                self._hold(self._admit(raw), arrival)   # rows: none in the opening
+        return self._relay_open
+
     def _check_stall(self) -> None:
         if self.done or time.monotonic() - self._last_progress < self.stall_timeout:
             return
         what = ("waiting for subscribers/publishers to match" if not self._open else
                 f"no remote data to compute step {self.k} (the peer or the channel stalled)")
-        self.get_logger().error(f"stalled for {self.stall_timeout:g} s: {what}; stopping")
+        self.log.error(f"stalled for {self.stall_timeout:g} s: {what}; stopping")
+        self.log.flush()
         self.exit_code = Exit.STALLED
         self.done = True
 
@@ -207,6 +233,7 @@ class StationNode(DescribedNode):
                        RECORDER_SLACK_S if self.mode == "realtime" else 5.0)
         except Exception:   # interrupted: the context may be gone, nothing to wait for
             pass
+        self.log.flush()
         write_summary(self.summary_path, self.summary())
 
     def summary(self) -> dict:
@@ -216,7 +243,7 @@ class StationNode(DescribedNode):
                 "foreign": self.foreign, "peak_rss_kb": peak_rss_kb(),
                 "decode_errors": self.decode_errors, "guard": dict(self.guard.counts),
                 "stale": self.inbox.stale, "exit_code": self.exit_code,
-                "taken_by_loop": self.taken_by_loop,
+                "taken_by_loop": self.taken_by_loop, "loop_t0": self.loop_t0,
                 "watchdog": None if wd is None else {
                     "entries": wd.entries, "safe_steps": wd.safe_steps,
                     "transitions": [list(t) for t in wd.transitions[:200]]},
@@ -229,7 +256,7 @@ class StationNode(DescribedNode):
     # -- data in ------------------------------------------------------------------------
     def _on_foreign(self, theirs: str) -> None:
         self.foreign += 1
-        foreign_warning(self.get_logger(), self.topics["in_topic"], theirs, self.run_id)
+        foreign_warning(self.log, self.topics["in_topic"], theirs, self.run_id)
 
     def _on_delivery(self, msg) -> None:
         """Executor callback (lock-step; in real time only if an executor took a message
@@ -253,8 +280,8 @@ class StationNode(DescribedNode):
         except codec.DecodeError as err:
             self.decode_errors += 1
             self.rejected += 1
-            self.get_logger().warning(f"{self.topics['in_topic']}: dropped a message: {err}",
-                                      throttle_duration_sec=1.0)
+            throttled_warning(self.log, (id(self), "decode"),
+                              f"{self.topics['in_topic']}: dropped a message: {err}")
             return []
         w = lay.width
         with self._lock:
@@ -266,9 +293,9 @@ class StationNode(DescribedNode):
         if len(admitted) != len(deliveries):
             reasons = self.guard.last_reasons
             self.rejected += len(reasons)
-            self.get_logger().warning(
+            throttled_warning(self.log, (id(self), "rows"), lambda: (
                 f"{self.topics['in_topic']}: dropped {len(reasons)} row(s): "
-                f"{', '.join(sorted(set(reasons)))} step index", throttle_duration_sec=1.0)
+                f"{', '.join(sorted(set(reasons)))} step index"))
         return admitted
 
     def _hold(self, admitted, arrival: float) -> None:
@@ -337,7 +364,7 @@ class StationNode(DescribedNode):
     def _diverged(self, tel) -> bool:
         if not diverging(*self._watched_values(tel)):
             return False
-        self.get_logger().error(f"diverged at t = {tel.t:.3f} s (|state| or |torque| > 1e3 or "
+        self.log.error(f"diverged at t = {tel.t:.3f} s (|state| or |torque| > 1e3 or "
                                 f"not finite); stopping")
         print(f"DIVERGED {tel.t!r}", flush=True)
         self.exit_code = Exit.DIVERGED
@@ -373,6 +400,7 @@ class StationNode(DescribedNode):
         spin = self.realtime_spin
         dt = self.scenario.dt
         t0 = time.monotonic() + 0.05
+        self.loop_t0 = time.time() + (t0 - time.monotonic())   # the first deadline, wall clock
         # armed when the first remote sample can arrive: one channel delay after the start
         wd = self.watchdog = Watchdog(self.scenario.watchdog_timeout,
                                       start=t0 + self.d_in * dt)
@@ -389,7 +417,7 @@ class StationNode(DescribedNode):
                 lateness = started - deadline
                 if lateness > DEMOTE_AFTER and self.scheduling["loop"].startswith("SCHED"):
                     self.scheduling["loop"] = demote_thread(k, lateness)
-                    self.get_logger().warning(
+                    self.log.warning(
                         f"step {k} is {lateness:.2f} s late: the machine cannot hold the "
                         f"real-time schedule; the loop continues at normal priority")
                 self._take_deliveries()
@@ -415,9 +443,20 @@ class StationNode(DescribedNode):
                 now = time.monotonic()
                 not_before = now + (now - started)
             self.done = True
+        except Exception as err:    # a dead loop must say so, not look like a stall
+            self._loop_failed(err)
         finally:
             if telemetry:
                 self._publish_realtime_telemetry(telemetry)
+
+    def _loop_failed(self, err: Exception) -> None:
+        """The real-time thread raised: log it (the launcher shows the line), stop (exit 1)."""
+        import traceback
+        traceback.print_exc()
+        self.log.error(f"the real-time loop failed at step {self.k}: "
+                                f"{type(err).__name__}: {err}; stopping")
+        self.exit_code = Exit.FAILED
+        self.done = True
 
     def _log_link(self, wd: Watchdog, safe: bool) -> None:
         """Log each change of the link state (the telemetry's ``safe`` column records it)."""
@@ -425,11 +464,11 @@ class StationNode(DescribedNode):
             return
         self._was_safe = safe
         if safe:
-            self.get_logger().warning(
+            self.log.warning(
                 f"no new sample on {self.topics['in_topic']} for "
                 f"{self.scenario.watchdog_timeout * 1e3:g} ms: entering the safe state")
         else:
-            self.get_logger().info(f"{self.topics['in_topic']}: samples again; leaving the "
+            self.log.info(f"{self.topics['in_topic']}: samples again; leaving the "
                                    f"safe state")
 
     def _publish_realtime_telemetry(self, rows) -> None:
