@@ -234,3 +234,20 @@ def test_deferred_lines_reach_an_rclpy_logger_in_order(ros_context):
         assert not log._pending
     finally:
         node.destroy_node()
+
+
+def test_a_run_whose_deliveries_were_refused_is_not_a_clean_one():
+    """A real-time run in which a station refused most deliveries for their step index
+    (the sides' step clocks apart) fails with one line; duplicates and a few late ones
+    (an impaired channel, a link stall) do not."""
+    from teleop_bringup.launch import refusal_problems
+    ok = {"master": {"guard": {"late": 40, "duplicate": 900, "stale": 50}},
+          "slave": {"guard": {"future": 0}}}
+    assert refusal_problems(ok, 1000) == []
+    bad = {"master": {"guard": {"future": 59748}}, "slave": {"guard": {"late": 59990}}}
+    lines = refusal_problems(bad, 60000)
+    assert lines == ["the master refused 59748 of its deliveries (future 59748) in 60000 "
+                     "steps: it did not run with its peer",
+                     "the slave refused 59990 of its deliveries (late 59990) in 60000 "
+                     "steps: it did not run with its peer"]
+    assert refusal_problems({}, 100) == []

@@ -521,11 +521,36 @@ class Launcher:
                        f"this run's data are its own (run id {self.run_id}) but it shared "
                        f"the machine's DDS traffic: use a domain of its own (unset "
                        f"ROS_DOMAIN_ID)")
+        if self.mode == "realtime":
+            out += refusal_problems(self.result.summaries, self.scenario.steps)
         if lost:
             out.append(f"the recorder lost {lost} message(s)")
         if extra:
             out.append(f"the bag holds {extra} message(s) more than were published")
         return out
+
+
+# a real-time station that refused more than this share of its steps' deliveries for
+# their step index did not run with its peer (a correct run refuses none; a link stall
+# a few late ones): its data are not a teleoperation run
+REFUSED_MAX = 0.5
+INDEX_REASONS = ("future", "late", "order", "mode", "lag")
+
+
+def refusal_problems(summaries: dict, steps: int) -> list[str]:
+    """Real time: one line per station whose guard refused more than REFUSED_MAX of its
+    steps' worth of deliveries for their step index (``INDEX_REASONS``; duplicates and
+    stale samples are an impaired channel's normal). E.g. the two sides' step clocks
+    seconds apart, every delivery 'future' on one side and 'late' on the other."""
+    out = []
+    for name in ("master", "slave"):
+        guard = (summaries.get(name) or {}).get("guard") or {}
+        refused = sum(int(guard.get(r, 0)) for r in INDEX_REASONS)
+        if steps > 0 and refused > REFUSED_MAX * steps:
+            why = ", ".join(f"{r} {int(guard[r])}" for r in INDEX_REASONS if guard.get(r))
+            out.append(f"the {name} refused {refused} of its deliveries ({why}) in {steps} "
+                       f"steps: it did not run with its peer")
+    return out
 
 
 def _import_readback() -> None:
