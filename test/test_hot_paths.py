@@ -9,6 +9,7 @@ from __future__ import annotations
 import math
 from array import array
 
+import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from rclpy.serialization import deserialize_message, serialize_message
@@ -20,22 +21,14 @@ from teleop_channel.parameters import NODE_PARAMETERS, RCLPY_PARAMETERS, describ
 from teleop_channel.guard import DeliveryGuard
 from teleop_control import registry
 from teleop_plants.layouts import Delivery
-from teleop_plants.plant import DIVERGENCE_LIMIT, PlantParams, PlantState, diverging, rk4_step
+from teleop_plants.plant import (DIVERGENCE_LIMIT, PlantParams, PlantState, diverging,
+                                  plant_derivative, rk4_step)
 from teleop_scenario.config import describe_key, flat_keys
 
 LAY = registry.get("smc").layouts
 floats = st.one_of(st.floats(allow_nan=True, allow_infinity=True),
                    st.sampled_from([0.0, -0.0, 1e3, -1e3, 1e3 + 1e-9, 1e308, -1e308, math.nan]))
 finite = st.floats(min_value=-1e3, max_value=1e3, allow_nan=False)
-
-
-def _plain_diverging(*values: float) -> bool:
-    return any(not math.isfinite(v) or abs(v) > DIVERGENCE_LIMIT for v in values)
-
-
-@given(st.lists(floats, max_size=6))
-def test_diverging_equals_its_definition(values):
-    assert diverging(*values) == _plain_diverging(*values)
 
 
 def test_diverging_at_the_limit():
@@ -71,23 +64,18 @@ def test_rows_are_the_message_rclpy_would_send():
 
 def test_a_row_of_the_wrong_width_is_refused():
     lay = LAY.master_sample
-    try:
+    with pytest.raises(ValueError, match="values for 2 rows"):
         wire_encode_rows(lay, [lay.row(*[0.0] * lay.width), (1.0, 2.0)])
-    except ValueError as err:
-        assert "values for 2 rows" in str(err)
-    else:
-        raise AssertionError("a short row was packed")
 
 
 def _plain_rk4(params, state, t, dt, tau, f_ext):
-    def deriv(t, x, v):
-        return v, (tau + f_ext(t, x, v) - params.c * v) / params.m
+    """RK4 through plant_derivative, as rk4_step was written before it was inlined."""
     x, v = state.x, state.v
     h = 0.5 * dt
-    k1x, k1v = deriv(t, x, v)
-    k2x, k2v = deriv(t + h, x + h * k1x, v + h * k1v)
-    k3x, k3v = deriv(t + h, x + h * k2x, v + h * k2v)
-    k4x, k4v = deriv(t + dt, x + dt * k3x, v + dt * k3v)
+    k1x, k1v = plant_derivative(params, t, x, v, tau, f_ext)
+    k2x, k2v = plant_derivative(params, t + h, x + h * k1x, v + h * k1v, tau, f_ext)
+    k3x, k3v = plant_derivative(params, t + h, x + h * k2x, v + h * k2v, tau, f_ext)
+    k4x, k4v = plant_derivative(params, t + dt, x + dt * k3x, v + dt * k3v, tau, f_ext)
     s = dt / 6.0
     return PlantState(x + s * (k1x + 2.0 * k2x + 2.0 * k3x + k4x),
                       v + s * (k1v + 2.0 * k2v + 2.0 * k3v + k4v))
@@ -139,12 +127,8 @@ def test_a_huge_but_finite_message_is_not_refused():
     raw = wire_encode_rows(lay, [row, row._replace(k=1.0)])
     assert len(codec.decode(lay, deserialize_message(raw, Float64MultiArray))) == 2
     bad = wire_encode_rows(lay, [row._replace(t=math.nan)])
-    try:
+    with pytest.raises(codec.DecodeError, match="NaN or Inf"):
         codec.decode(lay, deserialize_message(bad, Float64MultiArray))
-    except codec.DecodeError as err:
-        assert "NaN or Inf" in str(err)
-    else:
-        raise AssertionError("a NaN passed")
 
 
 def _guard_state(g):

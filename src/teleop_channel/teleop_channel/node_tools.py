@@ -374,10 +374,8 @@ def sleep_until(deadline: float, spin: float = 0.0, clock=time.monotonic) -> Non
 # 8, float64 values.
 
 import struct as _struct  # noqa: E402  (the wire-format helpers below)
-from itertools import chain as _chain_module  # noqa: E402
-
-_chain = _chain_module.from_iterable
 from array import array as _array  # noqa: E402
+from itertools import chain as _chain  # noqa: E402
 
 _CDR_LE = b"\x00\x01\x00\x00"
 _header_cache: dict = {}
@@ -431,7 +429,7 @@ def wire_encode_rows(layout, rows, run_id: str = "") -> bytes:
     if layout.delivered:
         from . import codec
         return wire_encode(layout, codec.flatten(layout, rows), len(rows), run_id)
-    values = list(_chain(rows))
+    values = list(_chain.from_iterable(rows))
     n = len(rows)
     if len(values) != n * layout.width:
         raise ValueError(f"{len(values)} values for {n} rows of {layout.width} fields")
@@ -452,21 +450,23 @@ def wire_own(raw, run_id: str, on_foreign: Callable[[str], None]):
 
 
 # rclpy's own throttling (``logger.warning(..., throttle_duration_sec=...)``) identifies
-# its caller with inspect.getframeinfo on every call, throttled or not: 1-12 ms a call
-# here. A receiver that warns about each message it drops then needs milliseconds per
-# message, more than the 1 ms between messages in real time: a real-time loop draining
-# its queue of rejected deliveries never got out (measured: a master loop 10 s late at its
-# second step, another stuck for 30 s until the stall timeout). So the nodes decide
-# themselves, at the cost of a clock read, whether a warning is due.
+# its caller with inspect.getframeinfo on every call, throttled or not: about 1 ms a call
+# in a node's process (0.93 ms measured), more with more modules loaded. A receiver that
+# warns about each message it drops then needs a millisecond or more per message, the
+# time between messages in real time: a real-time loop draining its queue of rejected
+# deliveries never got out (measured: a master loop 10 s late at its second step, another
+# stuck for 30 s until the stall timeout). So the nodes decide themselves, at the cost of
+# a clock read, whether a warning is due.
 _LAST_WARNED: dict = {}
 
 
 class DeferredLog:
     """A logger for the threads that must not wait: a line is handed over (a deque append,
     thread-safe) and logged by whoever calls :meth:`flush`, the node's executor thread on
-    a timer and at the end. rclpy's logger costs 1-12 ms a call here (it finds its caller
-    with inspect), more than a 1 ms step: a real-time loop that logged each change of its
-    link state crawled (in a test process, with more modules to search, it stood still).
+    a timer and at the end. rclpy's logger costs about 1 ms a call here (it finds its
+    caller with inspect), as long as a whole 1 ms step: a real-time loop that logged each
+    change of its link state crawled (in a test process, with more modules to search, it
+    stood still).
     Keeps the newest ``maxlen`` lines if nobody flushes."""
 
     def __init__(self, logger, maxlen: int = 1000):

@@ -55,9 +55,9 @@ _KEYS: dict[str, set[str]] = {}
 
 def _scenario_keys(which: str) -> set[str]:
     """``one_dof``: the 1-DOF scenario's keys and ``robots.model`` (no file read, well
-    under 1 ms); ``all``:
-    flat_keys(), which also loads and validates the arms' default scenario (numpy and the
-    task-space path with it: 0.1 s of a node's start-up, so only asked when needed)."""
+    under 1 ms); ``all``: flat_keys(), which also loads and validates the arms' default
+    scenario (numpy and the task-space path with it: 0.1 s of a node's start-up, so only
+    asked for a name that is neither a 1-DOF key nor a node parameter)."""
     if which not in _KEYS:
         if which == "one_dof":
             _KEYS[which] = set(one_dof_keys()) | {"robots.model"}

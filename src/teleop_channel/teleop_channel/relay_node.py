@@ -282,7 +282,7 @@ class RelayNode(DescribedNode):
             import traceback
             traceback.print_exc()
             self.log.error(f"the release thread failed: {type(err).__name__}: "
-                                    f"{err}; stopping")
+                           f"{err}; stopping")
             self.exit_code = Exit.FAILED
             self.done = True
 

@@ -365,7 +365,7 @@ class StationNode(DescribedNode):
         if not diverging(*self._watched_values(tel)):
             return False
         self.log.error(f"diverged at t = {tel.t:.3f} s (|state| or |torque| > 1e3 or "
-                                f"not finite); stopping")
+                       f"not finite); stopping")
         print(f"DIVERGED {tel.t!r}", flush=True)
         self.exit_code = Exit.DIVERGED
         self.done = True
@@ -454,7 +454,7 @@ class StationNode(DescribedNode):
         import traceback
         traceback.print_exc()
         self.log.error(f"the real-time loop failed at step {self.k}: "
-                                f"{type(err).__name__}: {err}; stopping")
+                       f"{type(err).__name__}: {err}; stopping")
         self.exit_code = Exit.FAILED
         self.done = True
 
@@ -469,7 +469,7 @@ class StationNode(DescribedNode):
                 f"{self.scenario.watchdog_timeout * 1e3:g} ms: entering the safe state")
         else:
             self.log.info(f"{self.topics['in_topic']}: samples again; leaving the "
-                                   f"safe state")
+                          f"safe state")
 
     def _publish_realtime_telemetry(self, rows) -> None:
         try:

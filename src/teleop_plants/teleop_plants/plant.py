@@ -11,6 +11,7 @@ Units: x in rad, v in rad/s, forces and torques in N·m, m in kg·m², c in N·m
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from collections.abc import Callable
 
@@ -67,12 +68,4 @@ DIVERGENCE_LIMIT = 1e3
 
 def diverging(*values: float) -> bool:
     """True if any value is not finite or exceeds DIVERGENCE_LIMIT in magnitude."""
-    # called for every step of every run: three builtins instead of a generator. A NaN or
-    # an infinity makes the sum NaN or infinite (so does an overflow of the sum, which
-    # needs values far beyond the limit); with every value finite, max and min decide.
-    if not values:
-        return False
-    total = sum(values)
-    if total - total != 0.0:
-        return True
-    return max(values) > DIVERGENCE_LIMIT or min(values) < -DIVERGENCE_LIMIT
+    return any(not math.isfinite(v) or abs(v) > DIVERGENCE_LIMIT for v in values)
