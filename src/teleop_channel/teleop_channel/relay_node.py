@@ -79,6 +79,7 @@ class Direction:
         self.sent = 0          # messages
         self.rejected = 0      # malformed messages (the guard counts refused indices)
         self.last_k = -1
+        self.ready = False     # real time: the station's ready message arrived
 
     @property
     def counts(self):
@@ -151,6 +152,8 @@ class RelayNode(DescribedNode):
                                        + [(self.pub_tel, self.recorders)],
                                        [d.sub for d in self.dirs]):
             return
+        if self.mode == "realtime" and not self._stations_ready():
+            return
         self._open = True
         self._gate_timer.cancel()
         if self.mode == "lockstep":
@@ -169,6 +172,22 @@ class RelayNode(DescribedNode):
             self._thread = threading.Thread(target=self._release_loop, daemon=True,
                                             name="teleop_release")
             self._thread.start()
+
+    def _stations_ready(self) -> bool:
+        """Real time: whether each station's ready message (its first message, sent once
+        its own matches are complete) arrived; taken here, before the release thread runs.
+        Only then is the opening sent: a station matched one way only (a writer can see a
+        reader before the reader sees the writer) would otherwise get it seconds late."""
+        for d in self.dirs:
+            for raw, arrival in take_all(d.sub):
+                try:
+                    own = wire_own(raw, self.run_id, lambda t, d=d: self._on_foreign(d, t))
+                except codec.DecodeError:
+                    own = None
+                if own is not None:
+                    d.ready = True
+                    self._queue(d, self._admit(d, raw), arrival)   # rows: none in it
+        return all(d.ready for d in self.dirs)
 
     def destroy_node(self):
         destroy_private(self)

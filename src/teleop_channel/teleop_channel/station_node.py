@@ -144,6 +144,7 @@ class StationNode(DescribedNode):
         self.exit_code = Exit.OK
         self._open = False
         self._relay_open = False        # real time: the relay's opening arrived
+        self._ready_sent = False        # real time: this station's ready message went out
         self._finished = False
         self._last_progress = time.monotonic()
         self._lock = threading.Lock()
@@ -177,8 +178,15 @@ class StationNode(DescribedNode):
         if self._open or not gate_open(((self.pub_out, 1 + self.recorders),
                                         (self.pub_tel, self.recorders)), (self.sub_in,)):
             return
-        if self.mode == "realtime" and not self._relay_opened():
-            return
+        if self.mode == "realtime":
+            if not self._ready_sent:
+                # real time: tell the relay this station is matched both ways (an empty
+                # sample message); the relay opens the run when both stations said so
+                self.pub_out.publish(wire_encode_rows(self.sample_layout, [], self.run_id))
+                self.sent[self.topics["out_topic"]] += 1
+                self._ready_sent = True
+            if not self._relay_opened():
+                return
         self._open = True
         self._gate_timer.cancel()
         self._last_progress = time.monotonic()
