@@ -58,6 +58,8 @@ VARIANTS_14 = {
     "quiet_drain": ("recorder drains until 0.3 s without a message (no expected counts)", {}, {
         LAUNCH: [(r'"expected_path": str\(run_dir / "expected.json"\)', '"expected_path": ""')]},
         ("lockstep",)),
+    "normal_sched": ("lock-step nodes at SCHED_OTHER instead of SCHED_BATCH (wakeup "
+                     "preemption on)", {"TELEOP_LOCKSTEP_SCHED": "other"}, {}, ("lockstep",)),
     "python_yaml": ("scenario YAML read and written with the pure-Python PyYAML", {}, {
         CONFIG: [(r'getattr\(yaml, "CSafeLoader", yaml\.SafeLoader\)', "yaml.SafeLoader")],
         LAUNCH: [(r'getattr\(yaml, "CSafeDumper", yaml\.SafeDumper\)', "yaml.SafeDumper")]},
@@ -105,8 +107,9 @@ def baseline_tree(dest: Path, rev: str) -> Path | None:
         return None
 
 
-def build_variants(tmp: Path, table: dict, rev: str) -> dict:
-    """{name: (what, env, tree, sections)}: this tree, each variant, the baseline."""
+def build_variants(tmp: Path, table: dict, rev: str | None) -> dict:
+    """{name: (what, env, tree, sections)}: this tree, each variant, the baseline (None:
+    no baseline)."""
     out = {"current": ("nothing undone", {}, None, ("lockstep", "realtime", "loaded",
                                                     "recorder"))}
     for name, (what, env, edits, sections) in table.items():
@@ -115,7 +118,7 @@ def build_variants(tmp: Path, table: dict, rev: str) -> dict:
             print(f"[ablation] {name}: the edit no longer applies, skipped", file=sys.stderr)
             continue
         out[name] = (what, env, tree, sections)
-    base = baseline_tree(tmp / "baseline", rev)
+    base = baseline_tree(tmp / "baseline", rev) if rev else None
     if base is not None:
         out["baseline"] = (f"the code at {rev}", {}, base, ("lockstep", "realtime", "loaded",
                                                            "recorder"))
@@ -131,12 +134,22 @@ def main(argv=None) -> int:
     p.add_argument("--baseline", default=BASELINE_REV)
     p.add_argument("--issue", type=int, choices=(7, 14), default=14,
                    help="whose optimisations to undo (default: issue 14's)")
+    p.add_argument("--variants", nargs="+", metavar="NAME",
+                   help="only these variants (and this tree; 'baseline' for the baseline "
+                        "revision); default: all")
     p.add_argument("--out", default=str(HERE / "ablation.json"))
     a = p.parse_args(argv)
+    table = VARIANTS_14 if a.issue == 14 else VARIANTS_7
+    if a.variants:
+        unknown = set(a.variants) - set(table) - {"baseline"}
+        if unknown:
+            p.error(f"--variants: no such variant: {', '.join(sorted(unknown))} (known: "
+                    f"{', '.join(sorted(table))}, baseline)")
+        table = {n: v for n, v in table.items() if n in a.variants}
     tmp = Path(tempfile.mkdtemp(prefix="bench-ablation-"))
     try:
-        variants = build_variants(tmp, VARIANTS_14 if a.issue == 14 else VARIANTS_7,
-                                  a.baseline)
+        variants = build_variants(tmp, table, a.baseline if not a.variants
+                                  or "baseline" in a.variants else None)
         pick = lambda sec: {n: (env, tree) for n, (_, env, tree, secs) in variants.items()
                             if sec in secs}
         res = {"machine": machine(), "baseline_rev": a.baseline,

@@ -91,6 +91,9 @@ def test_a_run_id_that_looks_like_a_number_runs(tmp_path):
     assert {"master", "slave", "channel", "recorder", "launcher", "all"} == set(res.cpu)
     assert all(v > 0 for v in res.cpu.values())
     assert res.cpu["all"] == sum(v for k, v in res.cpu.items() if k != "all")
+    # lock-step nodes run under SCHED_BATCH (teleop_bringup.child_sched), each says so
+    assert {n: s.get("sched") for n, s in res.summaries.items()} == dict.fromkeys(
+        ("master", "slave", "channel", "recorder"), "SCHED_BATCH")
 
 
 def test_a_failed_launch_says_why_when_no_bag_is_left():

@@ -38,7 +38,7 @@ from teleop_channel.node_tools import (RECORDER_PRIORITY, RECORDER_PRIORITY_ENV,
 from teleop_scenario.cli import (ArgumentParser, BadInput, Exit, add_scenario_arguments,
                                  command, scenario_from_args)
 
-from . import domain as domains
+from . import child_sched, domain as domains
 from .divergence import describe as describe_divergence, find as find_divergence
 from .launch_params import (LATE_WARN, NODES, bag_destination, check_foxglove,
                             parse_node_params, view_params, write_params)
@@ -264,12 +264,22 @@ class Launcher:
                 "recorder": dds_profile.write_profile(run_dir / "fastdds_recorder.xml",
                                                       priority, udp_only=realtime)}
 
+    @property
+    def child_policy(self) -> str | None:
+        """The nodes' scheduling policy: lock-step, SCHED_BATCH unless
+        TELEOP_LOCKSTEP_SCHED says otherwise (teleop_bringup.child_sched); real time, none
+        (the nodes set their threads' own)."""
+        if self.mode != "lockstep":
+            return None
+        return child_sched.lockstep_policy(os.environ)
+
     def start(self, name: str, params: Path, env: dict[str, str]) -> None:
         module, _ = NODES[name]
         proc = subprocess.Popen(
             [sys.executable, "-m", module, "--ros-args", "--params-file", str(params)],
             stdout=subprocess.PIPE, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
-            text=True, env=env, start_new_session=True, preexec_fn=_die_with_parent)
+            text=True, env=env, start_new_session=True,
+            preexec_fn=child_sched.preexec(self.child_policy, _die_with_parent))
         child = Child(name, proc)
         threading.Thread(target=_pump, args=(child, self.echo), daemon=True).start()
         self.children[name] = child
@@ -602,6 +612,7 @@ def main(argv: list[str] | None = None) -> int:
     node_params = parse_node_params(args.node_params)
     try:
         dds_profile.configured_priority(os.environ)
+        child_sched.lockstep_policy(os.environ)
     except ValueError as err:
         raise BadInput(str(err)) from None
     if args.late_bound is not None and not args.late_bound > 0:

@@ -506,7 +506,7 @@ class RecorderNode(DescribedNode):
             size = path.stat().st_size
         except OSError:
             size = 0
-        from teleop_channel.node_tools import cpu_seconds, peak_rss_kb
+        from teleop_channel.node_tools import cpu_seconds, peak_rss_kb, sched_policy
         summary = {
             "bag": str(path),
             "received": counts,
@@ -517,6 +517,7 @@ class RecorderNode(DescribedNode):
             "error": self.error,
             "peak_rss_kb": peak_rss_kb(),
             "cpu_s": cpu_seconds(),
+            "sched": sched_policy(),
             "first_receive_ns": self._first_log,
             "last_receive_ns": self._last_log,
             "view": view_counts if self._view is not None and self._view.writer else {},

@@ -52,6 +52,21 @@ def cpu_seconds() -> float:
     return round(ru.ru_utime + ru.ru_stime, 4)
 
 
+_POLICY_NAMES = {0: "SCHED_OTHER", 1: "SCHED_FIFO", 2: "SCHED_RR", 3: "SCHED_BATCH",
+                 5: "SCHED_IDLE", 6: "SCHED_DEADLINE"}
+
+
+def sched_policy() -> str:
+    """The scheduling policy of this process's main thread by name, e.g. "SCHED_BATCH"
+    (a lock-step launch's nodes: teleop_bringup.child_sched), for the nodes' summaries;
+    "unknown" where the system does not say."""
+    try:
+        value = os.sched_getscheduler(0) & ~0x40000000     # without SCHED_RESET_ON_FORK
+    except (OSError, AttributeError):
+        return "unknown"
+    return _POLICY_NAMES.get(value, str(value))
+
+
 def progress_line(k: int, steps: int) -> None:
     """A machine-readable progress line the launcher turns into a progress bar."""
     print(f"PROGRESS {k} {steps}", flush=True)

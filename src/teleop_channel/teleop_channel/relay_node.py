@@ -37,7 +37,7 @@ from .node_params import RELAY_PARAMS, declare
 from .node_tools import (IO_PRIORITY, REALTIME_SPIN, RELEASE_PRIORITY, SubscriptionWaiter,
                          destroy_private, foreign_warning, gate_open, owns_process,
                          cpu_seconds, peak_rss_kb, private_subscription, realtime_process,
-                         realtime_thread, run_node, sleep_until, take_all,
+                         realtime_thread, run_node, sched_policy, sleep_until, take_all,
                          throttled_warning, wait_acked, DeferredLog,
                          wire_encode, wire_encode_rows, wire_own, write_summary)
 from .parameters import DescribedNode
@@ -380,7 +380,7 @@ class RelayNode(DescribedNode):
                 "guard": {d.name: dict(d.guard.counts) for d in self.dirs},
                 "rejected": sum(d.rejected for d in self.dirs), "exit_code": self.exit_code,
                 "run_id": self.run_id, "foreign": self.foreign, "peak_rss_kb": peak_rss_kb(),
-                "cpu_s": cpu_seconds(),
+                "cpu_s": cpu_seconds(), "sched": sched_policy(),
                 **({"scheduling": dict(self.scheduling)} if self.scheduling else {})}
 
 

@@ -46,7 +46,8 @@ from .node_params import STATION_PARAMS, declare
 from .node_tools import (DEMOTE_AFTER, IO_PRIORITY, LOOP_PRIORITY, REALTIME_SPIN,
                          demote_thread, destroy_private, foreign_warning, gate_open,
                          owns_process, cpu_seconds, peak_rss_kb, private_subscription,
-                         progress_line, realtime_process, realtime_thread, sleep_until, take_all,
+                         progress_line, realtime_process, realtime_thread, sched_policy,
+                         sleep_until, take_all,
                          throttled_warning, wait_acked, wire_encode_rows, wire_own,
                          write_summary, DeferredLog)
 from .parameters import DescribedNode
@@ -249,7 +250,8 @@ class StationNode(DescribedNode):
         return {"node": self.get_name(), "mode": self.mode, "steps": self.k,
                 "sent": dict(self.sent), "rejected": self.rejected, "run_id": self.run_id,
                 "foreign": self.foreign, "peak_rss_kb": peak_rss_kb(),
-                "cpu_s": cpu_seconds(), "decode_errors": self.decode_errors, "guard": dict(self.guard.counts),
+                "cpu_s": cpu_seconds(), "sched": sched_policy(),
+                "decode_errors": self.decode_errors, "guard": dict(self.guard.counts),
                 "stale": self.inbox.stale, "exit_code": self.exit_code,
                 "taken_by_loop": self.taken_by_loop, "loop_t0": self.loop_t0,
                 "watchdog": None if wd is None else {
