@@ -32,7 +32,8 @@ from _common import ROOT, machine  # noqa: E402
 BASELINE_REV = "22cc1ee"      # the code before issue 14's work (issue 7's: 584e922^)
 STATION = "teleop_channel/teleop_channel/station_node.py"
 RELAY = "teleop_channel/teleop_channel/relay_node.py"
-LAUNCH = "teleop_bringup/teleop_bringup/launch.py"
+LAUNCH_PARAMS = "teleop_bringup/teleop_bringup/launch_params.py"
+NODE_PARAMS = "teleop_channel/teleop_channel/node_params.py"
 CONFIG = "teleop_scenario/teleop_scenario/config.py"
 TOOLS = "teleop_channel/teleop_channel/node_tools.py"
 
@@ -56,13 +57,15 @@ VARIANTS_14 = {
         RELAY: [(r'self\.mode == "lockstep" and self\._forward_batch\(d, msg\)', "False")]},
         ("lockstep",)),
     "quiet_drain": ("recorder drains until 0.3 s without a message (no expected counts)", {}, {
-        LAUNCH: [(r'"expected_path": str\(run_dir / "expected.json"\)', '"expected_path": ""')]},
+        LAUNCH_PARAMS: [(r'"expected_path": str\(run_dir / "expected.json"\)',
+                         '"expected_path": ""')]},
         ("lockstep",)),
     "normal_sched": ("lock-step nodes at SCHED_OTHER instead of SCHED_BATCH (wakeup "
                      "preemption on)", {"TELEOP_LOCKSTEP_SCHED": "other"}, {}, ("lockstep",)),
     "python_yaml": ("scenario YAML read and written with the pure-Python PyYAML", {}, {
         CONFIG: [(r'getattr\(yaml, "CSafeLoader", yaml\.SafeLoader\)', "yaml.SafeLoader")],
-        LAUNCH: [(r'getattr\(yaml, "CSafeDumper", yaml\.SafeDumper\)', "yaml.SafeDumper")]},
+        LAUNCH_PARAMS: [(r'getattr\(yaml, "CSafeDumper", yaml\.SafeDumper\)',
+                         "yaml.SafeDumper")]},
         ("lockstep",)),
 }
 VARIANTS_7 = {
@@ -71,7 +74,7 @@ VARIANTS_7 = {
     "no_rt_priority": ("no SCHED_FIFO (TELEOP_RT_PRIORITY=0)", {"TELEOP_RT_PRIORITY": "0"}, {},
                        ("realtime", "loaded")),
     "no_batch_cap": ("lock-step batches not capped at D", {}, {
-        STATION: [(r'declare_parameter\("max_batch", 0\)', 'declare_parameter("max_batch", -1)')]},
+        NODE_PARAMS: [(r'"max_batch": 0,', '"max_batch": -1,')]},
         ("lockstep",)),
     "telemetry_every_batch": ("lock-step telemetry with every sample batch", {}, {
         STATION: [(r"^LOCKSTEP_TELEMETRY_BATCH = \d+", "LOCKSTEP_TELEMETRY_BATCH = 1")]},

@@ -9,7 +9,11 @@ import pytest
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "bench"))
 
+import ablation  # noqa: E402
 from _common import steal_meter  # noqa: E402
+
+EDITED_VARIANTS = {n: v[2] for n, v in {**ablation.VARIANTS_14, **ablation.VARIANTS_7}.items()
+                   if v[2]}
 
 
 def _stat(path: Path, user, idle, steal, guest=0) -> None:
@@ -54,3 +58,24 @@ def test_idle_policy_reads_the_haltpoll_setting(tmp_path):
     (tmp_path / "devices/system/cpu/cpuidle/current_driver").write_text("haltpoll\n")
     assert idle_policy(tmp_path) == {"cpuidle_driver": "haltpoll", "guest_halt_poll_ns": 200000}
     assert idle_policy(tmp_path / "none") == {"cpuidle_driver": None, "guest_halt_poll_ns": None}
+
+
+def test_ablation_refuses_an_unknown_variant_and_builds_only_those_asked(tmp_path, capsys):
+    with pytest.raises(SystemExit) as exc:
+        ablation.main(["--variants", "normal_sched", "nope"])
+    assert exc.value.code == 2
+    assert "--variants: no such variant: nope" in capsys.readouterr().err
+    # an environment-only variant needs no tree; no baseline unless asked
+    table = {n: v for n, v in ablation.VARIANTS_14.items() if n == "normal_sched"}
+    variants = ablation.build_variants(tmp_path, table, None)
+    assert set(variants) == {"current", "normal_sched"}
+    what, env, tree, sections = variants["normal_sched"]
+    assert env == {"TELEOP_LOCKSTEP_SCHED": "other"} and tree is None
+    assert sections == ("lockstep",)
+
+
+@pytest.mark.parametrize("name", sorted(EDITED_VARIANTS))
+def test_every_ablation_edit_still_applies_to_this_tree(tmp_path, name):
+    """A variant whose edit no longer matches the code is skipped by the ablation: three
+    had gone stale when their code moved (quiet_drain, python_yaml, no_batch_cap)."""
+    assert ablation.patched_tree(tmp_path, EDITED_VARIANTS[name]) is not None

@@ -9,8 +9,11 @@ middle of its ``publish`` by the reader it has just woken, and switched back in 
 the kernel's context-switch path was 15 % of the master's CPU and 35 % of the relay's
 (``perf``). ``SCHED_BATCH`` (Linux, any user, ``sched(7)``) is the same fair scheduler
 without wakeup preemption: the sender finishes its turn, the reader runs next.
-Interleaved A/Bs of the 50 s paper scenario, 17 pairs: stepping faster in 14, median
-ratio 0.87, and 5-13 % less CPU (docs/performance.md, "Sixth round").
+Interleaved A/Bs of the 50 s paper scenario on the 2-vCPU VM (docs/performance.md, "Sixth
+round"): the whole launcher under ``chrt -b 0`` against as it was, 16 pairs: stepping
+faster in 13, median time ratio 0.93 (0.66-1.19); this switch, 8 pairs
+(``bench/ablation.py --variants normal_sched``): stepping 3.65 s against 4.17 s, CPU
+8.6 s against 9.8 s, bit-exact both.
 
 Real-time mode is not touched: its loops and Fast DDS threads are SCHED_FIFO, and its
 other threads keep the normal policy. ``TELEOP_LOCKSTEP_SCHED=other`` keeps lock-step
