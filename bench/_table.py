@@ -60,6 +60,7 @@ def headline(sections: dict) -> dict:
                                                       "baseline_alone_jitter_p99_us")),
         "rt_jitter_vs_floor": _ratio(loop, g("realtime", "floor_jitter_p99_us")),
         "rt_missed_deadlines": g("realtime", "loop_missed_deadlines"),
+        "rt_failed_runs": g("realtime", "failed_runs"),
         "delay_error_p99_ms": g("realtime", "delay_error_abs_p99_ms"),
         # the extra: the system and the timer loop at the same moment (issue 7's figure)
         "rt_concurrent_p99_jitter_us": conc.get("loop_jitter_p99_us"),
@@ -86,6 +87,8 @@ def headline(sections: dict) -> dict:
         "rt_loaded_max_lateness_us": cpu.get("lateness_max_us"),
         "rt_loaded_steps_over_5ms_fraction": cpu.get("steps_over_5ms_fraction"),
         "rt_loaded_messages_lost": sum(lost) if lost and None not in lost else None,
+        "rt_loaded_failed_runs": (sum(x.get("failed_runs") or 0 for x in (cpu, memio) if x)
+                                  if cpu or memio else None),
         "rt_loaded_p99_jitter_us": cpu.get("loop_jitter_p99_us"),
         "rt_loaded_delay_error_p99_ms": cpu.get("delay_error_abs_p99_ms"),
         "rt_loaded_floor_p99_lateness_us": cpu.get("floor_lateness_p99_us"),
@@ -183,8 +186,9 @@ def _rows(res: dict) -> list[tuple]:
          + f"; {fmt(h['lockstep_arm_bit_exact'])}", "s", ""),
         ("real time, each alone: loop |period-dt| p50/p99/p99.9/max",
          _q(rt, "loop_jitter"), "us", ""),
-        ("  missed deadlines (periods > 2 ms), all pairs' median",
-         fmt(rt.get("loop_missed_deadlines")), "", ""),
+        ("  missed deadlines (periods > 2 ms), all pairs' median; runs that failed",
+         f"{fmt(rt.get('loop_missed_deadlines'))}; {fmt(rt.get('failed_runs'))} of "
+         f"{fmt(rt.get('repeats'))}", "", ""),
         ("  create_timer loop alone: p50/p99/p99.9/max", _q(rt, "baseline_alone_jitter"),
          "us", ""),
         ("  lone SCHED_FIFO sleeper (floor): p50/p99/p99.9/max", _q(rt, "floor_jitter"),
@@ -227,6 +231,7 @@ def _rows(res: dict) -> list[tuple]:
              f"{fmt(d.get('messages_lost'))} / {fmt(d.get('messages_published'))}; "
              f"{fmt(d.get('delay_error_abs_p99_ms'))} ms", "",
              v("rt_loaded_messages_lost") if key else ""),
+            *([("  the run failed", str(d["failed"]), "", "")] if d.get("failed") else []),
             ("  real-time threads' share of the CPUs; hypervisor steal",
              f"{fmt(d.get('rt_cpu_share'))}; {_pct(d.get('steal_share'))} %", "fraction", ""),
             ("  floor under the same load: lateness p99/max; > 5 ms",

@@ -32,6 +32,7 @@ from _common import ROOT, machine  # noqa: E402
 BASELINE_REV = "22cc1ee"      # the code before issue 14's work (issue 7's: 584e922^)
 STATION = "teleop_channel/teleop_channel/station_node.py"
 RELAY = "teleop_channel/teleop_channel/relay_node.py"
+LAUNCH_CORE = "teleop_bringup/teleop_bringup/launch.py"
 LAUNCH_PARAMS = "teleop_bringup/teleop_bringup/launch_params.py"
 NODE_PARAMS = "teleop_channel/teleop_channel/node_params.py"
 CONFIG = "teleop_scenario/teleop_scenario/config.py"
@@ -62,6 +63,10 @@ VARIANTS_14 = {
         ("lockstep",)),
     "normal_sched": ("lock-step nodes at SCHED_OTHER instead of SCHED_BATCH (wakeup "
                      "preemption on)", {"TELEOP_LOCKSTEP_SCHED": "other"}, {}, ("lockstep",)),
+    "default_rx_buffer": ("the recorder's UDP receive buffer at the system's default instead "
+                          "of 4 MiB (real time)", {}, {
+        LAUNCH_CORE: [(r"rx_buffer=dds_profile\.udp_receive_buffer\(\) if realtime else None",
+                       "rx_buffer=None")]}, ("realtime", "loaded")),
     "python_yaml": ("scenario YAML read and written with the pure-Python PyYAML", {}, {
         CONFIG: [(r'getattr\(yaml, "CSafeLoader", yaml\.SafeLoader\)', "yaml.SafeLoader")],
         LAUNCH_PARAMS: [(r'getattr\(yaml, "CSafeDumper", yaml\.SafeDumper\)',

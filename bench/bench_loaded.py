@@ -28,7 +28,8 @@ def run(seconds: float = SECONDS, loads=LOADS, floor_seconds: float | None = Non
             progress(f"loaded ({load}): system")
         r = system_run(seconds, load=load)
         s = summarise([r])
-        s["warning_lines"] = r["warning_lines"]
+        s["warning_lines"] = r.get("warning_lines", [])
+        s["failed"] = r.get("failed")
         if progress:
             progress(f"loaded ({load}): floor")
         s.update(summarise([floor_run(floor_seconds, load=load)], "floor_"))

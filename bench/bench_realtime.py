@@ -106,10 +106,23 @@ def lost_from_table(stdout: str) -> tuple[int, int]:
     return lost, published
 
 
+def launch_error(status: int, stderr: str) -> str:
+    """A failed launch's reason: the launcher's own one-line error, else its last line."""
+    lines = [ln.strip() for ln in stderr.splitlines() if ln.strip()]
+    mine = [ln for ln in lines if ln.startswith("teleop-launch: error:")]
+    last = mine[-1] if mine else lines[-1] if lines else "no message"
+    return f"exit status {status}: {last}"
+
+
 def system_run(seconds: float = SECONDS, env_extra=None, tree=None, load: str | None = None,
                baseline_beside: bool = False) -> dict:
     """teleop-launch --mode realtime for ``seconds``, under ``load``; with
-    ``baseline_beside`` the baseline runs at the same moment (the concurrent extra)."""
+    ``baseline_beside`` the baseline runs at the same moment (the concurrent extra).
+
+    A run that failed (e.g. a loop so far behind that its peer refused the deliveries) is
+    a result too: ``failed`` says why, and its figures are taken from its bag where that
+    can be read (they stay in the medians: they are what the system did); without a
+    readable bag the run has ``failed`` and the message counts only."""
     from teleop_scenario.config import load_scenario
     sc = load_scenario(duration=seconds)
     with tempfile.TemporaryDirectory(prefix="bench-rt-") as tmp, machine_load(load):
@@ -128,13 +141,17 @@ def system_run(seconds: float = SECONDS, env_extra=None, tree=None, load: str | 
         if base is not None:
             base.wait(timeout=seconds + 60)
         lost, published = lost_from_table(proc.stdout)
+        failed = None
         if proc.returncode != 0 and not (lost and "lost" in proc.stderr):
-            raise RuntimeError(f"teleop-launch failed ({proc.returncode}): {proc.stderr[-2000:]}")
+            failed = launch_error(proc.returncode, proc.stderr)
         arrays = Path(tmp) / "rt.npz"          # read with the code that wrote the bag
         chk = subprocess.run([PY, str(ROOT / "bench" / "_bagcheck.py"), "rtarrays", str(bag),
                               str(arrays)], env=env, capture_output=True, text=True,
                              timeout=300)
         if chk.returncode != 0:
+            if failed is not None:
+                return {"failed": failed, "messages_lost": lost,
+                        "messages_published": published, "steal_share": steal["steal_share"]}
             raise RuntimeError(f"reading the bag failed: {chk.stderr[-2000:]}")
         a = np.load(arrays)
         periods, late = [], []
@@ -143,7 +160,7 @@ def system_run(seconds: float = SECONDS, env_extra=None, tree=None, load: str | 
             periods.append(DT + np.diff(lat))
             late.append(lat)
         share = re.search(r"^real-time threads: (\d+) %", proc.stdout, re.M)
-        out = {"loop": period_stats(np.concatenate(periods)),
+        out = {"failed": failed, "loop": period_stats(np.concatenate(periods)),
                "rt_cpu_share": int(share.group(1)) / 100 if share else None,
                "steal_share": steal["steal_share"],
                **lateness_stats(np.concatenate(late)),
@@ -171,9 +188,13 @@ def _flat(r: dict) -> dict:
 
 
 def summarise(runs: list[dict], prefix: str = "") -> dict:
+    """Medians over ``runs`` of every figure any of them has (a failed run without a bag
+    has none of the timing figures); ``failed_runs``: how many failed."""
     rows = [_flat(r) for r in runs]
-    s = {f"{prefix}{k}": median([r.get(k) for r in rows]) for k in rows[0]}
+    keys = list(dict.fromkeys(k for r in rows for k in r))
+    s = {f"{prefix}{k}": median([r.get(k) for r in rows]) for k in keys}
     s[f"{prefix}repeats"] = len(runs)
+    s[f"{prefix}failed_runs"] = sum(1 for r in runs if r.get("failed"))
     return s
 
 
@@ -197,9 +218,11 @@ def interleaved(pairs: int = 3, seconds: float = SECONDS, floor_seconds: float |
     # the ratio of the medians, and each pair's own ratio (the spread)
     s["jitter_p99_vs_baseline_alone"] = loop / base
     s["jitter_p99_vs_floor"] = loop / floor
-    s["pair_ratios_vs_baseline_alone"] = [r["loop"]["jitter_p99_us"] / b["jitter_p99_us"]
-                                          for r, b in zip(runs["system"], runs["baseline"])]
+    s["pair_ratios_vs_baseline_alone"] = [
+        r["loop"]["jitter_p99_us"] / b["jitter_p99_us"] if "loop" in r else None
+        for r, b in zip(runs["system"], runs["baseline"])]
     s["pair_ratios_vs_floor"] = [r["loop"]["jitter_p99_us"] / f["jitter_p99_us"]
+                                 if "loop" in r else None
                                  for r, f in zip(runs["system"], runs["floor"])]
     s["runs"] = runs
     return s

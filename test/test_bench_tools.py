@@ -79,3 +79,26 @@ def test_every_ablation_edit_still_applies_to_this_tree(tmp_path, name):
     """A variant whose edit no longer matches the code is skipped by the ablation: three
     had gone stale when their code moved (quiet_drain, python_yaml, no_batch_cap)."""
     assert ablation.patched_tree(tmp_path, EDITED_VARIANTS[name]) is not None
+
+
+def test_a_failed_real_time_run_is_counted_and_kept_in_the_medians():
+    """A real-time run whose launch failed is a result, not the end of the section (a
+    make bench lost its whole real-time section to one such run): counted, its figures
+    in the medians where its bag had them."""
+    import bench_realtime as br
+    err = ("[slave] [WARN] ... dropped 1 row(s)\nteleop-launch: error: the slave refused "
+           "37809 of its deliveries (future 37809) in 60000 steps: it did not run with its "
+           "peer\n\n")
+    assert br.launch_error(1, err) == ("exit status 1: teleop-launch: error: the slave "
+                                       "refused 37809 of its deliveries (future 37809) in "
+                                       "60000 steps: it did not run with its peer")
+    assert br.launch_error(1, "Traceback\nKeyError: x\n") == "exit status 1: KeyError: x"
+    ok = {"failed": None, "loop": {"jitter_p99_us": 100.0}, "messages_lost": 0}
+    late = {"failed": "exit status 1: ...", "loop": {"jitter_p99_us": 900.0},
+            "messages_lost": 0}
+    nobag = {"failed": "exit status 1: ...", "messages_lost": 2, "messages_published": 9}
+    s = br.summarise([nobag, ok, late])
+    assert s["repeats"] == 3 and s["failed_runs"] == 2
+    assert s["loop_jitter_p99_us"] == 500.0          # the median of the two with a bag
+    assert s["messages_lost"] == 0                   # median of 2, 0, 0
+    assert s["messages_published"] == 9

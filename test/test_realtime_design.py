@@ -30,8 +30,10 @@ def _tags(xml: str) -> set[str]:
 @pytest.mark.parametrize("priority,udp_only", [(None, False), (15, False), (15, True),
                                                (None, True)])
 def test_profile_uses_only_elements_of_the_installed_fast_dds_schema(priority, udp_only):
-    xml = dds_profile.profile_xml(priority, udp_only=udp_only)
+    xml = dds_profile.profile_xml(priority, udp_only=udp_only,
+                                  rx_buffer=(1 << 20) if udp_only else None)
     tags = _tags(xml)
+    assert ("receiveBufferSize" in tags) == udp_only   # the recorder's, in real time
     root = ET.fromstring(xml)
     kinds = {t.text for t in root.iter(f"{NS}type")}
     assert kinds == ({"UDPv4"} if udp_only else {"SHM", "UDPv4"} if priority else set())
@@ -254,3 +256,19 @@ def test_a_run_whose_deliveries_were_refused_is_not_a_clean_one():
                      "the slave refused 59990 of its deliveries (late 59990) in 60000 "
                      "steps: it did not run with its peer"]
     assert refusal_problems({}, 100) == []
+
+
+def test_the_recorders_udp_receive_buffer_is_asked_for_within_the_kernels_limit(tmp_path):
+    limit = tmp_path / "rmem_max"
+    limit.write_text("212992\n")
+    assert dds_profile.udp_receive_buffer(4 << 20, str(limit)) == 212992
+    limit.write_text("8388608\n")
+    assert dds_profile.udp_receive_buffer(4 << 20, str(limit)) == 4 << 20
+    assert dds_profile.udp_receive_buffer(4 << 20, str(tmp_path / "missing")) is None
+    xml = dds_profile.profile_xml(15, udp_only=True, rx_buffer=4 << 20)
+    root = ET.fromstring(xml)
+    sizes = [e.text for e in root.iter(f"{NS}receiveBufferSize")]
+    assert sizes == [str(4 << 20)]                  # the UDPv4 transport's, the only one
+    assert "receiveBufferSize" not in dds_profile.profile_xml(15, udp_only=True)
+    with pytest.raises(ValueError, match="receive buffer 0 bytes"):
+        dds_profile.profile_xml(15, udp_only=True, rx_buffer=0)
