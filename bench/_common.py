@@ -100,3 +100,31 @@ def steal_meter(stat: Path = Path("/proc/stat")):
             total = sum(after[f] - before[f] for f in CPU_TIME_FIELDS)
             if total > 0:
                 out["steal_share"] = (after["steal"] - before["steal"]) / total
+
+
+def udp_counters(snmp: Path = Path("/proc/net/snmp")) -> dict[str, int] | None:
+    """The kernel's UDP counters by name (``InDatagrams``, ``RcvbufErrors``, ...), from the
+    ``Udp:`` header and value lines of ``snmp``; None without them."""
+    try:
+        lines = [ln.split() for ln in snmp.read_text().splitlines() if ln.startswith("Udp:")]
+    except OSError:
+        return None
+    if len(lines) < 2:
+        return None
+    return {k: int(v) for k, v in zip(lines[0][1:], lines[1][1:])}
+
+
+@contextlib.contextmanager
+def udp_meter(snmp: Path = Path("/proc/net/snmp")):
+    """Datagrams received and dropped for a full socket receive buffer on the machine while
+    the block ran: ``m["udp_in"]``, ``m["udp_rcvbuf_errors"]`` (None without /proc). The
+    real-time recorder takes every message over UDP: a drop is repaired by a resend."""
+    out: dict = {"udp_in": None, "udp_rcvbuf_errors": None}
+    before = udp_counters(snmp)
+    try:
+        yield out
+    finally:
+        after = udp_counters(snmp)
+        if before and after:
+            out["udp_in"] = after["InDatagrams"] - before["InDatagrams"]
+            out["udp_rcvbuf_errors"] = after["RcvbufErrors"] - before["RcvbufErrors"]

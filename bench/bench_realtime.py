@@ -39,7 +39,7 @@ from pathlib import Path
 
 import numpy as np
 
-from _common import PY, ROOT, median, ros_env, steal_meter
+from _common import PY, ROOT, median, ros_env, steal_meter, udp_meter
 from _load import machine_load
 
 SECONDS = 60.0
@@ -133,7 +133,7 @@ def system_run(seconds: float = SECONDS, env_extra=None, tree=None, load: str | 
             base = subprocess.Popen([PY, str(ROOT / "bench" / "rt_baseline_timer.py"),
                                      f"{seconds + 2:g}", str(stamps)], env=ros_env(),
                                     stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-        with steal_meter() as steal:
+        with steal_meter() as steal, udp_meter() as udp:
             proc = subprocess.run([PY, "-m", "teleop_bringup.launch", "--quiet", "--mode",
                                    "realtime", "--duration", f"{seconds:g}", "--bag", str(bag)],
                                   env=env, capture_output=True, text=True,
@@ -160,7 +160,7 @@ def system_run(seconds: float = SECONDS, env_extra=None, tree=None, load: str | 
             periods.append(DT + np.diff(lat))
             late.append(lat)
         share = re.search(r"^real-time threads: (\d+) %", proc.stdout, re.M)
-        out = {"failed": failed, "loop": period_stats(np.concatenate(periods)),
+        out = {"failed": failed, "loop": period_stats(np.concatenate(periods)), **udp,
                "rt_cpu_share": int(share.group(1)) / 100 if share else None,
                "steal_share": steal["steal_share"],
                **lateness_stats(np.concatenate(late)),

@@ -102,3 +102,17 @@ def test_a_failed_real_time_run_is_counted_and_kept_in_the_medians():
     assert s["loop_jitter_p99_us"] == 500.0          # the median of the two with a bag
     assert s["messages_lost"] == 0                   # median of 2, 0, 0
     assert s["messages_published"] == 9
+
+
+def test_udp_meter_counts_datagrams_and_receive_buffer_drops(tmp_path):
+    from _common import udp_counters, udp_meter
+    snmp = tmp_path / "snmp"
+    head = "Udp: InDatagrams NoPorts InErrors OutDatagrams RcvbufErrors SndbufErrors\n"
+    snmp.write_text("Ip: 1 2\nIp: 3 4\n" + head + "Udp: 100 5 7 90 7 0\n")
+    assert udp_counters(snmp)["RcvbufErrors"] == 7
+    with udp_meter(snmp) as m:
+        snmp.write_text(head + "Udp: 1100 5 50 95 50 0\n")
+    assert m == {"udp_in": 1000, "udp_rcvbuf_errors": 43}
+    with udp_meter(tmp_path / "missing") as m:
+        pass
+    assert m == {"udp_in": None, "udp_rcvbuf_errors": None}

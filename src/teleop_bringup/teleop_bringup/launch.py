@@ -261,8 +261,9 @@ class Launcher:
             priority = None
         realtime = self.mode == "realtime"
         return {"nodes": dds_profile.write_profile(run_dir / "fastdds.xml", priority),
-                "recorder": dds_profile.write_profile(run_dir / "fastdds_recorder.xml",
-                                                      priority, udp_only=realtime)}
+                "recorder": dds_profile.write_profile(
+                    run_dir / "fastdds_recorder.xml", priority, udp_only=realtime,
+                    rx_buffer=dds_profile.udp_receive_buffer() if realtime else None)}
 
     @property
     def child_policy(self) -> str | None:

@@ -19,6 +19,16 @@
    ``discovery_server_thread``, and, as explicit transports (the builtin shared-memory and
    UDPv4 ones, same defaults), each transport's ``default_reception_threads``.
 
+3. Real-time mode: the recorder's UDP receive buffer. The recorder takes every message of
+   a real-time run over UDP (below), about 4,000 datagrams a second. With the kernel's
+   default socket buffer (``net.core.rmem_default``, 208 KiB here) a reception thread kept
+   from its CPU for a few tens of ms overflows it: during one real-time run 2,828 of
+   45,918 datagrams (6 %) were dropped at the recorder's socket (``RcvbufErrors`` in
+   ``/proc/net/snmp``), each one repaired by the writers (a negative acknowledgement, a
+   resend), at the cost of CPU that the real-time threads need. The recorder's UDPv4
+   transport asks for RECORDER_RX_BUFFER bytes (``receiveBufferSize``), or the kernel's
+   limit ``net.core.rmem_max`` where that is lower (:func:`udp_receive_buffer`).
+
 Their priority, DDS_PRIORITY = 15, is below the stepping loops' 20 and above everything
 else of the system (the processes' other threads 10, the recorder's writing thread 5):
 above the loops, a burst of Fast DDS work starves them. Measured (a recorder stopped for
@@ -44,6 +54,19 @@ HEARTBEAT_S = 0.05             # reliable writers' heartbeat period (Fast DDS de
 PARTICIPANT_THREADS = ("builtin_controllers_sender_thread", "timed_events_thread",
                        "discovery_server_thread", "builtin_transports_reception_threads")
 TRANSPORTS = (("teleop_shm", "SHM"), ("teleop_udp", "UDPv4"))
+RECORDER_RX_BUFFER = 4 << 20   # the recorder's UDP receive buffer in real time, bytes
+RMEM_MAX = "/proc/sys/net/core/rmem_max"
+
+
+def udp_receive_buffer(wanted: int = RECORDER_RX_BUFFER, limit_path: str = RMEM_MAX) -> int | None:
+    """The UDP receive buffer to ask for: ``wanted`` bytes, or the kernel's limit (the
+    number in ``limit_path``) where that is lower; None where the limit cannot be read
+    (then the profile leaves the system's default)."""
+    try:
+        limit = int(Path(limit_path).read_text().split()[0])
+    except (OSError, ValueError, IndexError):
+        return None
+    return max(1, min(int(wanted), limit))
 
 
 def _settings(tag: str, priority: int, indent: str) -> str:
@@ -52,13 +75,16 @@ def _settings(tag: str, priority: int, indent: str) -> str:
 
 
 def profile_xml(priority: int | None = DDS_PRIORITY, heartbeat_s: float = HEARTBEAT_S,
-                udp_only: bool = False) -> str:
+                udp_only: bool = False, rx_buffer: int | None = None) -> str:
     """The profile's text: the writers' heartbeat period, and with ``priority`` (1-99)
     every Fast DDS thread at SCHED_FIFO ``priority`` (None: threads as Fast DDS makes
-    them); ``udp_only``: UDPv4 as the only transport (the recorder's, in real time).
-    Explicit transports send without blocking (``non_blocking_send``)."""
+    them); ``udp_only``: UDPv4 as the only transport (the recorder's, in real time);
+    ``rx_buffer``: the UDPv4 transport's socket receive buffer, bytes (None: the system's
+    default). Explicit transports send without blocking (``non_blocking_send``)."""
     if priority is not None and not 1 <= int(priority) <= 99:
         raise ValueError(f"SCHED_FIFO priority {priority}: must be 1-99")
+    if rx_buffer is not None and not int(rx_buffer) > 0:
+        raise ValueError(f"UDP receive buffer {rx_buffer!r} bytes: must be > 0")
     if not 0.0 < heartbeat_s < 3600.0:
         raise ValueError(f"heartbeat period {heartbeat_s!r} s: must be > 0")
     sec = int(heartbeat_s)
@@ -78,7 +104,9 @@ def profile_xml(priority: int | None = DDS_PRIORITY, heartbeat_s: float = HEARTB
             f"        <type>{kind}</type>\n"
             + ("        <non_blocking_send>true</non_blocking_send>\n"
                "        <maxInitialPeersRange>32</maxInitialPeersRange>\n" if kind == "UDPv4"
-               else "") + rx +
+               else "")
+            + (f"        <receiveBufferSize>{int(rx_buffer)}</receiveBufferSize>\n"
+               if kind == "UDPv4" and rx_buffer is not None else "") + rx +
             "      </transport_descriptor>" for tid, kind in used) + (
             "\n    </transport_descriptors>\n")
         threads = ("\n".join(_settings(t, priority, "        ") for t in PARTICIPANT_THREADS)
@@ -124,10 +152,11 @@ def profile_wanted(env) -> bool:
 
 
 def write_profile(path: str | Path, priority: int | None = DDS_PRIORITY,
-                  heartbeat_s: float = HEARTBEAT_S, udp_only: bool = False) -> Path:
+                  heartbeat_s: float = HEARTBEAT_S, udp_only: bool = False,
+                  rx_buffer: int | None = None) -> Path:
     """Write the profile to ``path``; returns the path."""
     path = Path(path)
-    path.write_text(profile_xml(priority, heartbeat_s, udp_only))
+    path.write_text(profile_xml(priority, heartbeat_s, udp_only, rx_buffer))
     return path
 
 
