@@ -213,11 +213,12 @@ def interleaved(pairs: int = 3, seconds: float = SECONDS, floor_seconds: float |
             runs[name].append(fn())
     s = {**summarise(runs["system"]), **summarise(runs["baseline"], "baseline_alone_"),
          **summarise(runs["floor"], "floor_")}
-    loop, base, floor = (s["loop_jitter_p99_us"], s["baseline_alone_jitter_p99_us"],
+    loop, base, floor = (s.get("loop_jitter_p99_us"), s["baseline_alone_jitter_p99_us"],
                          s["floor_jitter_p99_us"])
     # the ratio of the medians, and each pair's own ratio (the spread)
-    s["jitter_p99_vs_baseline_alone"] = loop / base
-    s["jitter_p99_vs_floor"] = loop / floor
+    # None where every system run failed without a bag
+    s["jitter_p99_vs_baseline_alone"] = loop / base if loop is not None and base else None
+    s["jitter_p99_vs_floor"] = loop / floor if loop is not None and floor else None
     s["pair_ratios_vs_baseline_alone"] = [
         r["loop"]["jitter_p99_us"] / b["jitter_p99_us"] if "loop" in r else None
         for r, b in zip(runs["system"], runs["baseline"])]
@@ -291,8 +292,9 @@ def run(repeats: int = 3, seconds: float = SECONDS, variants=None, load: str | N
         b = {**summarise(base, "baseline_alone_"), **summarise(floor, "floor_")}
         for name in out:
             out[name].update(b)
-            out[name]["jitter_p99_ratio"] = (out[name]["loop_jitter_p99_us"]
-                                             / b["baseline_alone_jitter_p99_us"])
+            loop = out[name].get("loop_jitter_p99_us")
+            out[name]["jitter_p99_ratio"] = (loop / b["baseline_alone_jitter_p99_us"]
+                                             if loop is not None else None)
     return out
 
 

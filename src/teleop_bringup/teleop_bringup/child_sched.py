@@ -7,8 +7,9 @@ machine busy, and every hand-over is a wakeup. Under ``SCHED_OTHER`` a woken pro
 preempts the one running (wakeup preemption), so a sender is often switched out in the
 middle of its ``publish`` by the reader it has just woken, and switched back in later:
 the kernel took 15 % of the master's CPU and 35 % of the relay's, most of it in the
-context-switch path (``perf``). ``SCHED_BATCH`` (Linux, any user, ``sched(7)``) is the same fair scheduler
-without wakeup preemption: the sender finishes its turn, the reader runs next.
+context-switch path (``perf``). ``SCHED_BATCH`` (Linux, any user, ``sched(7)``) is the
+same fair scheduler without wakeup preemption: the sender finishes its turn, the reader
+runs next.
 Interleaved A/Bs of the 50 s paper scenario on the 2-vCPU VM (docs/performance.md, "Sixth
 round"): the whole launcher under ``chrt -b 0`` against as it was, 16 pairs: stepping
 faster in 13, median time ratio 0.93 (0.66-1.19); this switch, 8 pairs
@@ -18,8 +19,8 @@ faster in 13, median time ratio 0.93 (0.66-1.19); this switch, 8 pairs
 Real-time mode is not touched: its loops and Fast DDS threads are SCHED_FIFO, and its
 other threads keep the normal policy. ``TELEOP_LOCKSTEP_SCHED=other`` leaves lock-step
 nodes with the launcher's own policy, normally SCHED_OTHER (comparisons,
-``bench/ablation.py``). Each node says the
-policy it ran under in its summary (``node_tools.sched_policy``). ROS-free.
+``bench/ablation.py``). Each node says the policy it ran under in its summary
+(``node_tools.sched_policy``). ROS-free.
 """
 from __future__ import annotations
 
