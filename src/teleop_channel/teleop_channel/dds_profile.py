@@ -20,14 +20,16 @@
    UDPv4 ones, same defaults), each transport's ``default_reception_threads``.
 
 3. Real-time mode: the recorder's UDP receive buffer. The recorder takes every message of
-   a real-time run over UDP (below), about 4,000 datagrams a second. With the kernel's
-   default socket buffer (``net.core.rmem_default``, 208 KiB here) a reception thread kept
-   from its CPU for a few tens of ms overflows it: during one real-time run 2,828 of
-   45,918 datagrams (6 %) were dropped at the recorder's socket (``RcvbufErrors`` in
-   ``/proc/net/snmp``), each one repaired by the writers (a negative acknowledgement, a
-   resend), at the cost of CPU that the real-time threads need. The recorder's UDPv4
-   transport asks for RECORDER_RX_BUFFER bytes (``receiveBufferSize``), or the kernel's
-   limit ``net.core.rmem_max`` where that is lower (:func:`udp_receive_buffer`).
+   a real-time run over UDP (below), about 4,000 messages a second. With the kernel's
+   default socket buffer (``net.core.rmem_default``, 208 KiB here) its sockets overflow,
+   and each dropped datagram is repaired by the writers (a negative acknowledgement, a
+   resend): in 20 s real-time runs alone, 381,452 drops against 346,975 datagrams taken
+   (``RcvbufErrors`` in ``/proc/net/snmp``, median of 3). The recorder's UDPv4 transport
+   asks for RECORDER_RX_BUFFER bytes (``receiveBufferSize``), or the kernel's limit
+   ``net.core.rmem_max`` where that is lower (:func:`udp_receive_buffer`): 0 drops of
+   636,984 in the same interleaved runs. The loops' lateness and the real-time CPU share
+   did not change beyond the spread (docs/performance.md, "Sixth round"): the buffer buys
+   a recorder data path without resends, not real-time CPU.
 
 Their priority, DDS_PRIORITY = 15, is below the stepping loops' 20 and above everything
 else of the system (the processes' other threads 10, the recorder's writing thread 5):
