@@ -67,6 +67,10 @@ VARIANTS_14 = {
                           "of 4 MiB (real time)", {}, {
         LAUNCH_CORE: [(r"rx_buffer=dds_profile\.udp_receive_buffer\(\) if realtime else None",
                        "rx_buffer=None")]}, ("realtime", "loaded")),
+    "recorder_reads_samples": ("real time: the recorder a second reader of every 1 kHz sample "
+                               "topic instead of taking them from the record taps", {}, {
+        LAUNCH_PARAMS: [(r'tapped = mode == "realtime"', "tapped = False")]},
+        ("realtime", "loaded")),
     "python_yaml": ("scenario YAML read and written with the pure-Python PyYAML", {}, {
         CONFIG: [(r'getattr\(yaml, "CSafeLoader", yaml\.SafeLoader\)', "yaml.SafeLoader")],
         LAUNCH_PARAMS: [(r'getattr\(yaml, "CSafeDumper", yaml\.SafeDumper\)',

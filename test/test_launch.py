@@ -172,6 +172,19 @@ def test_realtime_mode_sanity(tmp_path):
     late = int(np.count_nonzero(traj.master["lateness"] > 1e-3)
                + np.count_nonzero(traj.slave["lateness"] > 1e-3))
     assert f"deadlines: {late} of 6000 steps" in out
+    # the sample topics came from the record taps: their messages arrive 50 at a time
+    # (one log time per batch), each with its own publish time (teleop_channel.record_tap)
+    from mcap.reader import make_reader
+    times: dict = {}
+    with open(bag, "rb") as fh:
+        for _, channel, m in make_reader(fh).iter_messages(log_time_order=False):
+            times.setdefault(channel.topic, []).append((m.log_time, m.publish_time))
+    for topic in topics.SAMPLE_TOPICS:
+        logs, publishes = zip(*times[topic])
+        assert len(logs) > 2800
+        assert len(set(logs)) <= len(logs) // 50 + 2, topic
+        assert len(set(publishes)) == len(publishes), topic
+        assert all(p <= g for g, p in zip(logs, publishes)), topic
 
 
 def test_launch_refuses_bad_configuration(tmp_path):

@@ -11,7 +11,7 @@ import sys
 import tempfile
 from pathlib import Path
 
-from teleop_channel import topics
+from teleop_channel import record_tap, topics
 from teleop_control import registry
 from teleop_plants import layouts
 
@@ -77,8 +77,16 @@ def table() -> str:
     lines = ["| topic | publisher | subscriber | layout (`dim[0].label`) | fields (`dim[1].label`) |",
              "|---|---|---|---|---|"]
     for topic, pub, sub, lay in TOPICS:
-        lines.append(f"| `{topic}` | {pub} | {sub}, teleop_recorder | `{lay.name}` | "
+        recorder = ("teleop_recorder (lock-step; in real time from the record tap)"
+                    if topic in topics.SAMPLE_TOPICS else "teleop_recorder")
+        lines.append(f"| `{topic}` | {pub} | {sub}, {recorder} | `{lay.name}` | "
                      f"`{','.join(lay.fields)}` |")
+    for topic, pub, _sub, _lay in TOPICS:
+        if topic in topics.SAMPLE_TOPICS:
+            lines.append(f"| `{record_tap.record_topic(topic)}` (`{record_tap.TYPE}`) | {pub} "
+                         f"(real time) | teleop_recorder | `{record_tap.LABEL}` | copies of "
+                         f"`{topic}`'s messages, {record_tap.FLUSH_EVERY} a batch "
+                         f"(teleop_channel.record_tap) |")
     lines += ["", "Node parameters besides the scenario (every key of `config/paper.yaml` is "
               "also a parameter of each plant and channel node, as a dotted name such as "
               "`master.plant.m`; the launcher passes the resolved scenario in a params file):",

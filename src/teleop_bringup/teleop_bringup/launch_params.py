@@ -35,7 +35,7 @@ RECORDER_PARAMS: dict[str, Any] = {
     "bag_path": "", "topics": [""], "types": [""], "summary_path": "",
     "chunk_size": DEFAULT_CHUNK_SIZE, "compression": "zstd", "flush_period": 1.0,
     "durability": "volatile", "run_id": "", "view": "auto", "foxglove": "", "view_arm": "",
-    "expected_path": "",
+    "expected_path": "", "taps": [""],
 }
 STATION_TOPICS = ("in_topic", "out_topic", "telemetry_topic")
 PARAMS = {
@@ -163,7 +163,10 @@ def write_params(path: Path, scenario, mode: str, bag: Path, run_dir: Path,
     """The params file of every node: the resolved scenario, the mode, the run id, where
     each writes its summary, the recorder's view, and the checked ``--node-param`` values."""
     values = {k: v for k, v in scenario.values.items() if k != "cases"}
-    common = dict(values, mode=mode, recorders=1, run_id=run_id)
+    # real time: the recorder takes the 1 kHz sample topics from the publishers' record
+    # taps (teleop_channel.record_tap), so each of them has one reader, its peer
+    tapped = mode == "realtime"
+    common = dict(values, mode=mode, recorders=1, run_id=run_id, record_tap=tapped)
     params = {
         "teleop_master": {"ros__parameters": dict(
             common, summary_path=str(run_dir / "master.json"),
@@ -176,6 +179,7 @@ def write_params(path: Path, scenario, mode: str, bag: Path, run_dir: Path,
             "durability": "transient_local", "run_id": run_id,
             "summary_path": str(run_dir / "recorder.json"),
             "expected_path": str(run_dir / "expected.json"), **(view or view_params(mode)),
+            **({"taps": list(topics.SAMPLE_TOPICS)} if tapped else {}),
             **_view_arm(scenario)}},
     }
     for node, values in (extra or {}).items():

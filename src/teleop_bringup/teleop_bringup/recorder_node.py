@@ -31,6 +31,11 @@ Parameters (declared once, validated at construction):
 * ``view_arm`` (string, default ''): an n-joint arm run's joints and link lengths, as
   teleop_bringup.arm_view.ArmView.to_json writes them (teleop-launch sets it for arm
   scenarios): the view's arm topics, tip forces included; '' the view from the telemetry.
+* ``taps`` (string array, optional): topics of ``topics`` recorded from their record taps
+  (teleop_channel.record_tap: the publisher's copies, in batches, on ``<topic>/record``)
+  instead of a subscription of their own; each copy is written under its topic, byte for
+  byte, with log_time = when its batch arrived and publish_time = when it was published.
+  teleop-launch records the four sample topics so in real time.
 * ``run_id`` (string, default ''): record only the Float64MultiArray messages of this run
   (their layout's ``run=<id>`` dimension, teleop_channel.codec); every other message on
   the topics is dropped and counted (``foreign`` in the summary). '' records everything.
@@ -154,7 +159,8 @@ class RecorderNode(DescribedNode):
         self._lock = threading.Lock()
         self._take_lock = threading.Lock()
         self._wait_set = None
-        self._taken_from: list[Any] = []     # (topic, subscription), in `topics` order
+        # (topic, subscription, handler(topic, data, info)), in `topics` order
+        self._taken_from: list[Any] = []
         self._finished = False
         self._summary_written = False
         self._writer: Optional[Ros2McapWriter] = None
@@ -163,6 +169,7 @@ class RecorderNode(DescribedNode):
         bag_path = self.declare_parameter("bag_path", spec["bag_path"]).value
         self.declare_parameter("topics", Parameter.Type.STRING_ARRAY)
         self.declare_parameter("types", Parameter.Type.STRING_ARRAY)
+        self.declare_parameter("taps", Parameter.Type.STRING_ARRAY)
         summary_path = self.declare_parameter("summary_path", spec["summary_path"]).value
         chunk_size = self.declare_parameter("chunk_size", spec["chunk_size"]).value
         compression = self.declare_parameter("compression", spec["compression"]).value
@@ -176,8 +183,10 @@ class RecorderNode(DescribedNode):
         foxglove = self.declare_parameter("foxglove", spec["foxglove"]).value
         view_arm = self.declare_parameter("view_arm", spec["view_arm"]).value
         topics = self._string_array("topics")
+        taps = self._string_array("taps")
         types = check_parameters(bag_path, topics, self._string_array("types"), chunk_size,
-                                 self._flush_period, compression, durability, view_mode)
+                                 self._flush_period, compression, durability, view_mode,
+                                 taps)
         self._qos = QoSProfile(
             history=SUBSCRIPTION_QOS.history, reliability=SUBSCRIPTION_QOS.reliability,
             durability=(DurabilityPolicy.TRANSIENT_LOCAL if durability == "transient_local"
@@ -204,6 +213,10 @@ class RecorderNode(DescribedNode):
             resolved_topics.append(resolved)
 
         self._types: dict[str, str] = dict(zip(resolved_topics, types))
+        self._taps = {resolved for topic, resolved in zip(topics, resolved_topics)
+                      if topic in taps}
+        self._tap_batches: dict[str, int] = {t: 0 for t in self._taps}
+        self._tap_errors = 0
         self._counts: dict[str, int] = {t: 0 for t in resolved_topics}
         self._foreign: dict[str, int] = {t: 0 for t in resolved_topics}
         # run filter: the Float64MultiArray topics of a run with a run id
@@ -247,10 +260,15 @@ class RecorderNode(DescribedNode):
         """A raw subscription per topic (the writer is finished if one cannot be made)."""
         try:
             for topic, type_name in self._types.items():
+                handler = self._on_tap if topic in self._taps else self._on_message
+                source, cls = topic, classes[type_name]
+                if topic in self._taps:
+                    from std_msgs.msg import UInt8MultiArray
+                    from teleop_channel.record_tap import record_topic
+                    source, cls = record_topic(topic), UInt8MultiArray
                 sub = self.create_subscription(
-                    classes[type_name], topic, self._make_callback(topic), self._qos,
-                    raw=True)
-                self._taken_from.append((topic, sub))
+                    cls, source, self._make_callback(topic, handler), self._qos, raw=True)
+                self._taken_from.append((topic, sub, handler))
         except BaseException:
             self._finished = True
             self._writer.finish()
@@ -258,7 +276,9 @@ class RecorderNode(DescribedNode):
                 self._live.stop()
             raise
         self.get_logger().info("recording %d topic(s) to %s: %s%s"
-                               % (len(self._types), path, ", ".join(self._types),
+                               % (len(self._types), path, ", ".join(
+                                   t + (" (from its record tap)" if t in self._taps else "")
+                                   for t in self._types),
                                   "" if view_mode == "none" else " (and the view, %s time)"
                                   % view_mode))
         if self._live is not None:
@@ -276,9 +296,9 @@ class RecorderNode(DescribedNode):
             raise ValueError("parameter %r must be a string array" % name)
         return [str(v) for v in param.value]
 
-    def _make_callback(self, topic: str):
+    def _make_callback(self, topic: str, handler):
         def callback(data: bytes, info: dict[str, Any]) -> None:
-            self._on_message(topic, data, info)
+            handler(topic, data, info)
             self._take_pending()
         return callback
 
@@ -298,7 +318,7 @@ class RecorderNode(DescribedNode):
             taken = 0
             while taken < TAKE_BATCH:
                 before = taken
-                for topic, sub in self._taken_from:
+                for topic, sub, handler in self._taken_from:
                     handle, msg_type = sub.handle, sub.msg_type
                     while taken < TAKE_BATCH:
                         try:
@@ -308,7 +328,7 @@ class RecorderNode(DescribedNode):
                             return
                         if item is None:
                             break
-                        self._on_message(topic, item[0], item[1])
+                        handler(topic, item[0], item[1])
                         taken += 1
                 if taken == before:
                     return
@@ -321,7 +341,7 @@ class RecorderNode(DescribedNode):
         on the subscriptions alone costs a fraction of an executor wake-up (which also
         polls the node's services and rebuilds its wait set in Python)."""
         from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
-        subs = [sub for _, sub in self._taken_from]
+        subs = [sub for _, sub, _ in self._taken_from]
         ws = self._wait_set
         if ws is None:
             ws = self._wait_set = _rclpy.WaitSet(len(subs), 0, 0, 0, 0, 0,
@@ -345,8 +365,11 @@ class RecorderNode(DescribedNode):
             return time.time_ns()
         return clock.now().nanoseconds
 
-    def _on_message(self, topic: str, data: bytes, info: dict[str, Any]) -> None:
-        log_time = self._now_ns()
+    def _on_message(self, topic: str, data: bytes, info: dict[str, Any],
+                    log_time: Optional[int] = None) -> None:
+        """Record one message (log_time: now, unless given: a record tap's arrival)."""
+        if log_time is None:
+            log_time = self._now_ns()
         # DDS source timestamp (publisher clock at write); 0/None if the RMW has none.
         publish_time = info.get("source_timestamp") or log_time
         if topic in self._filtered:
@@ -377,6 +400,26 @@ class RecorderNode(DescribedNode):
                     self._last_flush = now
             except OSError as exc:
                 self._failed(exc)
+
+    def _on_tap(self, topic: str, data: bytes, info: dict[str, Any]) -> None:
+        """A record-tap batch of ``topic``: each copy recorded as if it had come itself,
+        stamped with its publish time (teleop_channel.record_tap)."""
+        from teleop_channel import record_tap
+        try:
+            run_id, entries = record_tap.decode(data)
+        except record_tap.TapDecodeError as exc:
+            self._tap_errors += 1
+            from teleop_channel.node_tools import throttled_warning
+            throttled_warning(self.get_logger(), (id(self), "tap", topic),
+                              "%s: dropped a record-tap message: %s" % (topic, exc))
+            return
+        if self.run_id and run_id != self.run_id:
+            self._count_foreign(topic)
+            return
+        self._tap_batches[topic] += 1
+        arrival = self._now_ns()        # the batch's: every copy in it came now
+        for publish_ns, payload in entries:
+            self._on_message(topic, payload, {"source_timestamp": publish_ns}, arrival)
 
     def _count_foreign(self, topic: str) -> None:
         self._foreign[topic] += 1
@@ -523,6 +566,8 @@ class RecorderNode(DescribedNode):
             "view": view_counts if self._view is not None and self._view.writer else {},
             "view_errors": self._view_errors,
         }
+        if self._taps:
+            summary["taps"] = {"batches": dict(self._tap_batches), "errors": self._tap_errors}
         if self._live is not None:
             summary["live_published"] = self._live.published
         if self._summary_path is not None:

@@ -14,7 +14,8 @@ DEFAULT_TYPE = "std_msgs/msg/Float64MultiArray"
 
 
 def check_parameters(bag_path, topics: list[str], types: list[str], chunk_size,
-                     flush_period, compression, durability, view_mode) -> list[str]:
+                     flush_period, compression, durability, view_mode,
+                     taps: list[str] = ()) -> list[str]:
     """ValueError on a bad recorder parameter; the topics' types (default filled in)."""
     if view_mode not in VIEW_MODES:
         raise ValueError("parameter 'view' must be one of %s, got %r"
@@ -43,6 +44,15 @@ def check_parameters(bag_path, topics: list[str], types: list[str], chunk_size,
         raise ValueError("parameter 'compression' must be zstd, lz4 or none, got %r"
                          % (compression,))
     types = [t.strip() or DEFAULT_TYPE for t in types] or [DEFAULT_TYPE] * len(topics)
+    strays = [t for t in taps if t not in topics]
+    if strays:
+        raise ValueError("parameter 'taps' names topic(s) not in 'topics': %r" % (strays,))
+    if len(set(taps)) != len(taps):
+        raise ValueError("parameter 'taps' has duplicates: %r" % (list(taps),))
+    bad = [t for t, ty in zip(topics, types) if t in taps and ty != DEFAULT_TYPE]
+    if bad:
+        raise ValueError("parameter 'taps': %r must be %s topics (the nodes' own)"
+                         % (bad, DEFAULT_TYPE))
     return types
 
 

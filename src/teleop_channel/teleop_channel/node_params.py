@@ -26,6 +26,7 @@ COMMON_PARAMS: dict[str, Any] = {
     "recorders": 0,              # recorders every publisher waits for before the start
     "summary_path": "",          # where finish() writes the node's JSON summary
     "run_id": "",                # the run's id (hex); '' = none
+    "record_tap": False,         # real time: sample copies in batches on TOPIC/record
 }
 
 STATION_PARAMS: dict[str, Any] = {

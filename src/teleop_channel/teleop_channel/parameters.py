@@ -23,6 +23,9 @@ NODE_PARAMETERS = {
     "slave_in_topic": "topic of the slave's samples",
     "slave_out_topic": "topic of the deliveries to the slave",
     "recorders": "recorders each publisher waits for before the run starts",
+    "record_tap": "real time: also publish a copy of each sample message, in batches of 50, "
+                  "on TOPIC/record, for a recorder that records the sample topics from "
+                  "there (teleop_channel.record_tap; teleop-launch's recorder does)",
     "max_batch": "lock-step batch cap in steps: 0 the lookahead D = min(D1, D2), > 0 that many, "
                  "< 0 none",
     "telemetry_batch": "real time: telemetry rows per message",
@@ -32,6 +35,9 @@ NODE_PARAMETERS = {
     "progress_every": "print a progress line every this many steps (0 none)",
     "bag_path": "the MCAP file to write (required)",
     "topics": "topics to record (required)",
+    "taps": "recorder: topics of 'topics' recorded from their publishers' record taps "
+            "(TOPIC/record, batched copies; teleop-launch's real-time runs) instead of a "
+            "subscription of their own",
     "types": "message type of each recorded topic (default std_msgs/msg/Float64MultiArray)",
     "chunk_size": "MCAP chunk size in bytes",
     "compression": "chunk compression: zstd, lz4 or none",

@@ -42,7 +42,7 @@ from .node_tools import (IO_PRIORITY, REALTIME_SPIN, RELEASE_PRIORITY, Subscript
                          wire_encode, wire_encode_rows, wire_own, write_summary)
 from .parameters import DescribedNode
 from .release import ReleaseQueue
-from .station_node import MODES, codec_msg_type
+from .station_node import MODES, codec_msg_type, create_tap
 
 
 # The release thread waits on the subscriptions until this long before a release, then
@@ -56,7 +56,8 @@ class Direction:
 
     def __init__(self, node: Node, index: int, name: str, in_topic: str, out_topic: str,
                  in_layout: layouts.Layout, out_layout: layouts.Layout, rest, delay: float,
-                 steps: int, qos, scenario, lockstep: bool):
+                 steps: int, qos, scenario, lockstep: bool, tap: bool = False,
+                 run_id: str = ""):
         self.name, self.in_topic, self.out_topic = name, in_topic, out_topic
         self.in_layout, self.out_layout, self.rest = in_layout, out_layout, rest
         params = impairment_params(scenario)
@@ -73,6 +74,12 @@ class Direction:
             depth = topics.realtime_depth(1.0 / scenario.dt,
                                           topics.message_bytes(1, out_layout.width))
         self.pub = node.create_publisher(codec_msg_type(), out_topic, topics.teleop_qos(depth))
+        # real time: the recorder records the deliveries from batched copies (record_tap)
+        self.pub_tap = self.tap = None
+        if tap and not lockstep:
+            self.pub_tap, self.tap = create_tap(
+                node, out_topic, topics.message_bytes(1, out_layout.width), 1.0 / scenario.dt,
+                run_id)
         self.sub = None
         self.received = 0      # samples
         self.forwarded = 0     # samples
@@ -80,6 +87,13 @@ class Direction:
         self.rejected = 0      # malformed messages (the guard counts refused indices)
         self.last_k = -1
         self.ready = False     # real time: the station's ready message arrived
+
+    def publish(self, data: bytes) -> None:
+        """One delivery message out (and its copy into the record tap); counted."""
+        self.pub.publish(data)
+        self.sent += 1
+        if self.tap is not None:
+            self.tap.add(data)
 
     @property
     def counts(self):
@@ -114,14 +128,17 @@ class RelayNode(DescribedNode):
         qos = topics.teleop_qos()
         values = sc.values["channel"]
         lockstep = self.mode == "lockstep"
+        tap = declare(self, RELAY_PARAMS, "record_tap")
         lay = layouts_for(sc)   # the controller's sample layouts (per joint for arms)
         self.dirs = [
             Direction(self, 0, "master_to_slave", p["master_in_topic"], p["slave_out_topic"],
                       lay.master_sample, lay.master_delivery,
-                      lay.rest_master_sample(), values["T1"], sc.d1, qos, sc, lockstep),
+                      lay.rest_master_sample(), values["T1"], sc.d1, qos, sc, lockstep,
+                      tap, self.run_id),
             Direction(self, 1, "slave_to_master", p["slave_in_topic"], p["master_out_topic"],
                       lay.slave_sample, lay.slave_delivery,
-                      lay.rest_slave_sample(), values["T2"], sc.d2, qos, sc, lockstep),
+                      lay.rest_slave_sample(), values["T2"], sc.d2, qos, sc, lockstep,
+                      tap, self.run_id),
         ]
         for d in self.dirs:
             d.lockstep = lockstep
@@ -148,8 +165,11 @@ class RelayNode(DescribedNode):
         self._log_timer = self.create_timer(0.1, self.log.flush)
 
     def _check_gate(self) -> None:
-        if self._open or not gate_open([(d.pub, 1 + self.recorders) for d in self.dirs]
-                                       + [(self.pub_tel, self.recorders)],
+        # the stations and the recorders on the deliveries (with a record tap, the
+        # recorders on the tap instead), the recorders on the telemetry
+        pubs = [(d.pub, 1 + (0 if d.tap is not None else self.recorders)) for d in self.dirs]
+        pubs += [(d.pub_tap, self.recorders) for d in self.dirs if d.tap is not None]
+        if self._open or not gate_open(pubs + [(self.pub_tel, self.recorders)],
                                        [d.sub for d in self.dirs]):
             return
         if self.mode == "realtime" and not self._stations_ready():
@@ -165,8 +185,7 @@ class RelayNode(DescribedNode):
             # stations start their loops when it arrives (station_node._check_gate), so
             # their step indices are a few ms apart however long each one's discovery took
             for d in self.dirs:
-                d.pub.publish(wire_encode(d.out_layout, (), 0, self.run_id))
-                d.sent += 1
+                d.publish(wire_encode(d.out_layout, (), 0, self.run_id))
             if owns_process():      # not when sharing a process (in-process runs, tests)
                 self.scheduling["process"] = realtime_process(IO_PRIORITY)
             self._thread = threading.Thread(target=self._release_loop, daemon=True,
@@ -334,8 +353,7 @@ class RelayNode(DescribedNode):
                 due = d.queue.pop_due(now)
             if due:
                 rows = [layouts.Delivery(-1, True, s) for s in due]
-                d.pub.publish(wire_encode_rows(d.out_layout, rows, self.run_id))
-                d.sent += 1
+                d.publish(wire_encode_rows(d.out_layout, rows, self.run_id))
                 d.forwarded += len(due)
                 for s in due:
                     d.impairer.released(s.k)
@@ -364,7 +382,11 @@ class RelayNode(DescribedNode):
             self._thread.join(timeout=5.0)
         try:
             self._publish_telemetry()
-            wait_acked([d.pub for d in self.dirs] + [self.pub_tel],
+            for d in self.dirs:
+                if d.tap is not None:
+                    d.tap.flush()
+            wait_acked([d.pub for d in self.dirs] + [self.pub_tel]
+                       + [d.pub_tap for d in self.dirs if d.pub_tap is not None],
                        topics.RECORDER_SLACK_S if self.mode == "realtime" else 5.0)
         except Exception:   # interrupted: the context may be gone, nothing to wait for
             pass
@@ -376,6 +398,8 @@ class RelayNode(DescribedNode):
                 "sent": {**{d.out_topic: d.sent for d in self.dirs},
                          self.telemetry_topic: self.telemetry_sent},
                 "forwarded": {d.name: d.forwarded for d in self.dirs},
+                "tap": {d.out_topic: None if d.tap is None else {
+                    "messages": d.tap.messages, "batches": d.tap.batches} for d in self.dirs},
                 "impairments": {d.name: d.counts.as_dict() for d in self.dirs},
                 "guard": {d.name: dict(d.guard.counts) for d in self.dirs},
                 "rejected": sum(d.rejected for d in self.dirs), "exit_code": self.exit_code,

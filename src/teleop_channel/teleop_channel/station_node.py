@@ -38,7 +38,7 @@ from teleop_plants.plant import diverging
 from teleop_scenario.cli import Exit
 from teleop_scenario.ros_params import declare_scenario
 
-from . import codec
+from . import codec, record_tap
 from .delay import Inbox
 from .guard import DeliveryGuard, lockstep_guard
 from .impairments import impairment_params
@@ -139,6 +139,13 @@ class StationNode(DescribedNode):
         if self.mode == "realtime":
             private_subscription(self, self.sub_in)
         self.sent = {topics["out_topic"]: 0, topics["telemetry_topic"]: 0}
+        # real time: the recorder records the samples from batched copies (record_tap),
+        # so the 1 kHz sample topic has one reader, the relay
+        self.pub_tap = self.tap = None
+        if declare(self, STATION_PARAMS, "record_tap") and self.mode == "realtime":
+            self.pub_tap, self.tap = create_tap(
+                self, topics["out_topic"], message_bytes(1, self.sample_layout.width),
+                1.0 / self.scenario.dt, self.run_id)
         self.rejected = 0
         self.k = 0
         self.done = False
@@ -176,15 +183,13 @@ class StationNode(DescribedNode):
 
     # -- start and stop ------------------------------------------------------------------
     def _check_gate(self) -> None:
-        if self._open or not gate_open(((self.pub_out, 1 + self.recorders),
-                                        (self.pub_tel, self.recorders)), (self.sub_in,)):
+        if self._open or not gate_open(self._gate_publishers(), (self.sub_in,)):
             return
         if self.mode == "realtime":
             if not self._ready_sent:
                 # real time: tell the relay this station is matched both ways (an empty
                 # sample message); the relay opens the run when both stations said so
-                self.pub_out.publish(wire_encode_rows(self.sample_layout, [], self.run_id))
-                self.sent[self.topics["out_topic"]] += 1
+                self._publish_sample(wire_encode_rows(self.sample_layout, [], self.run_id))
                 self._ready_sent = True
             if not self._relay_opened():
                 return
@@ -199,6 +204,22 @@ class StationNode(DescribedNode):
             self._thread = threading.Thread(target=self._realtime_loop, daemon=True,
                                             name="teleop_step")
             self._thread.start()
+
+    def _gate_publishers(self) -> list:
+        """(publisher, readers it waits for): the peer on the samples, and the recorders on
+        the samples or, with a record tap, on the tap; the recorders on the telemetry."""
+        pubs = [(self.pub_out, 1 + (0 if self.tap is not None else self.recorders)),
+                (self.pub_tel, self.recorders)]
+        if self.tap is not None:
+            pubs.append((self.pub_tap, self.recorders))
+        return pubs
+
+    def _publish_sample(self, data: bytes) -> None:
+        """Real time: one sample message out (and its copy into the record tap)."""
+        self.pub_out.publish(data)
+        self.sent[self.topics["out_topic"]] += 1
+        if self.tap is not None:
+            self.tap.add(data)
 
     def _relay_opened(self) -> bool:
         """Real time: whether the relay's opening, its first message on this station's
@@ -237,8 +258,10 @@ class StationNode(DescribedNode):
             self._thread.join(timeout=5.0)
         try:
             self._flush_telemetry()
+            if self.tap is not None:
+                self.tap.flush()
             # real time: a recorder behind gets up to the writers' slack to catch up
-            wait_acked((self.pub_out, self.pub_tel),
+            wait_acked([p for p in (self.pub_out, self.pub_tel, self.pub_tap) if p is not None],
                        RECORDER_SLACK_S if self.mode == "realtime" else 5.0)
         except Exception:   # interrupted: the context may be gone, nothing to wait for
             pass
@@ -254,6 +277,8 @@ class StationNode(DescribedNode):
                 "decode_errors": self.decode_errors, "guard": dict(self.guard.counts),
                 "stale": self.inbox.stale, "exit_code": self.exit_code,
                 "taken_by_loop": self.taken_by_loop, "loop_t0": self.loop_t0,
+                "tap": None if self.tap is None else {
+                    "messages": self.tap.messages, "batches": self.tap.batches},
                 "watchdog": None if wd is None else {
                     "entries": wd.entries, "safe_steps": wd.safe_steps,
                     "transitions": [list(t) for t in wd.transitions[:200]]},
@@ -415,7 +440,6 @@ class StationNode(DescribedNode):
         wd = self.watchdog = Watchdog(self.scenario.watchdog_timeout,
                                       start=t0 + self.d_in * dt)
         telemetry = []
-        out_topic = self.topics["out_topic"]
         not_before = 0.0
         try:
             for k in range(self.steps):
@@ -437,8 +461,7 @@ class StationNode(DescribedNode):
                 self._log_link(wd, safe)
                 sample, tel = self.station.step(k, remote, safe)
                 sample = sample._replace(stamp=time.time())
-                self.pub_out.publish(wire_encode_rows(self.sample_layout, [sample], self.run_id))
-                self.sent[out_topic] += 1
+                self._publish_sample(wire_encode_rows(self.sample_layout, [sample], self.run_id))
                 tel = self._counted(tel, lateness=lateness, remote_delay=delay)
                 telemetry.append(tel)
                 if self._diverged(tel):
@@ -493,3 +516,16 @@ class StationNode(DescribedNode):
 def codec_msg_type():
     from std_msgs.msg import Float64MultiArray
     return Float64MultiArray
+
+
+def create_tap(node, topic: str, msg_bytes: int, rate: float, run_id: str):
+    """(publisher, record_tap.TapWriter) of ``topic``'s record tap on
+    ``record_tap.record_topic(topic)``: reliable and transient-local like every teleop topic,
+    its history RECORDER_SLACK_S of batches (``rate``: messages per s of ``topic``, each
+    about ``msg_bytes`` B) within the byte cap (topics.realtime_depth)."""
+    from std_msgs.msg import UInt8MultiArray
+    every = record_tap.FLUSH_EVERY
+    depth = realtime_depth(rate / every, every * (msg_bytes + 12) + 64)
+    pub = node.create_publisher(UInt8MultiArray, record_tap.record_topic(topic),
+                                teleop_qos(depth))
+    return pub, record_tap.TapWriter(pub.publish, run_id, every)
