@@ -72,6 +72,18 @@ def wait_for():
     return helpers.wait_for
 
 
+@pytest.fixture
+def ros_context():
+    """An rclpy context of the test's own, initialised, shut down after the test."""
+    import rclpy
+    context = rclpy.Context()
+    rclpy.init(context=context)
+    try:
+        yield context
+    finally:
+        rclpy.try_shutdown(context=context)
+
+
 @pytest.fixture(scope="session")
 def ros_domain_id():
     return ROS_DOMAIN_ID

@@ -112,15 +112,6 @@ def test_batch_forwarding_gives_the_bytes_and_counters_of_row_by_row(direction, 
     assert impaired.send_run(0, 5) is None and impaired.counts.sent == 0
 
 
-@pytest.fixture
-def ros_context():
-    import rclpy
-    ctx = rclpy.Context()
-    rclpy.init(context=ctx)
-    yield ctx
-    rclpy.try_shutdown(context=ctx)
-
-
 def test_private_subscription_is_taken_by_its_owner_only(ros_context):
     from rclpy.experimental import EventsExecutor
     from rclpy.node import Node

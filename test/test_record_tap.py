@@ -9,7 +9,6 @@ os.environ.setdefault("ROS_DOMAIN_ID", "57")
 import json  # noqa: E402
 
 import pytest  # noqa: E402
-import rclpy  # noqa: E402
 from hypothesis import given, settings, strategies as st  # noqa: E402
 from mcap.reader import make_reader  # noqa: E402
 from rclpy.executors import SingleThreadedExecutor  # noqa: E402
@@ -22,16 +21,6 @@ from teleop_channel import record_tap  # noqa: E402
 from teleop_channel.node_tools import wire_encode_rows  # noqa: E402
 from teleop_channel.topics import teleop_qos  # noqa: E402
 from teleop_plants import layouts  # noqa: E402
-
-@pytest.fixture
-def ros_context():
-    context = rclpy.Context()
-    rclpy.init(context=context)
-    try:
-        yield context
-    finally:
-        rclpy.try_shutdown(context=context)
-
 
 entries_st = st.lists(st.tuples(st.integers(0, 2 ** 62), st.binary(max_size=64)), max_size=8)
 

@@ -16,7 +16,6 @@ import warnings  # noqa: E402
 from pathlib import Path  # noqa: E402
 
 import pytest  # noqa: E402
-import rclpy  # noqa: E402
 from mcap.reader import make_reader  # noqa: E402
 from mcap_ros2.decoder import DecoderFactory  # noqa: E402
 from rclpy.executors import SingleThreadedExecutor  # noqa: E402
@@ -176,16 +175,6 @@ def test_writer_chunks_survive_kill(tmp_path):
 # ---------------------------------------------------------------------------
 # (a) in-process: own Context, publisher node and recorder on one executor
 # ---------------------------------------------------------------------------
-
-@pytest.fixture
-def ros_context():
-    context = rclpy.Context()
-    rclpy.init(context=context)
-    try:
-        yield context
-    finally:
-        rclpy.try_shutdown(context=context)
-
 
 def test_in_process_recording(tmp_path, ros_context):
     topics = ["/test_rec/master/to_channel", "/test_rec/slave/telemetry"]

@@ -19,12 +19,15 @@
    ``discovery_server_thread``, and, as explicit transports (the builtin shared-memory and
    UDPv4 ones, same defaults), each transport's ``default_reception_threads``.
 
-3. Real-time mode: the recorder's UDP receive buffer. The recorder takes every message of
-   a real-time run over UDP (below), about 4,000 messages a second. With the kernel's
-   default socket buffer (``net.core.rmem_default``, 208 KiB here) its sockets overflow,
-   and each dropped datagram is repaired by the writers (a negative acknowledgement, a
-   resend): in 20 s real-time runs alone, 381,452 drops against 346,975 datagrams taken
-   (``RcvbufErrors`` in ``/proc/net/snmp``, median of 3). The recorder's UDPv4 transport
+3. Real-time mode: the recorder's UDP receive buffer. The recorder takes everything of a
+   real-time run over UDP (below). When this was measured it read every sample, about
+   4,000 messages a second; since the seventh round it reads them from record taps
+   (teleop_channel.record_tap), and the machine saw about 46,000 UDP datagrams in a 60 s
+   run alone, none dropped. With the kernel's default socket buffer
+   (``net.core.rmem_default``, 208 KiB here) its sockets overflowed, and each dropped
+   datagram was repaired by the writers (a negative acknowledgement, a resend): in 20 s
+   real-time runs alone, 381,452 drops against 346,975 datagrams taken (``RcvbufErrors``
+   in ``/proc/net/snmp``, median of 3). The recorder's UDPv4 transport
    asks for RECORDER_RX_BUFFER bytes (``receiveBufferSize``), or the kernel's limit
    ``net.core.rmem_max`` where that is lower (:func:`udp_receive_buffer`): 0 drops of
    636,984 in the same interleaved runs. The loops' lateness and the real-time CPU share
