@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from helpers import wait_for
-from teleop_bringup.bag_reader import message_counts, read_trajectory
+from teleop_bringup.bag_reader import message_counts, read_rows, read_trajectory
 from teleop_channel import topics
 
 PY = sys.executable
@@ -124,7 +124,6 @@ def test_killed_node_stops_the_run_and_leaves_no_process(tmp_path):
     assert proc.returncode != 0
     assert "node 'slave'" in err and "SIGKILL" in err
     wait_for(lambda: not any(alive(p) for p in kids), timeout=10)
-    from teleop_bringup.bag_reader import read_rows
     assert message_counts(bag)           # finished: the summary's statistics are there
     rows = read_rows(bag)                # and every message decodes
     assert sum(map(len, rows.values())) > 0
@@ -179,9 +178,15 @@ def test_realtime_mode_sanity(tmp_path):
     with open(bag, "rb") as fh:
         for _, channel, m in make_reader(fh).iter_messages(log_time_order=False):
             times.setdefault(channel.topic, []).append((m.log_time, m.publish_time))
+    # every sample crossed each hop once: the stations' 3000 steps each on their topics,
+    # and all of them released by the relay (which packs the samples due at one wake-up
+    # into one message, so its topics hold fewer messages than samples on a busy host)
+    rows = read_rows(bag, topics.SAMPLE_TOPICS)
+    for topic in topics.SAMPLE_TOPICS:
+        ks = [int(getattr(r, "sample", r).k) for r in rows[topic]]
+        assert ks == list(range(3000)), topic
     for topic in topics.SAMPLE_TOPICS:
         logs, publishes = zip(*times[topic])
-        assert len(logs) > 2800
         assert len(set(logs)) <= len(logs) // 50 + 2, topic
         assert len(set(publishes)) == len(publishes), topic
         assert all(p <= g for g, p in zip(logs, publishes)), topic
