@@ -27,7 +27,6 @@ import sys
 import tempfile
 import threading
 import time
-from collections import deque
 from dataclasses import dataclass, field
 from datetime import datetime
 from pathlib import Path
@@ -39,6 +38,7 @@ from teleop_scenario.cli import (ArgumentParser, BadInput, Exit, add_scenario_ar
                                  command, scenario_from_args)
 
 from . import child_sched, domain as domains
+from .child_output import Child, pump
 from .divergence import describe as describe_divergence, find as find_divergence
 from .launch_params import (LATE_WARN, NODES, bag_destination, check_foxglove,
                             parse_node_params, view_params, write_params)
@@ -141,42 +141,6 @@ def _die_with_parent() -> None:
         ctypes.CDLL("libc.so.6", use_errno=True).prctl(1, signal.SIGTERM)   # PR_SET_PDEATHSIG
     except OSError:
         pass
-
-
-@dataclass
-class Child:
-    name: str
-    proc: subprocess.Popen
-    tail: deque = field(default_factory=lambda: deque(maxlen=40))
-    progress: tuple[int, int] | None = None
-    diverged_at: float | None = None
-    error: str | None = None          # the node's own one-line error ("prog: error: ...")
-
-    def describe_exit(self) -> str:
-        rc = self.proc.returncode
-        if rc is not None and rc < 0:
-            return f"killed by {signal.Signals(-rc).name}"
-        return f"exit status {rc}"
-
-
-def _pump(child: Child, echo) -> None:
-    """Read a child's output: progress lines update the bar, warnings and errors are shown."""
-    assert child.proc.stdout is not None
-    for raw in child.proc.stdout:
-        line = raw.rstrip("\n")
-        if line.startswith("PROGRESS "):
-            _, k, n = line.split()
-            child.progress = (int(k), int(n))
-            continue
-        if line.startswith("DIVERGED "):
-            child.diverged_at = float(line.split()[1])
-            continue
-        child.tail.append(line)
-        if ": error: " in line and line.startswith("teleop-"):
-            child.error = line.split(": error: ", 1)[1]
-            continue              # the launcher reports it, once
-        if "[WARN]" in line or "[ERROR]" in line:
-            echo(f"[{child.name}] {line}")
 
 
 class Launcher:
@@ -282,7 +246,7 @@ class Launcher:
             text=True, env=env, start_new_session=True,
             preexec_fn=child_sched.preexec(self.child_policy, _die_with_parent))
         child = Child(name, proc)
-        threading.Thread(target=_pump, args=(child, self.echo), daemon=True).start()
+        threading.Thread(target=pump, args=(child, self.echo), daemon=True).start()
         self.children[name] = child
 
     def stop(self, names, sig=signal.SIGINT, grace: float = 10.0) -> None:
