@@ -37,6 +37,7 @@ LAUNCH_PARAMS = "teleop_bringup/teleop_bringup/launch_params.py"
 NODE_PARAMS = "teleop_channel/teleop_channel/node_params.py"
 CONFIG = "teleop_scenario/teleop_scenario/config.py"
 TOOLS = "teleop_channel/teleop_channel/node_tools.py"
+WIRE = "teleop_channel/teleop_channel/wire.py"
 
 # name: (what is undone, environment, {file under src/: [(regex, replacement)]}, sections)
 VARIANTS_14 = {
@@ -71,6 +72,16 @@ VARIANTS_14 = {
                                "topic instead of taking them from the record taps", {}, {
         LAUNCH_PARAMS: [(r'tapped = mode == "realtime"', "tapped = False")]},
         ("realtime", "loaded")),
+    "release_wakes_on_arrival": ("real time: the relay's release thread waits on the "
+                                 "subscriptions (an arrival wakes it) instead of sleeping "
+                                 "to its next release, at most a step", {}, {
+        RELAY: [(r"^RELEASE_WAKES_ON_ARRIVAL = False", "RELEASE_WAKES_ON_ARRIVAL = True")]},
+        ("realtime", "loaded")),
+    "wire_parses_every_message": ("every received message parsed and checked field by "
+                                  "field (wire_own + codec.checked_data), no fast path for "
+                                  "the header the nodes write", {}, {
+        WIRE: [(r"if body > 0 and body % width8 == 0:", "if False:")]},
+        ("lockstep", "realtime")),
     "python_yaml": ("scenario YAML read and written with the pure-Python PyYAML", {}, {
         CONFIG: [(r'getattr\(yaml, "CSafeLoader", yaml\.SafeLoader\)', "yaml.SafeLoader")],
         LAUNCH_PARAMS: [(r'getattr\(yaml, "CSafeDumper", yaml\.SafeDumper\)',

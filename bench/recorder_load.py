@@ -26,7 +26,7 @@ def messages(n_steps: int):
     from teleop_channel import topics
     from teleop_control import registry
     from teleop_plants import layouts
-    from teleop_channel.node_tools import wire_encode as enc
+    from teleop_channel.wire import wire_encode as enc
     m_lay, s_lay = layouts.MASTER_SAMPLE, layouts.SLAVE_SAMPLE
     paper = registry.get("smc").layouts     # the paper's telemetry layouts
     steps = []

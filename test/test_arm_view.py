@@ -23,7 +23,7 @@ from teleop_bringup.sim import run_reference
 from teleop_bringup.view import view_topics
 from teleop_bringup.view_recording import METADATA_NAME, ViewRecorder
 from teleop_channel import topics
-from teleop_channel.node_tools import wire_encode
+from teleop_channel.wire import wire_encode
 from teleop_scenario.arm import layouts_for
 from teleop_scenario.config import load_scenario
 

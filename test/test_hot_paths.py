@@ -16,7 +16,7 @@ from rclpy.serialization import deserialize_message, serialize_message
 from std_msgs.msg import Float64MultiArray
 
 from teleop_channel import codec
-from teleop_channel.node_tools import _wire_header, wire_encode_rows
+from teleop_channel.wire import _wire_header, wire_encode_rows
 from teleop_channel.parameters import NODE_PARAMETERS, RCLPY_PARAMETERS, describe
 from teleop_channel.guard import DeliveryGuard
 from teleop_control import registry

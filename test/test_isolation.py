@@ -13,7 +13,7 @@ from std_msgs.msg import Float64MultiArray
 
 from teleop_bringup import domain as domains
 from teleop_channel import codec, topics
-from teleop_channel.node_tools import wire_encode_rows, wire_parse, wire_run_id
+from teleop_channel.wire import wire_encode_rows, wire_parse, wire_run_id
 from teleop_control import registry
 from teleop_plants.layouts import Delivery
 from teleop_scenario.config import load_scenario

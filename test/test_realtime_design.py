@@ -14,8 +14,8 @@ import pytest
 from teleop_channel import codec, dds_profile
 from teleop_channel.guard import SampleGuard
 from teleop_channel.impairments import ImpairedLine
-from teleop_channel.node_tools import (private_subscription, take_all, wire_decode,
-                                       wire_encode, wire_encode_rows, wire_parse)
+from teleop_channel.node_tools import private_subscription, take_all
+from teleop_channel.wire import wire_decode, wire_encode, wire_encode_rows, wire_parse
 from teleop_control import registry
 from teleop_plants import layouts
 

@@ -18,7 +18,7 @@ from rclpy.serialization import deserialize_message  # noqa: E402
 from std_msgs.msg import UInt8MultiArray  # noqa: E402
 
 from teleop_channel import record_tap  # noqa: E402
-from teleop_channel.node_tools import wire_encode_rows  # noqa: E402
+from teleop_channel.wire import wire_encode_rows  # noqa: E402
 from teleop_channel.topics import teleop_qos  # noqa: E402
 from teleop_plants import layouts  # noqa: E402
 

@@ -21,7 +21,7 @@ from teleop_control import registry
 from teleop_plants import layouts
 
 PAPER = registry.get("smc").layouts
-from teleop_channel.node_tools import wire_encode
+from teleop_channel.wire import wire_encode
 from teleop_scenario.config import load_scenario
 
 MULTIARRAY = "std_msgs/msg/Float64MultiArray"

@@ -2,7 +2,7 @@
 
 The layouts are known, so a message is not decoded with the generic ROS 2 CDR decoder
 (mcap-ros2-support builds Python objects field by field): its layout dimensions are read
-from the CDR header (:func:`teleop_channel.node_tools.wire_header`) and its values are a
+from the CDR header (:func:`teleop_channel.wire.wire_header`) and its values are a
 numpy view of the payload (``numpy.frombuffer``). :func:`iter_arrays` yields one message's
 rows at a time, in the file's order; :func:`iter_trajectory` pairs the two telemetry topics
 into :class:`~teleop_bringup.trajectory.Trajectory` pieces in step order, so that a reader
@@ -25,7 +25,7 @@ from collections.abc import Iterable, Iterator
 import numpy as np
 
 from teleop_channel import codec, topics
-from teleop_channel.node_tools import wire_header, wire_parse
+from teleop_channel.wire import wire_header, wire_parse
 
 from .bag_files import BagError, check_channel, resolve as _reader
 from .trajectory import Trajectory, guess_controller

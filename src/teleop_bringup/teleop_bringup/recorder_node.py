@@ -373,7 +373,7 @@ class RecorderNode(DescribedNode):
         # DDS source timestamp (publisher clock at write); 0/None if the RMW has none.
         publish_time = info.get("source_timestamp") or log_time
         if topic in self._filtered:
-            from teleop_channel.node_tools import wire_run_id
+            from teleop_channel.wire import wire_run_id
             if wire_run_id(data) != self.run_id:
                 self._count_foreign(topic)
                 return

@@ -305,7 +305,7 @@ class ViewBuilder:
         head = self._headers.get(len(raw))
         if head is not None and raw.startswith(head.prefix):
             return head
-        from teleop_channel.node_tools import wire_parse
+        from teleop_channel.wire import wire_parse
         msg = wire_parse(raw)
         dims = msg.layout.dim
         # two dimensions, and a third one carrying the run id (teleop_channel.codec)

@@ -175,14 +175,23 @@ def checked_data(layout: Layout, msg: Any, *,
     data = _data(msg)
     if len(data) != n * width:
         raise DecodeError(f"{len(data)} values for {n} rows of {width} fields")
+    return check_values(layout, data, check_finite=check_finite), n
+
+
+def check_values(layout: Layout, data: Sequence[float], *,
+                 check_finite: bool = True) -> Sequence[float]:
+    """``data`` (the flat values of whole rows of ``layout``) after the value checks of
+    :func:`decode`: finite (unless ``check_finite`` is False), integer step indices in
+    range, delivery rows consistent; DecodeError if one fails. What a receiver whose
+    layout, sizes and strides are known by construction still has to check."""
     # the sum of finite values is finite unless it overflows: only then look value by value
     if check_finite and not math.isfinite(sum(data)) and not all(map(math.isfinite, data)):
         raise DecodeError("NaN or Inf in the data")
     if layout.delivered:
-        _check_deliveries(data, width)
+        _check_deliveries(data, layout.width)
     else:
-        _check_indices(data[0::width], "k", lowest=0.0)
-    return data, n
+        _check_indices(data[0::layout.width], "k", lowest=0.0)
+    return data
 
 
 def _check_indices(values: Sequence[float], what: str, lowest: float) -> None:

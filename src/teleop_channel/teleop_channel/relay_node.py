@@ -38,17 +38,24 @@ from .node_tools import (IO_PRIORITY, REALTIME_SPIN, RELEASE_PRIORITY, Subscript
                          destroy_private, foreign_warning, gate_open, owns_process,
                          cpu_seconds, peak_rss_kb, private_subscription, realtime_process,
                          realtime_thread, run_node, sched_policy, sleep_until, take_all,
-                         throttled_warning, wait_acked, DeferredLog,
-                         wire_encode, wire_encode_rows, wire_own, write_summary)
+                         throttled_warning, wait_acked, DeferredLog, write_summary)
 from .parameters import DescribedNode
 from .release import ReleaseQueue
 from .station_node import MODES, codec_msg_type, create_tap
+from .wire import wire_checked, wire_encode, wire_encode_rows, wire_own
 
 
 # The release thread waits on the subscriptions until this long before a release, then
 # sleeps to it on the monotonic timer: a wait set's timeout ends 30-40 us later than a
 # SCHED_FIFO sleep here (p50 67 against 34 us).
 RELEASE_EARLY = 0.0003
+# Whether the release thread waits on the subscriptions (an arrival wakes it) or sleeps on
+# the timer to its next release, at most one step (dt). An arrival is due T after it was
+# sent (T > 0, tens of ms), so it is never due before the next queued release unless it
+# arrived that late; polling every step finds such a sample within dt. A wait-set wait
+# costs about 60 us of CPU here and an empty take 14 us, against 16 us for a timer sleep
+# (docs/performance.md, "Eighth round"), and the thread used to wake about 3.6 times a step.
+RELEASE_WAKES_ON_ARRIVAL = False
 
 
 class Direction:
@@ -243,10 +250,11 @@ class RelayNode(DescribedNode):
         if d.line.enabled:
             return False
         try:
-            parsed = wire_own(msg, self.run_id, lambda theirs: self._on_foreign(d, theirs))
-            if parsed is None:          # another run's message: dropped and counted
+            checked = wire_checked(d.in_layout, msg, self.run_id,
+                                   lambda theirs: self._on_foreign(d, theirs))
+            if checked is None:         # another run's message: dropped and counted
                 return True
-            data, n = codec.checked_data(d.in_layout, parsed)
+            data, n = checked
         except codec.DecodeError:
             return False
         w = d.in_layout.width
@@ -273,10 +281,11 @@ class RelayNode(DescribedNode):
     def _admit(self, d: Direction, msg) -> list:
         """The samples of a serialized message that pass the codec and the guard."""
         try:
-            parsed = wire_own(msg, self.run_id, lambda theirs: self._on_foreign(d, theirs))
-            if parsed is None:
+            checked = wire_checked(d.in_layout, msg, self.run_id,
+                                   lambda theirs: self._on_foreign(d, theirs))
+            if checked is None:
                 return []
-            samples = codec.decode(d.in_layout, parsed)
+            samples = codec.rows_from_flat(d.in_layout, *checked)
         except codec.DecodeError as err:
             d.rejected += 1
             throttled_warning(self.log, (id(self), d.in_topic, "decode"),
@@ -310,10 +319,11 @@ class RelayNode(DescribedNode):
 
     def _release_loop(self) -> None:
         """Release every sample at its time (stamp + T). The thread takes the samples
-        itself: it waits on the two subscriptions (an arrival wakes it) until RELEASE_EARLY
-        s before the earliest release, sleeps to that release on the monotonic timer
-        (finer than the wait set's timeout), busy-waits the last ``realtime_spin`` s, then
-        publishes all that is due, one message per direction."""
+        itself: it sleeps on the timer to the earliest release or one step (dt), whichever
+        comes first, busy-waits the last ``realtime_spin`` s, publishes all that is due, one
+        message per direction, then takes what arrived meanwhile (with
+        RELEASE_WAKES_ON_ARRIVAL it waits on the two subscriptions instead, until
+        RELEASE_EARLY s before the earliest release, and an arrival wakes it)."""
         try:
             self._release_until_done()
         except Exception as err:    # a dead release thread must say so, not go quiet
@@ -326,18 +336,22 @@ class RelayNode(DescribedNode):
 
     def _release_until_done(self) -> None:
         self.scheduling["release"] = realtime_thread(RELEASE_PRIORITY)
-        spin = self.realtime_spin
-        waiter = SubscriptionWaiter(self.context, [d.sub for d in self.dirs])
+        spin, poll = self.realtime_spin, self.scenario.dt
+        waiter = (SubscriptionWaiter(self.context, [d.sub for d in self.dirs])
+                  if RELEASE_WAKES_ON_ARRIVAL else None)
         while not self.done:
             self._release_due(time.time())
             self._take_samples()
             with self._qlock:
                 nexts = [t for t in (d.queue.next_release() for d in self.dirs)
                          if t is not None]
+            if not nexts and all(x.last_k >= self.steps - 1 for x in self.dirs):
+                self.done = True
+                return
+            if waiter is None:
+                sleep_until(min(nexts + [time.time() + poll]), spin, clock=time.time)
+                continue
             if not nexts:
-                if all(x.last_k >= self.steps - 1 for x in self.dirs):
-                    self.done = True
-                    return
                 waiter.wait(0.05)
                 continue
             release = min(nexts)

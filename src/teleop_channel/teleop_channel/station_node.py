@@ -23,7 +23,7 @@ remote sample arrived for ``watchdog.timeout`` (real time; in lock-step only if
 ``watchdog.in_lockstep``), publishing the change in the telemetry's ``safe`` column and the
 log, and leaving it at the first new sample.
 
-Both modes publish serialized bytes and take raw bytes (node_tools.wire_encode/_decode):
+Both modes publish serialized bytes and take raw bytes (wire.wire_encode_rows / wire.wire_checked):
 the same Float64MultiArray messages, without building Python message objects.
 """
 from __future__ import annotations
@@ -43,17 +43,17 @@ from .delay import Inbox
 from .guard import DeliveryGuard, lockstep_guard
 from .impairments import impairment_params
 from .node_params import STATION_PARAMS, declare
-from .node_tools import (DEMOTE_AFTER, IO_PRIORITY, LOOP_PRIORITY, REALTIME_SPIN,
+from .node_tools import (control_line, DEMOTE_AFTER, IO_PRIORITY, LOOP_PRIORITY, REALTIME_SPIN,
                          demote_thread, destroy_private, foreign_warning, gate_open,
                          owns_process, cpu_seconds, peak_rss_kb, private_subscription,
                          progress_line, realtime_process, realtime_thread, sched_policy,
                          sleep_until, take_all,
-                         throttled_warning, wait_acked, wire_encode_rows, wire_own,
-                         write_summary, DeferredLog)
+                         throttled_warning, wait_acked, write_summary, DeferredLog)
 from .parameters import DescribedNode
 from .topics import (RECORDER_SLACK_S, history_depth, message_bytes, realtime_depth,
                      teleop_qos)
 from .watchdog import Watchdog
+from .wire import wire_checked, wire_encode_rows, wire_own
 
 MODES = ("lockstep", "realtime")
 # lock-step: telemetry is off the critical path: publish it every this many steps (fewer,
@@ -128,7 +128,7 @@ class StationNode(DescribedNode):
         self.pub_out = self.create_publisher(codec_msg_type(), topics["out_topic"], out_qos)
         self.pub_tel = self.create_publisher(codec_msg_type(), topics["telemetry_topic"],
                                              tel_qos)
-        # raw: the callback gets the serialized bytes (node_tools.wire_own parses them).
+        # raw: the callback gets the serialized bytes (wire.wire_checked checks them).
         # Real time: the stepping thread takes the deliveries itself (no executor sees the
         # subscription), so that no other Python thread of this process runs while the
         # loop steps (node_tools.private_subscription).
@@ -306,11 +306,11 @@ class StationNode(DescribedNode):
     def _admit(self, msg) -> list:
         """The deliveries of a serialized message that pass the codec and the guard."""
         try:
-            parsed = wire_own(msg, self.run_id, self._on_foreign)
-            if parsed is None:
-                return []
             lay = self.delivery_layout
-            data, n = codec.checked_data(lay, parsed)
+            checked = wire_checked(lay, msg, self.run_id, self._on_foreign)
+            if checked is None:
+                return []
+            data, n = checked
             deliveries = codec.rows_from_flat(lay, data, n)
         except codec.DecodeError as err:
             self.decode_errors += 1
@@ -401,7 +401,7 @@ class StationNode(DescribedNode):
             return False
         self.log.error(f"diverged at t = {tel.t:.3f} s (|state| or |torque| > 1e3 or "
                        f"not finite); stopping")
-        print(f"DIVERGED {tel.t!r}", flush=True)
+        control_line(f"DIVERGED {tel.t!r}")
         self.exit_code = Exit.DIVERGED
         self.done = True
         return True
