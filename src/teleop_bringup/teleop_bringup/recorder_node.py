@@ -53,7 +53,7 @@ it in real-time mode (see teleop_channel.node_tools).
 Throughput: ``main()`` does not spin an executor per message: it waits on the
 subscriptions and takes everything queued on each (``record_pending``), and
 spins the executor only every 0.1 s for the node's services. Under any other
-executor, each callback also takes what else is queued (``_take_pending``).
+executor, each callback also takes what else is queued (teleop_bringup.recorder_take).
 
 Timestamps: log_time = receive time on the node clock (system time unless
 use_sim_time); publish_time = the DDS source timestamp of the sample, which
@@ -80,7 +80,6 @@ import signal
 import sys
 import threading
 import time
-from contextlib import ExitStack
 from pathlib import Path
 from typing import Any, Optional
 
@@ -89,8 +88,7 @@ from rclpy.clock import ClockType
 from rclpy.exceptions import ParameterException, ParameterUninitializedException
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.parameter import Parameter
-from rclpy.qos import (DurabilityPolicy, HistoryPolicy, LivelinessPolicy, QoSProfile,
-                       ReliabilityPolicy)
+from rclpy.qos import DurabilityPolicy, QoSProfile
 from rclpy.signals import SignalHandlerOptions
 
 from teleop_channel.parameters import DescribedNode
@@ -101,51 +99,15 @@ from teleop_bringup.launch_params import RECORDER_PARAMS
 from teleop_bringup.mcap_writer import (Ros2McapWriter, qos_profiles_yaml)
 from teleop_bringup.recorder_drain import DRAIN_MAX_S, DRAIN_QUIET_S, drain, drain_at_stop, drain_to
 from teleop_bringup.recorder_params import DEFAULT_TYPE, check_parameters, load_types
+from teleop_bringup.recorder_qos import SUBSCRIPTION_QOS, qos_to_dict
+from teleop_bringup.recorder_take import SubscriptionTaker
 
 __all__ = ["DEFAULT_TYPE", "DRAIN_MAX_S", "DRAIN_QUIET_S", "RECORDER_PARAMS", "RecorderNode",
            "drain", "drain_to", "main", "qos_to_dict"]
 
 PROG = "teleop-recorder"
 NODE_NAME = "teleop_recorder"
-# Messages taken straight from the subscriptions per executor wake-up (see _take_pending).
-TAKE_BATCH = 2000
 SERVICES_EVERY_S = 0.1
-
-# Compatible with the system's publishers (reliable, keep_all/keep_last,
-# volatile) and does not drop anything on the reader side.
-SUBSCRIPTION_QOS = QoSProfile(
-    history=HistoryPolicy.KEEP_ALL,
-    reliability=ReliabilityPolicy.RELIABLE,
-    durability=DurabilityPolicy.VOLATILE,
-)
-
-
-def _policy_str(enum_cls, value) -> str:
-    try:
-        return enum_cls(int(value)).short_key
-    except (ValueError, AttributeError):
-        return "unknown"
-
-
-def _duration_ns(value) -> int:
-    ns = getattr(value, "nanoseconds", value)
-    return int(ns)
-
-
-def qos_to_dict(qos: QoSProfile) -> dict[str, Any]:
-    """rclpy QoSProfile -> the mapping mcap_writer.qos_profiles_yaml() serializes."""
-    return {
-        "history": _policy_str(HistoryPolicy, qos.history),
-        "depth": int(qos.depth),
-        "reliability": _policy_str(ReliabilityPolicy, qos.reliability),
-        "durability": _policy_str(DurabilityPolicy, qos.durability),
-        "deadline": _duration_ns(qos.deadline),
-        "lifespan": _duration_ns(qos.lifespan),
-        "liveliness": _policy_str(LivelinessPolicy, qos.liveliness),
-        "liveliness_lease_duration": _duration_ns(qos.liveliness_lease_duration),
-        "avoid_ros_namespace_conventions": bool(qos.avoid_ros_namespace_conventions),
-    }
-
 
 class RecorderNode(DescribedNode):
     """Records raw messages of the ``topics`` parameter into an MCAP file (see module doc).
@@ -157,10 +119,8 @@ class RecorderNode(DescribedNode):
     def __init__(self, node_name: str = NODE_NAME, **kwargs: Any):
         super().__init__(node_name, **kwargs)
         self._lock = threading.Lock()
-        self._take_lock = threading.Lock()
-        self._wait_set = None
-        # (topic, subscription, handler(topic, data, info)), in `topics` order
-        self._taken_from: list[Any] = []
+        # the subscriptions, taken directly (in `topics` order)
+        self._taker = SubscriptionTaker(self.context)
         self._finished = False
         self._summary_written = False
         self._writer: Optional[Ros2McapWriter] = None
@@ -268,7 +228,7 @@ class RecorderNode(DescribedNode):
                     source, cls = record_topic(topic), UInt8MultiArray
                 sub = self.create_subscription(
                     cls, source, self._make_callback(topic, handler), self._qos, raw=True)
-                self._taken_from.append((topic, sub, handler))
+                self._taker.add(topic, sub, handler)
         except BaseException:
             self._finished = True
             self._writer.finish()
@@ -299,61 +259,16 @@ class RecorderNode(DescribedNode):
     def _make_callback(self, topic: str, handler):
         def callback(data: bytes, info: dict[str, Any]) -> None:
             handler(topic, data, info)
-            self._take_pending()
+            self._taker.take_pending()
         return callback
-
-    def _take_pending(self) -> None:
-        """Record what else is waiting on the subscriptions, up to TAKE_BATCH messages.
-
-        One executor wake-up per message costs several times the recording itself (the
-        rclpy executor rebuilds its wait set each time), so a wake-up takes every message
-        already queued: topic by topic until each is empty, again while anything came.
-        Each is stamped when taken, as the executor's callback would have been, so log
-        times stay in write order. A second thread (multi-threaded executor) finding a
-        batch in progress leaves it alone.
-        """
-        if not self._take_lock.acquire(blocking=False):
-            return
-        try:
-            taken = 0
-            while taken < TAKE_BATCH:
-                before = taken
-                for topic, sub, handler in self._taken_from:
-                    handle, msg_type = sub.handle, sub.msg_type
-                    while taken < TAKE_BATCH:
-                        try:
-                            with handle:
-                                item = handle.take_message(msg_type, True)
-                        except Exception:   # destroyed or shut down: the executor's business
-                            return
-                        if item is None:
-                            break
-                        handler(topic, item[0], item[1])
-                        taken += 1
-                if taken == before:
-                    return
-        finally:
-            self._take_lock.release()
 
     def record_pending(self, timeout_sec: float) -> int:
         """Wait up to ``timeout_sec`` for messages on the subscriptions, record all queued
-        ones; the number recorded. What ``main()`` spins instead of the executor: a wait
-        on the subscriptions alone costs a fraction of an executor wake-up (which also
-        polls the node's services and rebuilds its wait set in Python)."""
-        from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
-        subs = [sub for _, sub, _ in self._taken_from]
-        ws = self._wait_set
-        if ws is None:
-            ws = self._wait_set = _rclpy.WaitSet(len(subs), 0, 0, 0, 0, 0,
-                                                 self.context.handle)
-        with self.context.handle, ExitStack() as stack:
-            ws.clear_entities()
-            for sub in subs:
-                stack.enter_context(sub.handle)
-                ws.add_subscription(sub.handle)
-            ws.wait(int(timeout_sec * 1e9))
+        ones; the number recorded. What ``main()`` spins instead of the executor
+        (teleop_bringup.recorder_take)."""
+        self._taker.wait(timeout_sec)
         before = sum(self._counts.values())
-        self._take_pending()
+        self._taker.take_pending()
         return sum(self._counts.values()) - before
 
     def _now_ns(self) -> int:
