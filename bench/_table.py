@@ -153,6 +153,19 @@ def _q(d: dict, prefix: str, unit: str = "us") -> str:
     return "/".join(fmt(d.get(f"{prefix}_{q}_{unit}")) for q in ("p50", "p99", "p999", "max"))
 
 
+def _throttle_note(rt: dict) -> str:
+    """What the kernel's RT throttling was during the run (sched_rt_runtime_us, read by
+    the throttling extra): e.g. 950000 of a 1 s period lets real-time threads have 0.95 of
+    each CPU; the whole period or -1, no throttling."""
+    thr = rt.get("throttling") if isinstance(rt.get("throttling"), dict) else {}
+    runtime = thr.get("kernel_sched_rt_runtime_us")
+    if runtime is None:
+        return ""
+    if runtime < 0 or runtime >= 1_000_000:
+        return f"(no RT throttling: sched_rt_runtime_us {runtime})"
+    return f"(kernel throttles at {runtime / 1e6:.2f} of each CPU)"
+
+
 def _rows(res: dict) -> list[tuple]:
     h, s = res["headline"], res["sections"]
     lk, rt = s.get("lockstep", {}), s.get("realtime", {})
@@ -205,7 +218,7 @@ def _rows(res: dict) -> list[tuple]:
          f" / {fmt(conc.get('jitter_p99_ratio'))}", "us", "(concurrent: not like for like)"),
         ("  real-time threads' share of the CPUs; steps > 5 ms late",
          f"{fmt(h.get('rt_cpu_share'))}; {fmt(h.get('rt_steps_over_5ms_fraction'))}",
-         "fraction", "(kernel throttles at 0.95 of each CPU)"),
+         "fraction", _throttle_note(rt)),
         ("  hypervisor steal while they ran: system / timer loop / floor",
          f"{_pct(h.get('rt_steal_share'))} / {_pct(h.get('rt_baseline_alone_steal_share'))}"
          f" / {_pct(h.get('rt_floor_steal_share'))}", "% of CPU time", "(/proc/stat)"),

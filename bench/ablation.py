@@ -82,6 +82,12 @@ VARIANTS_14 = {
                                   "the header the nodes write", {}, {
         WIRE: [(r"if body > 0 and body % width8 == 0:", "if False:")]},
         ("lockstep", "realtime")),
+    "spin_50us": ("(a candidate, not undone) the last 50 us before each deadline and "
+                  "release a busy wait (REALTIME_SPIN)", {}, {
+        TOOLS: [(r"^REALTIME_SPIN = 0\.0$", "REALTIME_SPIN = 0.00005")]}, ("realtime", "loaded")),
+    "spin_100us": ("(a candidate, not undone) the last 100 us before each deadline and "
+                   "release a busy wait (REALTIME_SPIN)", {}, {
+        TOOLS: [(r"^REALTIME_SPIN = 0\.0$", "REALTIME_SPIN = 0.0001")]}, ("realtime", "loaded")),
     "python_yaml": ("scenario YAML read and written with the pure-Python PyYAML", {}, {
         CONFIG: [(r'getattr\(yaml, "CSafeLoader", yaml\.SafeLoader\)', "yaml.SafeLoader")],
         LAUNCH_PARAMS: [(r'getattr\(yaml, "CSafeDumper", yaml\.SafeDumper\)',

@@ -116,3 +116,54 @@ def test_udp_meter_counts_datagrams_and_receive_buffer_drops(tmp_path):
     with udp_meter(tmp_path / "missing") as m:
         pass
     assert m == {"udp_in": None, "udp_rcvbuf_errors": None}
+
+
+# a perf script excerpt: a loop woken twice by its timer (once on an idle CPU, once
+# preempting another task), and once finding a lock held (a 5 us run, asleep, woken by
+# the holder)
+def _waking(task, tid, cpu, t, pid, comm="teleop_step"):
+    return (f"{task:>14} {tid:5d} [{cpu:03d}] {t:12.6f}: sched:sched_waking: comm={comm} "
+            f"pid={pid} prio=79 target_cpu=000")
+
+
+def _switch(task, tid, cpu, t, state, nxt, npid):
+    return (f"{task:>14} {tid:5d} [{cpu:03d}] {t:12.6f}: sched:sched_switch: "
+            f"prev_comm={task} prev_pid={tid} prev_prio=120 prev_state={state} ==> "
+            f"next_comm={nxt} next_pid={npid} next_prio=79")
+
+
+PERF_SCRIPT = [
+    _waking("swapper/0", 0, 0, 100.0, 7),
+    _switch("swapper/0", 0, 0, 100.000010, "R", "teleop_step", 7),
+    _switch("teleop_step", 7, 0, 100.000210, "S", "python", 9),
+    _waking("python", 9, 0, 100.001, 7),
+    _switch("python", 9, 0, 100.001040, "R", "teleop_step", 7),
+    _switch("teleop_step", 7, 0, 100.001045, "S", "python", 9),
+    _waking("python", 9, 1, 100.0011, 7),
+    _switch("python", 9, 0, 100.001120, "R", "teleop_step", 7),
+    "not an event line",
+]
+
+
+def test_trace_wakeups_measures_each_wakeup_and_finds_the_lock_wait():
+    import trace_wakeups
+    s = trace_wakeups.summarise(PERF_SCRIPT, "teleop_step")
+    assert s.wakeups == 3
+    assert s.latency_max_us == pytest.approx(40.0)
+    assert s.by_before["swapper"]["n"] == 1 and s.by_before["python"]["n"] == 2
+    assert s.by_before["swapper"]["p50_us"] == pytest.approx(10.0)
+    assert s.from_idle_share == pytest.approx(1 / 3)
+    assert s.runs == 2 and s.short_runs == 1          # 200 us of work; a 5 us lock wait
+    with pytest.raises(ValueError):
+        trace_wakeups.summarise(PERF_SCRIPT, "teleop_release")
+
+
+def test_the_table_says_what_the_kernels_rt_throttling_was():
+    from _table import _throttle_note
+    assert _throttle_note({"throttling": {"kernel_sched_rt_runtime_us": 950000}}) == \
+        "(kernel throttles at 0.95 of each CPU)"
+    assert "no RT throttling" in _throttle_note(
+        {"throttling": {"kernel_sched_rt_runtime_us": 1000000}})
+    assert "no RT throttling" in _throttle_note(
+        {"throttling": {"kernel_sched_rt_runtime_us": -1}})
+    assert _throttle_note({"throttling": {"skipped": "not root"}}) == ""
