@@ -46,3 +46,25 @@ def test_the_pump_reads_to_the_end_whatever_comes():
     assert child.error == "broken"
     assert echoed == ["[x] [WARN] late"]
     assert "5 6" in child.tail
+
+
+def test_a_finished_runs_problems_are_one_line_each(tmp_path):
+    """launch_checks.run_problems: another run on the domain, refused deliveries (real time
+    only), lost and extra messages; a clean run has none; summaries read back."""
+    from teleop_bringup.launch_checks import read_summaries, run_problems
+    (tmp_path / "master.json").write_text('{"foreign": {"/a": 2, "/b": 1}}')
+    (tmp_path / "slave.json").write_text("not json")
+    summaries = read_summaries(tmp_path)
+    assert summaries["master"] == {"foreign": {"/a": 2, "/b": 1}}
+    assert summaries["slave"] == {} and summaries["recorder"] == {}
+    clean = run_problems({}, "realtime", 100, 0, 0, 0, 7, "r1")
+    assert clean == []
+    lines = run_problems(summaries, "lockstep", 100, 3, 1, 5, 7, "r1")
+    assert len(lines) == 3
+    assert lines[0].startswith("another run shares ROS_DOMAIN_ID=7")
+    assert "master 3 dropped by the nodes, 5 in the bag" in lines[0] and "run id r1" in lines[0]
+    assert lines[1:] == ["the recorder lost 3 message(s)",
+                         "the bag holds 1 message(s) more than were published"]
+    refused = {"slave": {"guard": {"future": 90}}}
+    assert run_problems(refused, "lockstep", 100, 0, 0, 0, 7, "r1") == []
+    assert len(run_problems(refused, "realtime", 100, 0, 0, 0, 7, "r1")) == 1

@@ -39,6 +39,7 @@ from teleop_scenario.cli import (ArgumentParser, BadInput, Exit, add_scenario_ar
 
 from . import child_sched, domain as domains
 from .child_output import Child, pump
+from .launch_checks import read_summaries, run_problems
 from .divergence import describe as describe_divergence, find as find_divergence
 from .launch_params import (LATE_WARN, NODES, bag_destination, check_foxglove,
                             parse_node_params, view_params, write_params)
@@ -310,7 +311,7 @@ class Launcher:
             try:
                 status = self._supervise(params, env)
                 self.marks["bag_finished"] = time.time()
-                self.result.summaries = _summaries(run_dir)
+                self.result.summaries = read_summaries(run_dir)
                 if status == Exit.OK or self.diverged_at is not None:
                     # the bag is finished: read it while the processes shut down
                     status = self._report()
@@ -497,77 +498,17 @@ class Launcher:
             if back.late_warning:
                 self.echo(f"{PROG}: warning: {back.warning()}{throttle_hint(share, limit)}")
         print(f"export: teleop-bag export {self.bag} --csv run.csv")
-        problems = self._problems(lost, extra, back)
+        problems = run_problems(self.result.summaries, self.mode, self.scenario.steps, lost,
+                                extra, sum(back.foreign.values()), self.domain.id, self.run_id)
         if diverged:
             problems.insert(0, f"the run diverged at t = {self.diverged_at:.3f} s")
         if problems:
             return self.fail(Exit.FAILED, "; ".join(problems))
         return Exit.OK
 
-    def _problems(self, lost: int, extra: int, back) -> list[str]:
-        """Why a finished run is not a clean one (empty: it is)."""
-        out = []
-        foreign = {n: _count(self.result.summaries[n].get("foreign", 0))
-                   for n in (*STATIONS, "recorder")}
-        foreign = {n: v for n, v in foreign.items() if v}
-        in_bag = sum(back.foreign.values())
-        if foreign or in_bag:
-            dom = self.domain.id
-            who = ", ".join(f"{n} {v}" for n, v in foreign.items())
-            out.append(f"another run shares ROS_DOMAIN_ID={dom}: its messages reached this "
-                       f"run ({who or 'none'} dropped by the nodes, {in_bag} in the bag); "
-                       f"this run's data are its own (run id {self.run_id}) but it shared "
-                       f"the machine's DDS traffic: use a domain of its own (unset "
-                       f"ROS_DOMAIN_ID)")
-        if self.mode == "realtime":
-            out += refusal_problems(self.result.summaries, self.scenario.steps)
-        if lost:
-            out.append(f"the recorder lost {lost} message(s)")
-        if extra:
-            out.append(f"the bag holds {extra} message(s) more than were published")
-        return out
-
-
-# a real-time station that refused more than this share of its steps' deliveries for
-# their step index did not run with its peer (a correct run refuses none; a link stall
-# a few late ones): its data are not a teleoperation run
-REFUSED_MAX = 0.5
-INDEX_REASONS = ("future", "late", "order", "mode", "lag")
-
-
-def refusal_problems(summaries: dict, steps: int) -> list[str]:
-    """Real time: one line per station whose guard refused more than REFUSED_MAX of its
-    steps' worth of deliveries for their step index (``INDEX_REASONS``; duplicates and
-    stale samples are an impaired channel's normal). E.g. the two sides' step clocks
-    seconds apart, every delivery 'future' on one side and 'late' on the other."""
-    out = []
-    for name in ("master", "slave"):
-        guard = (summaries.get(name) or {}).get("guard") or {}
-        refused = sum(int(guard.get(r, 0)) for r in INDEX_REASONS)
-        if steps > 0 and refused > REFUSED_MAX * steps:
-            why = ", ".join(f"{r} {int(guard[r])}" for r in INDEX_REASONS if guard.get(r))
-            out.append(f"the {name} refused {refused} of its deliveries ({why}) in {steps} "
-                       f"steps: it did not run with its peer")
-    return out
-
 
 def _import_readback() -> None:
     from . import readback  # noqa: F401
-
-
-def _count(value) -> int:
-    return sum(value.values()) if isinstance(value, dict) else int(value or 0)
-
-
-def _summaries(run_dir: Path) -> dict:
-    out = {}
-    for n in (*STATIONS, "recorder"):
-        path = run_dir / f"{n}.json"
-        try:
-            out[n] = json.loads(path.read_text()) if path.exists() else {}
-        except (OSError, ValueError):
-            out[n] = {}
-    return out
 
 
 @command(PROG)
