@@ -38,7 +38,6 @@ class Wakeup:
     latency_us: float
     waker: str          # the task running where the wake-up came from
     before: str         # what ran on the thread's CPU just before it
-    same_cpu: bool      # woken on the CPU it ran on
 
 
 @dataclass
@@ -65,7 +64,7 @@ def _task(comm: str) -> str:
 
 def parse(lines, comm: str) -> tuple[list[Wakeup], list[tuple[float, str]]]:
     """(wake-ups, runs as (µs, state at switch-out)) of the threads named ``comm``."""
-    waking: dict[int, tuple[float, str, str]] = {}
+    waking: dict[int, tuple[float, str]] = {}
     running: dict[int, float] = {}
     wakeups: list[Wakeup] = []
     runs: list[tuple[float, str]] = []
@@ -73,12 +72,12 @@ def parse(lines, comm: str) -> tuple[list[Wakeup], list[tuple[float, str]]]:
         m = EVENT.match(line)
         if not m:
             continue
-        task, _tid, cpu, t, name, rest = m.groups()
+        task, _tid, _cpu, t, name, rest = m.groups()
         t = float(t)
         if name == "sched_waking":
             f = dict(FIELD.findall(rest))
             if f.get("comm") == comm:
-                waking[int(f["pid"])] = (t, task, cpu)
+                waking[int(f["pid"])] = (t, task)
         elif name == "sched_switch" and "==>" in rest:
             prev, nxt = (dict(FIELD.findall(x)) for x in rest.split("==>", 1))
             if prev.get("prev_comm") == comm:
@@ -89,9 +88,9 @@ def parse(lines, comm: str) -> tuple[list[Wakeup], list[tuple[float, str]]]:
                 pid = int(nxt["next_pid"])
                 running[pid] = t
                 if pid in waking:
-                    tw, waker, wcpu = waking.pop(pid)
+                    tw, waker = waking.pop(pid)
                     wakeups.append(Wakeup((t - tw) * 1e6, _task(waker),
-                                          _task(prev.get("prev_comm", "")), wcpu == cpu))
+                                          _task(prev.get("prev_comm", ""))))
     return wakeups, runs
 
 

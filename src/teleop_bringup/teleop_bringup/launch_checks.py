@@ -7,10 +7,13 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+from .launch_params import NODES as PROCESSES
+
 __all__ = ["INDEX_REASONS", "REFUSED_MAX", "read_summaries", "refusal_problems",
            "run_problems"]
 
-NODES = ("master", "slave", "channel", "recorder")
+# the processes whose summaries are read, the recorder last (the order the lines name them)
+NODES = (*(n for n in PROCESSES if n != "recorder"), "recorder")
 
 # a real-time station that refused more than this share of its steps' deliveries for
 # their step index did not run with its peer (a correct run refuses none; a link stall

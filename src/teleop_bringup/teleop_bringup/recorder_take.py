@@ -3,7 +3,8 @@
 One executor wake-up per message costs several times the recording itself (the rclpy
 executor rebuilds its wait set each time), so the recorder takes every message already
 queued at each wake-up (``SubscriptionTaker.take_pending``), and its ``main()`` waits on
-the subscriptions alone (``SubscriptionTaker.wait``: one rcl wait set, made once) instead
+the subscriptions alone (``SubscriptionTaker.wait``: one rcl wait set, made once,
+teleop_channel.node_tools.SubscriptionWaiter) instead
 of spinning the executor, which also polls the node's services and rebuilds its wait set
 in Python.
 """
@@ -11,7 +12,6 @@ in Python.
 from __future__ import annotations
 
 import threading
-from contextlib import ExitStack
 from collections.abc import Callable
 from typing import Any
 
@@ -31,12 +31,12 @@ class SubscriptionTaker:
         self._context = context
         self._entries: list[tuple[str, Any, Handler]] = []
         self._lock = threading.Lock()
-        self._wait_set = None
+        self._waiter = None
 
     def add(self, topic: str, subscription: Any, handler: Handler) -> None:
         """Take ``subscription``'s messages for ``topic`` (in the order added)."""
         self._entries.append((topic, subscription, handler))
-        self._wait_set = None
+        self._waiter = None
 
     def take_pending(self) -> None:
         """Hand what is waiting on the subscriptions to their handlers, up to TAKE_BATCH
@@ -71,15 +71,7 @@ class SubscriptionTaker:
 
     def wait(self, timeout_sec: float) -> None:
         """Wait up to ``timeout_sec`` for a message on any of the subscriptions."""
-        from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
-        subs = [sub for _, sub, _ in self._entries]
-        ws = self._wait_set
-        if ws is None:
-            ws = self._wait_set = _rclpy.WaitSet(len(subs), 0, 0, 0, 0, 0,
-                                                 self._context.handle)
-        with self._context.handle, ExitStack() as stack:
-            ws.clear_entities()
-            for sub in subs:
-                stack.enter_context(sub.handle)
-                ws.add_subscription(sub.handle)
-            ws.wait(int(timeout_sec * 1e9))
+        if self._waiter is None:
+            from teleop_channel.node_tools import SubscriptionWaiter
+            self._waiter = SubscriptionWaiter(self._context, [s for _, s, _ in self._entries])
+        self._waiter.wait(timeout_sec)
