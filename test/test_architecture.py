@@ -1,7 +1,8 @@
-"""The package layering, derived from the source: plants -> control -> scenario -> channel ->
-master/slave -> bringup -> analysis. No import points upward or sideways between the two
-stations, no module-level import circle, and each package.xml declares exactly the teleop
-packages (and the third-party ones) that the package's modules import."""
+"""The package layering, derived from the source: plants and bag -> control -> scenario ->
+channel -> master/slave -> bringup -> analysis. No import points upward or sideways between
+the two stations, no module-level import circle, teleop_bag is a library of its own (no
+teleop package, no ROS runtime), and each package.xml declares exactly the teleop packages
+(and the third-party ones) that the package's modules import."""
 
 from __future__ import annotations
 
@@ -13,8 +14,9 @@ from pathlib import Path
 import pytest
 
 SRC = Path(__file__).resolve().parents[1] / "src"
-LAYERS = {"teleop_plants": 0, "teleop_control": 1, "teleop_scenario": 2, "teleop_channel": 3,
-          "teleop_master": 4, "teleop_slave": 4, "teleop_bringup": 5, "teleop_analysis": 6}
+LAYERS = {"teleop_plants": 0, "teleop_bag": 0, "teleop_control": 1, "teleop_scenario": 2,
+          "teleop_channel": 3, "teleop_master": 4, "teleop_slave": 4, "teleop_bringup": 5,
+          "teleop_analysis": 6}
 # import name -> rosdep key of the package.xml
 THIRD_PARTY = {"numpy": "python3-numpy", "yaml": "python3-yaml", "matplotlib": "python3-matplotlib",
                "mcap": "python3-mcap", "mcap_ros2": "python3-mcap-ros2-support",
@@ -77,6 +79,26 @@ def test_no_upward_or_sideways_import():
             other = _top(name)
             if other in LAYERS and other != pkg and LAYERS[other] >= LAYERS[pkg]:
                 bad.append(f"{mod} imports {name} ({other} is not below {pkg})")
+    assert not bad, "\n".join(sorted(bad))
+
+
+# what teleop_bag may import besides the standard library and itself (zstandard and lz4 are
+# mcap's own dependencies, for its chunk compressions; ament_index_python is optional)
+BAG_THIRD_PARTY = {"mcap", "numpy", "yaml", "zstandard", "lz4", "ament_index_python"}
+
+
+def test_teleop_bag_imports_no_teleop_package():
+    bad = []
+    for mod, imports in GRAPH.items():
+        if MODULES[mod][0] != "teleop_bag":
+            continue
+        for name in imports:
+            top = _top(name)
+            if top == "teleop_bag":
+                continue
+            if top.startswith("teleop") or (top not in sys.stdlib_module_names
+                                            and top not in BAG_THIRD_PARTY):
+                bad.append(f"{mod} imports {name}")
     assert not bad, "\n".join(sorted(bad))
 
 

@@ -15,10 +15,10 @@ import numpy as np
 import pytest
 
 from teleop_analysis import bag_cli
-from teleop_bringup import ros_cdr
+from teleop_bag import cdr
 from teleop_bringup.arm_metrics import tip_forces
 from teleop_bringup.arm_view import ArmView
-from teleop_bringup.mcap_writer import Ros2McapWriter
+from teleop_bag.writer import Ros2McapWriter
 from teleop_bringup.sim import run_reference
 from teleop_bringup.view import view_topics
 from teleop_bringup.view_recording import METADATA_NAME, ViewRecorder
@@ -99,14 +99,14 @@ def test_encoder_bytes_are_rclpys_for_n_joints_and_points():
     from rclpy.serialization import serialize_message
     from geometry_msgs.msg import PointStamped
     from sensor_msgs.msg import JointState
-    tpl = ros_cdr.joint_states_template(JOINTS, "slave_base")
+    tpl = cdr.joint_states_template(JOINTS, "slave_base")
     ours = tpl.encode(np.array([EPOCH + 5]), position_0=0.5, position_1=-1.25,
                       velocity_0=np.nan, velocity_1=3.0, effort_0=2.0, effort_1=np.inf)[0]
     m = JointState(name=list(JOINTS), position=[0.5, -1.25], velocity=[float("nan"), 3.0],
                    effort=[2.0, float("inf")])
     m.header.frame_id = "slave_base"
     m.header.stamp.sec, m.header.stamp.nanosec = divmod(EPOCH + 5, 10**9)
-    tpl2 = ros_cdr.point_template("master_base")
+    tpl2 = cdr.point_template("master_base")
     ours2 = tpl2.encode(np.array([EPOCH]), x=0.25, y=0.15)[0]
     p = PointStamped()
     p.header.frame_id = "master_base"

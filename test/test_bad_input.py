@@ -147,7 +147,7 @@ def test_a_node_started_by_hand_with_a_bad_parameter_is_one_line():
 # ---- a full disk while recording ----------------------------------------------------------
 @pytest.mark.slow
 def test_a_full_disk_stops_the_run_with_what_was_kept(tmp_path):
-    from teleop_bringup.bag_recover import bag_health, recover
+    from teleop_bag.recover import bag_health, recover
     with tmpfs("1m") as disk:
         bag = disk / "run.mcap"
         proc = run("teleop_bringup.launch", "--quiet", "--duration", "30", "--bag", bag,

@@ -182,7 +182,7 @@ def test_bad_bag_is_one_line_and_status_2(bag, tmp_path, capsys, kind, sub):
 def _small_chunk_copy(bag, dst):
     """The same bag rewritten with 4 KiB chunks, as a recorder flushing often would leave it."""
     from mcap.reader import make_reader
-    from teleop_bringup.mcap_writer import Ros2McapWriter
+    from teleop_bag.writer import Ros2McapWriter
     with open(bag, "rb") as fh, Ros2McapWriter(dst, chunk_size=4096) as w:
         reader = make_reader(fh)
         seen = set()

@@ -15,8 +15,10 @@ from rclpy.serialization import serialize_message  # noqa: E402
 from rosbags.highlevel import AnyReader  # noqa: E402
 
 from teleop_bringup.bag_reader import read_rows  # noqa: E402
-from teleop_bringup.bag_recover import BagRecoverError, bag_health, recover  # noqa: E402
-from teleop_bringup.mcap_writer import Ros2McapWriter, qos_profiles_yaml  # noqa: E402
+from teleop_bag.errors import BagRecoverError  # noqa: E402
+from teleop_bag.metadata import qos_profiles_yaml  # noqa: E402
+from teleop_bag.recover import bag_health, recover  # noqa: E402
+from teleop_bag.writer import Ros2McapWriter  # noqa: E402
 from teleop_channel import codec, topics  # noqa: E402
 from teleop_control import registry  # noqa: E402
 from teleop_plants import layouts  # noqa: E402

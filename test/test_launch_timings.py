@@ -9,7 +9,8 @@ from pathlib import Path
 
 import pytest
 
-from teleop_bringup import launch_timings, mcap_writer
+from teleop_bag.writer import DEFAULT_CHUNK_SIZE
+from teleop_bringup import launch_timings
 from teleop_bringup.launch_params import RECORDER_PARAMS
 
 HEAVY = ("numpy", "mujoco", "mcap.writer")
@@ -51,7 +52,7 @@ def test_an_arm_scenario_still_builds_its_mujoco_side():
 
 
 def test_the_recorder_default_chunk_size_is_the_writer_s():
-    assert RECORDER_PARAMS["chunk_size"] == mcap_writer.DEFAULT_CHUNK_SIZE
+    assert RECORDER_PARAMS["chunk_size"] == DEFAULT_CHUNK_SIZE
 
 
 def test_phase_timings_add_up(monkeypatch, tmp_path):

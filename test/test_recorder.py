@@ -1,4 +1,4 @@
-"""Tests of the MCAP recorder (teleop_bringup.mcap_writer + teleop_bringup.recorder_node)."""
+"""Tests of the MCAP recorder (teleop_bag.writer + teleop_bringup.recorder_node)."""
 
 import os
 
@@ -26,8 +26,9 @@ from rosbags.highlevel import AnyReader  # noqa: E402
 from rosbags.typesys import Stores, get_types_from_msg, get_typestore  # noqa: E402
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension  # noqa: E402
 
-from teleop_bringup.mcap_writer import (MessageDefinitionNotFoundError,  # noqa: E402
-                                        Ros2McapWriter, message_definition, type_hash)
+from teleop_bag.definitions import message_definition, type_hash  # noqa: E402
+from teleop_bag.errors import MessageDefinitionNotFoundError  # noqa: E402
+from teleop_bag.writer import Ros2McapWriter  # noqa: E402
 from teleop_bringup.recorder_node import RecorderNode  # noqa: E402
 
 REPO = Path(__file__).resolve().parents[1]

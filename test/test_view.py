@@ -1,4 +1,4 @@
-"""The per-sample view (teleop_bringup.view, ros_cdr, mcap_batch, view_recording) and
+"""The per-sample view (teleop_bringup.view, teleop_bag.cdr and .batch, view_recording) and
 ``teleop-bag view`` on bags written here from a reference run: bytes against rclpy's
 serializer, one message per step, stamps, values bit-equal to the telemetry rows, readable
 by rosbags (standard definitions), mcap-ros2 and a linear scan."""
@@ -10,8 +10,9 @@ import numpy as np
 import pytest
 
 from teleop_analysis import bag_cli
-from teleop_bringup import ros_cdr
-from teleop_bringup.mcap_writer import Ros2McapWriter, message_definition
+from teleop_bag import cdr
+from teleop_bag.definitions import message_definition
+from teleop_bag.writer import Ros2McapWriter
 from teleop_bringup.sim import run_reference
 from teleop_bringup.view import (CLOCK_TOPIC, VIEW_TOPICS, ViewBuilder, sim_stamps,
                                  view_rows, view_topic)
@@ -36,7 +37,7 @@ def bits(a) -> np.ndarray:
 
 
 # -- the CDR encoder against rclpy ----------------------------------------------------
-def _same_as_rclpy(template: ros_cdr.CdrTemplate, ours: np.ndarray, msg) -> None:
+def _same_as_rclpy(template: cdr.CdrTemplate, ours: np.ndarray, msg) -> None:
     from rclpy.serialization import deserialize_message, serialize_message
     theirs = np.frombuffer(serialize_message(msg), dtype=np.uint8)
     assert theirs.size == template.size == ours.size
@@ -54,7 +55,7 @@ def test_joint_state_bytes_are_rclpys():
     stamps = np.array([EPOCH, 5, 2**31 * 10**9 - 1], dtype=np.int64)
     pos, vel, eff = np.array([1.5, -0.0, 1e-300]), np.array([0.25, 3.0, -7.0]), \
         np.array([np.nan, np.inf, 2.0])
-    tpl = ros_cdr.joint_state_template("master_joint")
+    tpl = cdr.joint_state_template("master_joint")
     out = tpl.encode(stamps, position=pos, velocity=vel, effort=eff)
     for i, ns in enumerate(stamps.tolist()):
         m = JointState(name=["master_joint"], position=[pos[i]], velocity=[vel[i]],
@@ -64,7 +65,7 @@ def test_joint_state_bytes_are_rclpys():
         assert back.name == ["master_joint"]
         assert bits(back.position[0]) == bits(pos[i]) and bits(back.effort[0]) == bits(eff[i])
     # an empty array (no effort) and a frame id
-    tpl = ros_cdr.joint_state_template("slave_joint", "base", effort=None)
+    tpl = cdr.joint_state_template("slave_joint", "base", effort=None)
     out = tpl.encode(stamps[:1], position=2.0, velocity=-1.0)
     m = JointState(name=["slave_joint"], position=[2.0], velocity=[-1.0])
     m.header.frame_id = "base"
@@ -75,14 +76,14 @@ def test_joint_state_bytes_are_rclpys():
 def test_wrench_and_clock_bytes_are_rclpys():
     from geometry_msgs.msg import WrenchStamped
     from rosgraph_msgs.msg import Clock
-    tpl = ros_cdr.wrench_template("slave_joint")
+    tpl = cdr.wrench_template("slave_joint")
     out = tpl.encode(np.array([EPOCH]), torque_z=np.array([-4.25]), force_x=1.0)
     m = WrenchStamped()
     m.header.frame_id = "slave_joint"
     m.header.stamp.sec, m.header.stamp.nanosec = divmod(EPOCH, 10**9)
     m.wrench.torque.z, m.wrench.force.x = -4.25, 1.0
     _same_as_rclpy(tpl, out[0], m)
-    tpl = ros_cdr.clock_template()
+    tpl = cdr.clock_template()
     out = tpl.encode(np.array([EPOCH]))
     m = Clock()
     m.clock.sec, m.clock.nanosec = divmod(EPOCH, 10**9)
@@ -91,9 +92,9 @@ def test_wrench_and_clock_bytes_are_rclpys():
 
 def test_stamps_outside_builtin_time_are_refused():
     with pytest.raises(ValueError, match="int32"):
-        ros_cdr.split_stamps(np.array([2**31 * 10**9], dtype=np.int64))
+        cdr.split_stamps(np.array([2**31 * 10**9], dtype=np.int64))
     with pytest.raises(ValueError, match="no slot"):
-        ros_cdr.clock_template().encode(np.array([0]), torque_z=1.0)
+        cdr.clock_template().encode(np.array([0]), torque_z=1.0)
 
 
 # -- a bag written from a reference run -------------------------------------------------
@@ -192,13 +193,13 @@ def test_values_are_the_telemetry_rows_bit_for_bit(sim_bag, run):
         ns = np.array([s.sec * 10**9 + s.nanosec for s in stamps], dtype=np.int64)
         np.testing.assert_array_equal(ns, [log for log, _, _ in bag[vt.topic]])
         cols = tel[vt.side]
-        if vt.type_name == ros_cdr.JOINT_STATE:
+        if vt.type_name == cdr.JOINT_STATE:
             assert all(list(m.name) == [vt.frame] and m.header.frame_id == "" for m in msgs)
             for arr, field in zip(("position", "velocity", "effort"), vt.fields):
                 got = np.array([getattr(m, arr)[0] for m in msgs])
                 want = cols[field] if field else np.full(STEPS, np.nan)
                 np.testing.assert_array_equal(bits(got), bits(want), err_msg=vt.topic)
-        elif vt.type_name == ros_cdr.WRENCH_STAMPED:
+        elif vt.type_name == cdr.WRENCH_STAMPED:
             got = np.array([m.wrench.torque.z for m in msgs])
             np.testing.assert_array_equal(bits(got), bits(cols[vt.fields[0]]))
             assert all(m.header.frame_id == vt.frame for m in msgs)
@@ -228,7 +229,7 @@ def test_readable_by_rosbags_mcap_ros2_and_a_linear_scan(sim_bag):
         for sch in summary.schemas.values():     # rosbag2's ros2msg text, dependencies included
             assert sch.encoding == "ros2msg"
             assert sch.data.decode() == message_definition(sch.name)
-        js = [s for s in summary.schemas.values() if s.name == ros_cdr.JOINT_STATE][0]
+        js = [s for s in summary.schemas.values() if s.name == cdr.JOINT_STATE][0]
         assert "\nMSG: std_msgs/Header\n" in js.data.decode()
         assert "\nMSG: builtin_interfaces/Time\n" in js.data.decode()
         decoded = sum(1 for _ in reader.iter_decoded_messages(

@@ -216,7 +216,7 @@ def check_frames(bag, frames) -> None:
 
 @pytest.mark.slow
 def test_live_foxglove_server_streams_the_recorded_messages(tmp_path):
-    from teleop_bringup.mcap_writer import message_definition
+    from teleop_bag.definitions import message_definition
     bag, proto, info, channels, frames = live_run(tmp_path, "lockstep", "5")
     assert proto in ("foxglove.websocket.v1", "foxglove.sdk.v1")  # same protocol, 2 names
     assert info is not None and info["name"] == "teleop"

@@ -11,6 +11,7 @@
   <!-- python3-mcap-ros2-support: no rosdep key; installed from PyPI by the top-level pyproject.toml -->
 
   <exec_depend>teleop_plants</exec_depend>
+  <exec_depend>teleop_bag</exec_depend>
   <exec_depend>teleop_control</exec_depend>
   <exec_depend>teleop_scenario</exec_depend>
   <exec_depend>teleop_channel</exec_depend>

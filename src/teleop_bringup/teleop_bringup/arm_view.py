@@ -33,7 +33,7 @@ import numpy as np
 from teleop_plants.arm import ArmParams, task_forces
 from teleop_plants.joint_layouts import joint_field
 
-from . import ros_cdr
+from teleop_bag import cdr
 from .view_base import CLOCK_TOPIC, VIEW_PREFIX, ViewTopic
 
 __all__ = ["ArmView", "arm_view_topics", "arm_values", "ARM_TOPIC_NAMES"]
@@ -96,7 +96,7 @@ class ArmView:
 
 # name, type, fields, what; JointState fields: (position, velocity, effort) quantities (None:
 # NaN); PointStamped: (x, y) columns; WrenchStamped: (torque, angles) quantities
-_J, _P, _W = ros_cdr.JOINT_STATE, ros_cdr.POINT_STAMPED, ros_cdr.WRENCH_STAMPED
+_J, _P, _W = cdr.JOINT_STATE, cdr.POINT_STAMPED, cdr.WRENCH_STAMPED
 _TABLE = {
     "master": (
         ("joint_states", _J, ("x_m", "v_m", "tau_m"),
@@ -149,7 +149,7 @@ def arm_view_topics(arm: ArmView) -> tuple:
             out.append(ViewTopic(f"{VIEW_PREFIX}/{side}/{name}", side, type_name,
                                  f"{side}_base", fields, what, joints=arm.joints,
                                  links=links if type_name == _W else ()))
-    out.append(ViewTopic(CLOCK_TOPIC, "master", ros_cdr.CLOCK, "", (),
+    out.append(ViewTopic(CLOCK_TOPIC, "master", cdr.CLOCK, "", (),
                          "the sample's time (the view's stamps), once per master step"))
     return tuple(out)
 

@@ -8,7 +8,7 @@ The rows run on the pure parts (seeded, so the numbers are reproducible): the re
 simulator with :class:`~teleop_channel.impairments.ImpairedLine` for channel impairments and
 the lock-step watchdog, an asynchronous lock-step schedule (:func:`run_lockstep_async`, the
 nodes' data path: codec, guards, Inbox, stations, relay, in a random interleaving) for
-malformed input, and :mod:`teleop_bringup.bag_recover` on a bag cut as SIGKILL leaves it.
+malformed input, and :mod:`teleop_bag.recover` on a bag cut as SIGKILL leaves it.
 """
 from __future__ import annotations
 
@@ -380,8 +380,8 @@ def recorder_killed() -> FaultRow:
     """The recorder's file as SIGKILL leaves it (the writer never finished)."""
     from rclpy.serialization import serialize_message
 
-    from .bag_recover import bag_health, recover
-    from .mcap_writer import Ros2McapWriter
+    from teleop_bag.recover import bag_health, recover
+    from teleop_bag.writer import Ros2McapWriter
     with tempfile.TemporaryDirectory() as tmp:
         path = Path(tmp) / "live.mcap"
         w = Ros2McapWriter(path, chunk_size=64 * 1024)

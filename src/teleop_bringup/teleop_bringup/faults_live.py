@@ -272,7 +272,7 @@ def realtime_link_stall(stall: float = 0.4) -> FaultRow:
 
 def recorder_sigkill() -> FaultRow:
     """A live recorder killed with SIGKILL during a lock-step run of the paper scenario."""
-    from .bag_recover import bag_health, recover
+    from teleop_bag.recover import bag_health, recover
     with tempfile.TemporaryDirectory() as tmp:
         bag = Path(tmp) / "run.mcap"
         proc = _launch(["--duration", "50", "--bag", str(bag)])

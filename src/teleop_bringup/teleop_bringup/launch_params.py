@@ -19,7 +19,7 @@ from teleop_scenario.cli import BadInput, check_output_path
 from teleop_scenario.config import flat_keys, yaml_load
 
 # the same table as teleop_bringup.recorder_node.RECORDER_PARAMS (that module imports rclpy);
-# chunk_size is mcap_writer.DEFAULT_CHUNK_SIZE (a test pins it): not imported from there,
+# chunk_size is teleop_bag.writer.DEFAULT_CHUNK_SIZE (a test pins it): not imported from there,
 # for mcap's writer costs the launcher 0.05-0.1 s before it can start the nodes
 DEFAULT_CHUNK_SIZE = 512 * 1024
 # real time: the launcher warns when more than this fraction of the steps were late

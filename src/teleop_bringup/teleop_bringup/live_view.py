@@ -63,7 +63,7 @@ class LiveView:
 
         # here, not at the top: teleop-launch imports this module for parse_address
         # before it starts the nodes, and the view's module imports numpy
-        from .mcap_writer import message_definition
+        from teleop_bag.definitions import message_definition
         from .view import VIEW_TOPICS
         self._foxglove, self._definition = foxglove, message_definition
         topics = VIEW_TOPICS if topics is None else topics

@@ -96,7 +96,8 @@ from teleop_scenario.cli import BadInput, Exit, RunFailed, command
 
 # the parameters (name -> default), also what teleop-launch checks --node-param against
 from teleop_bringup.launch_params import RECORDER_PARAMS
-from teleop_bringup.mcap_writer import (Ros2McapWriter, qos_profiles_yaml)
+from teleop_bag.metadata import qos_profiles_yaml
+from teleop_bag.writer import Ros2McapWriter
 from teleop_bringup.recorder_drain import DRAIN_MAX_S, DRAIN_QUIET_S, drain, drain_at_stop, drain_to
 from teleop_bringup.recorder_params import DEFAULT_TYPE, check_parameters, load_types
 from teleop_bringup.recorder_qos import SUBSCRIPTION_QOS, qos_to_dict

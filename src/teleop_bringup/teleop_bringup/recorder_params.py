@@ -7,7 +7,8 @@ from __future__ import annotations
 
 import importlib
 
-from teleop_bringup.mcap_writer import MessageDefinitionNotFoundError, message_definition, type_hash
+from teleop_bag.definitions import message_definition, type_hash
+from teleop_bag.errors import MessageDefinitionNotFoundError
 from teleop_bringup.view import VIEW_MODES
 
 DEFAULT_TYPE = "std_msgs/msg/Float64MultiArray"

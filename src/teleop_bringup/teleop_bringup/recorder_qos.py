@@ -2,7 +2,7 @@
 
 rosbag2 records each channel's ``offered_qos_profiles`` (the publishers' QoS) as YAML;
 ``qos_to_dict`` turns an rclpy ``QoSProfile`` into the mapping that
-``teleop_bringup.mcap_writer.qos_profiles_yaml`` serializes.
+``teleop_bag.metadata.qos_profiles_yaml`` serializes.
 """
 
 from __future__ import annotations
@@ -36,7 +36,7 @@ def _duration_ns(value) -> int:
 
 
 def qos_to_dict(qos: QoSProfile) -> dict[str, Any]:
-    """rclpy QoSProfile -> the mapping mcap_writer.qos_profiles_yaml() serializes."""
+    """rclpy QoSProfile -> the mapping teleop_bag.metadata.qos_profiles_yaml() serializes."""
     return {
         "history": _policy_str(HistoryPolicy, qos.history),
         "depth": int(qos.depth),

@@ -34,7 +34,7 @@ from functools import lru_cache
 
 import numpy as np
 
-from . import ros_cdr
+from teleop_bag import cdr
 from .view_base import CLOCK_TOPIC, VIEW_PREFIX, ViewTopic
 
 __all__ = ["CLOCK_TOPIC", "VIEW_MODES", "VIEW_PREFIX", "VIEW_TOPICS", "ViewBatch",
@@ -51,12 +51,12 @@ _unpack_f64 = struct.Struct("<d").unpack_from
 
 
 def _joint(side: str, name: str, frame: str, fields, what: str) -> ViewTopic:
-    return ViewTopic(f"{VIEW_PREFIX}/{side}/{name}", side, ros_cdr.JOINT_STATE, frame,
+    return ViewTopic(f"{VIEW_PREFIX}/{side}/{name}", side, cdr.JOINT_STATE, frame,
                      tuple(fields), what)
 
 
 def _wrench(side: str, name: str, frame: str, column: str, what: str) -> ViewTopic:
-    return ViewTopic(f"{VIEW_PREFIX}/{side}/{name}", side, ros_cdr.WRENCH_STAMPED, frame,
+    return ViewTopic(f"{VIEW_PREFIX}/{side}/{name}", side, cdr.WRENCH_STAMPED, frame,
                      (column,), what)
 
 
@@ -85,7 +85,7 @@ VIEW_TOPICS: tuple[ViewTopic, ...] = (
             "the master's f̂_h as the slave holds it (delayed by T1; torque.z)"),
     _wrench("slave", "environment_force_estimate_echo", SLAVE_JOINT, "f_e_hat_TT",
             "f̂_e echoed back by the master (delayed by T1 + T2; torque.z)"),
-    ViewTopic(CLOCK_TOPIC, "master", ros_cdr.CLOCK, "", (),
+    ViewTopic(CLOCK_TOPIC, "master", cdr.CLOCK, "", (),
               "the sample's time (the view's stamps), once per master step"),
 )
 _BY_TOPIC = {vt.topic: vt for vt in VIEW_TOPICS}
@@ -191,9 +191,9 @@ def view_rows(side: str, rows: np.ndarray, fields: tuple[str, ...],
         if vt.joints:
             from .arm_view import arm_values
             values = arm_values(vt, col)
-        elif vt.type_name == ros_cdr.JOINT_STATE:
+        elif vt.type_name == cdr.JOINT_STATE:
             values = dict(zip(("position", "velocity", "effort"), map(col, vt.fields)))
-        elif vt.type_name == ros_cdr.WRENCH_STAMPED:   # force, torque x and y: 0
+        elif vt.type_name == cdr.WRENCH_STAMPED:   # force, torque x and y: 0
             values = {"torque_z": col(vt.fields[0])}
         else:
             values = {}

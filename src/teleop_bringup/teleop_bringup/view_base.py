@@ -5,7 +5,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from functools import lru_cache
 
-from . import ros_cdr
+from teleop_bag import cdr
 
 __all__ = ["CLOCK_TOPIC", "VIEW_PREFIX", "ViewTopic"]
 
@@ -34,18 +34,18 @@ class ViewTopic:
     links: tuple[float, ...] = ()
 
     @property
-    def template(self) -> ros_cdr.CdrTemplate:
+    def template(self) -> cdr.CdrTemplate:
         return _template(self.type_name, self.frame, self.joints)
 
 
 @lru_cache(maxsize=None)
-def _template(type_name: str, frame: str, joints: tuple[str, ...] = ()) -> ros_cdr.CdrTemplate:
-    if type_name == ros_cdr.JOINT_STATE and joints:
-        return ros_cdr.joint_states_template(joints, frame)
-    if type_name == ros_cdr.JOINT_STATE:
-        return ros_cdr.joint_state_template(frame)
-    if type_name == ros_cdr.WRENCH_STAMPED:
-        return ros_cdr.wrench_template(frame)
-    if type_name == ros_cdr.POINT_STAMPED:
-        return ros_cdr.point_template(frame)
-    return ros_cdr.clock_template()
+def _template(type_name: str, frame: str, joints: tuple[str, ...] = ()) -> cdr.CdrTemplate:
+    if type_name == cdr.JOINT_STATE and joints:
+        return cdr.joint_states_template(joints, frame)
+    if type_name == cdr.JOINT_STATE:
+        return cdr.joint_state_template(frame)
+    if type_name == cdr.WRENCH_STAMPED:
+        return cdr.wrench_template(frame)
+    if type_name == cdr.POINT_STAMPED:
+        return cdr.point_template(frame)
+    return cdr.clock_template()

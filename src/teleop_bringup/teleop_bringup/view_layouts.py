@@ -22,7 +22,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from xml.sax.saxutils import quoteattr
 
-from .ros_cdr import JOINT_STATE, WRENCH_STAMPED
+from teleop_bag.cdr import JOINT_STATE, WRENCH_STAMPED
 from .view import VIEW_PREFIX, view_topic
 
 __all__ = ["PANELS", "Curve", "Panel", "foxglove_layout", "plotjuggler_layout"]

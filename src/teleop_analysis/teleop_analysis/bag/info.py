@@ -88,7 +88,7 @@ def run(args: argparse.Namespace) -> int:
     info = inspect_bag(args.bag)
     if not info.finished:
         # say what the truncated bag still holds (stdout), then the one-line error (stderr)
-        from teleop_bringup.bag_recover import bag_health
+        from teleop_bag.recover import bag_health
         print(bag_health(info.path).describe())
         require_finished(args.bag)
     dur = info.duration_ns / 1e9

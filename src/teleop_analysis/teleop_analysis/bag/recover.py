@@ -14,7 +14,8 @@ HELP = "write a finished copy of a truncated bag"
 
 
 def run(args: argparse.Namespace) -> int:
-    from teleop_bringup.bag_recover import BagRecoverError, recover
+    from teleop_bag.errors import BagRecoverError
+    from teleop_bag.recover import recover
     dst = Path(args.dst)
     if (dst.exists() or dst.is_symlink()) and not args.force:
         raise BadInput(f"{args.dst}: exists; pass --force to overwrite it")

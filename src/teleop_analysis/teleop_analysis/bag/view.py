@@ -82,7 +82,7 @@ def copy_with_view(src: Path, dst: Path, mode: str = "auto", *, overwrite: bool 
     :class:`~teleop_bringup.arm_view.ArmView` (None: found from the telemetry, no tip
     forces)."""
     from mcap.reader import make_reader
-    from teleop_bringup.mcap_writer import Ros2McapWriter
+    from teleop_bag.writer import Ros2McapWriter
     from teleop_bringup.view_recording import METADATA_NAME, ViewRecorder
     with open(src, "rb") as fh:
         reader = make_reader(fh)

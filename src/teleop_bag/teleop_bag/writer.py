@@ -22,12 +22,11 @@ most the chunk in progress: the data section stays a valid sequence of
 complete records that a recovery tool can scan (``mcap recover``).
 
 ``write_steps`` writes many fixed-size messages (the per-sample view) as chunks of their
-own, built with numpy (mcap_batch), between the Writer's chunks.
+own, built with numpy (teleop_bag.batch), between the Writer's chunks.
 """
 
 from __future__ import annotations
 
-import json
 import os
 import threading
 from pathlib import Path
@@ -36,94 +35,18 @@ from collections.abc import Mapping, Sequence
 
 from mcap.writer import CompressionType, Writer
 
-__all__ = [
-    "DEFAULT_CHUNK_SIZE",
-    "MessageDefinitionNotFoundError",
-    "PROFILE",
-    "Ros2McapWriter",
-    "message_definition",
-    "package_share_directory",
-    "qos_profiles_yaml",
-    "type_hash",
-]
+from .definitions import message_definition, type_hash
+from .errors import MessageDefinitionNotFoundError
+from .metadata import MESSAGE_ENCODING, QosDict, dump_yaml, qos_profiles_yaml, rosbag2_metadata
+
+__all__ = ["DEFAULT_CHUNK_SIZE", "PROFILE", "Ros2McapWriter"]
 
 PROFILE = "ros2"
 SCHEMA_ENCODING = "ros2msg"
-MESSAGE_ENCODING = "cdr"
 DEFAULT_CHUNK_SIZE = 512 * 1024
-# rosbag2 metadata format version written by Jazzy.
-ROSBAG2_METADATA_VERSION = 9
-LIBRARY = "teleop_bringup.mcap_writer"
-
-# an infinite rmw duration (rosbag2 writes it so)
-_INFINITE = {"sec": 9223372036, "nsec": 854775807}
-
-from .msg_definitions import (MessageDefinitionNotFoundError, _SEPARATOR,  # noqa: E402, F401
-                              message_definition, package_share_directory, type_hash)
+LIBRARY = "teleop_bag.writer"
 
 _type_hash = type_hash  # add_topic's argument shadows the name
-
-
-# --------------------------------------------------------------------------
-# QoS YAML (rosbag2_storage::serialize_rclcpp_qos_vector, metadata v9)
-# --------------------------------------------------------------------------
-
-QosDict = Mapping[str, Any]
-
-
-def _time_dict(value: Any) -> dict[str, int]:
-    if value is None:
-        return dict(_INFINITE)
-    if isinstance(value, Mapping):
-        return {"sec": int(value["sec"]), "nsec": int(value["nsec"])}
-    ns = int(value)  # nanoseconds
-    return {"sec": ns // 1_000_000_000, "nsec": ns % 1_000_000_000}
-
-
-def _normalise_qos(profile: QosDict) -> dict[str, Any]:
-    return {
-        "history": str(profile.get("history", "unknown")),
-        "depth": int(profile.get("depth", 0)),
-        "reliability": str(profile.get("reliability", "reliable")),
-        "durability": str(profile.get("durability", "volatile")),
-        "deadline": _time_dict(profile.get("deadline")),
-        "lifespan": _time_dict(profile.get("lifespan")),
-        "liveliness": str(profile.get("liveliness", "automatic")),
-        "liveliness_lease_duration": _time_dict(profile.get("liveliness_lease_duration")),
-        "avoid_ros_namespace_conventions": bool(
-            profile.get("avoid_ros_namespace_conventions", False)),
-    }
-
-
-def qos_profiles_yaml(profiles: Sequence[QosDict]) -> str:
-    """Serialize QoS profiles like rosbag2 (yaml-cpp block style, no final newline).
-
-    Each profile is a mapping with the rosbag2 keys: history, depth,
-    reliability, durability, liveliness as rmw strings (``keep_all``,
-    ``reliable``, ``volatile``, ``automatic``, ``unknown``...), deadline,
-    lifespan, liveliness_lease_duration as ``{'sec', 'nsec'}`` or integer
-    nanoseconds (None = infinite), avoid_ros_namespace_conventions as bool.
-    """
-    if not profiles:
-        return "[]"
-    lines: list[str] = []
-    for profile in profiles:
-        p = _normalise_qos(profile)
-        first = True
-        for key, value in p.items():
-            lead = "- " if first else "  "
-            first = False
-            if isinstance(value, dict):
-                lines.append("%s%s:" % (lead, key))
-                lines.append("    sec: %d" % value["sec"])
-                lines.append("    nsec: %d" % value["nsec"])
-            elif isinstance(value, bool):
-                lines.append("%s%s: %s" % (lead, key, "true" if value else "false"))
-            else:
-                lines.append("%s%s: %s" % (lead, key, value))
-    return "\n".join(lines)
-
-
 _qos_yaml = qos_profiles_yaml  # add_topic's argument shadows the name
 
 
@@ -137,14 +60,6 @@ def _parse_qos_yaml(text: str) -> Any:
         return yaml.safe_load(text) or []
     except yaml.YAMLError:
         return text
-
-
-def _dump_yaml(doc: Any) -> str:
-    try:
-        import yaml  # noqa: PLC0415 (optional dependency)
-    except ImportError:
-        return json.dumps(doc, indent=2)  # JSON is valid YAML
-    return yaml.safe_dump(doc, default_flow_style=False, sort_keys=False)
 
 
 # --------------------------------------------------------------------------
@@ -253,7 +168,7 @@ class Ros2McapWriter:
         self._schema_text: dict[int, str] = {}
         self._in_own_chunk: set = set()                  # topics and schema ids
         self._metadata: dict[str, dict[str, str]] = {}   # extra metadata records (finish)
-        from .mcap_batch import ChunkSink     # numpy: only when the writer is used
+        from .batch import ChunkSink     # numpy: only when the writer is used
         self._sink = ChunkSink(self._writer, self._stream, "" if key in (None, "", "none")
                                else key)
 
@@ -332,7 +247,7 @@ class Ros2McapWriter:
                 metadata={"offered_qos_profiles": qos_text, "topic_type_hash": type_hash},
             )
             self._channels[topic] = channel_id
-            from .mcap_batch import schema_channel_records
+            from .batch import schema_channel_records
             self._records[topic] = schema_channel_records(
                 schema_id, type_name, text or self._schema_text[schema_id], channel_id, topic,
                 {"offered_qos_profiles": qos_text, "topic_type_hash": type_hash})
@@ -373,14 +288,14 @@ class Ros2McapWriter:
                 self._max_log_time = log_time_ns
 
     def write_steps(self, groups) -> None:
-        """Write many messages as one chunk of their own (mcap_batch), in step order.
+        """Write many messages as one chunk of their own (teleop_bag.batch), in step order.
 
         ``groups``: ``[(stamps_ns, [(topic, template, values), ...]), ...]``: per topic
         (added with add_topic first) one message per stamp, ``template``
-        (ros_cdr.CdrTemplate) with the stamp and ``values`` (slot -> one value per stamp)
+        (teleop_bag.cdr.CdrTemplate) with the stamp and ``values`` (slot -> one value per stamp)
         filled in; log time = publish time = the stamp.
         """
-        from .mcap_batch import build_chunk
+        from .batch import build_chunk
         with self._lock:
             self._check_open()
             prefix, steps = [], []
@@ -430,7 +345,7 @@ class Ros2McapWriter:
                     for name, data in self._metadata.items():
                         self._writer.add_metadata(name, data)
                     self._writer.add_metadata("rosbag2", {
-                        "serialized_metadata": _dump_yaml(self._bag_metadata()),
+                        "serialized_metadata": dump_yaml(self._bag_metadata()),
                     })
                 finally:
                     self._writer.finish()
@@ -439,7 +354,7 @@ class Ros2McapWriter:
 
     def abandon(self) -> None:
         """Close the file as it is, without a summary (after a failed write: a full disk);
-        what reached the disk stays a readable prefix (``teleop-bag recover``)."""
+        what reached the disk stays a readable prefix (teleop_bag.recover)."""
         with self._lock:
             self._finished = True
             try:
@@ -448,41 +363,12 @@ class Ros2McapWriter:
                 pass
 
     def _bag_metadata(self) -> dict[str, Any]:
-        start = self._min_log_time or 0
-        duration = (self._max_log_time - start) if self._max_log_time is not None else 0
-        count = sum(self._counts.values())
-        name = self._path.name
-        return {
-            "version": ROSBAG2_METADATA_VERSION,
-            "storage_identifier": "mcap",
-            "duration": {"nanoseconds": duration},
-            "starting_time": {"nanoseconds_since_epoch": start},
-            "message_count": count,
-            "topics_with_message_count": [
-                {
-                    "topic_metadata": {
-                        "name": topic,
-                        "type": info["type"],
-                        "serialization_format": MESSAGE_ENCODING,
-                        "offered_qos_profiles": _parse_qos_yaml(info["qos"]),
-                        "type_description_hash": info["hash"],
-                    },
-                    "message_count": self._counts[topic],
-                }
-                for topic, info in self._topic_info.items()
-            ],
-            "compression_format": "",
-            "compression_mode": "",
-            "relative_file_paths": [name],
-            "files": [{
-                "path": name,
-                "starting_time": {"nanoseconds_since_epoch": start},
-                "duration": {"nanoseconds": duration},
-                "message_count": count,
-            }],
-            "custom_data": {},
-            "ros_distro": self._ros_distro,
-        }
+        topics = [({"name": topic, "type": info["type"], "serialization_format": MESSAGE_ENCODING,
+                    "offered_qos_profiles": _parse_qos_yaml(info["qos"]),
+                    "type_description_hash": info["hash"]}, self._counts[topic])
+                  for topic, info in self._topic_info.items()]
+        return rosbag2_metadata(self._path.name, self._min_log_time, self._max_log_time, topics,
+                                ros_distro=self._ros_distro)
 
     def _check_open(self) -> None:
         if self._finished:

@@ -23,7 +23,7 @@ from functools import lru_cache
 
 import numpy as np
 
-from . import ros_cdr
+from . import cdr
 
 __all__ = ["ChunkSink", "ViewChunk", "build_chunk", "schema_channel_records"]
 
@@ -51,7 +51,7 @@ class _StepLayout:
     (opcode, length, channel id, each message's template) and one structured dtype whose
     fields are every record's sequence, log and publish time and its template's slots."""
 
-    def __init__(self, channels: tuple[tuple[int, ros_cdr.CdrTemplate], ...]):
+    def __init__(self, channels: tuple[tuple[int, cdr.CdrTemplate], ...]):
         row, names, formats, offsets = bytearray(), [], [], []
         self.starts = []
         for j, (channel, tpl) in enumerate(channels):
@@ -74,7 +74,7 @@ class _StepLayout:
 
 
 @lru_cache(maxsize=64)
-def _layout(channels: tuple[tuple[int, ros_cdr.CdrTemplate], ...]) -> _StepLayout:
+def _layout(channels: tuple[tuple[int, cdr.CdrTemplate], ...]) -> _StepLayout:
     return _StepLayout(channels)
 
 
@@ -96,7 +96,7 @@ def build_chunk(steps, prefix: bytes = b"") -> ViewChunk:
         block = np.empty((n, lay.row.size), dtype=np.uint8)
         block[:] = lay.row
         rec = block.reshape(-1).view(lay.dtype)
-        sec, nanosec = ros_cdr.split_stamps(stamps)
+        sec, nanosec = cdr.split_stamps(stamps)
         steps_i = np.arange(n, dtype=np.int64)
         for j, (channel, seq0, _tpl, values) in enumerate(channels):
             rec[f"{j}:sequence"] = (seq0 + steps_i) & 0xFFFFFFFF

@@ -10,6 +10,10 @@ import re
 import sys
 from pathlib import Path
 
+from .errors import MessageDefinitionNotFoundError
+
+__all__ = ["message_definition", "package_share_directory", "type_hash"]
+
 _SEPARATOR = "=" * 80 + "\n"
 
 # Same regex as rosbag2's LocalMessageDefinitionSource: the first word of a
@@ -22,13 +26,6 @@ _PRIMITIVE_TYPES = frozenset({
 })
 _ROS_NAME = r"[a-zA-Z][a-zA-Z0-9_]*"
 _TYPE_NAME_RE = re.compile(r"^(%s)/(?:(%s)/)?(%s)$" % (_ROS_NAME, _ROS_NAME, _ROS_NAME))
-
-# RMW_DURATION_INFINITE as rosbag2 writes it.
-
-
-class MessageDefinitionNotFoundError(LookupError):
-    """A message type's .msg (or type description) file could not be found."""
-
 
 # --------------------------------------------------------------------------
 # Finding interface files

@@ -2,7 +2,7 @@
 and a finished copy of that part.
 
 A recorder killed with SIGKILL leaves an MCAP file without its summary and footer, cut
-somewhere in the chunk it was writing (teleop_bringup.mcap_writer flushes each finished
+somewhere in the chunk it was writing (teleop_bag.writer flushes each finished
 chunk, so everything before that chunk is on disk). :func:`bag_health` reads such a file
 front to back with mcap's non-seeking :class:`~mcap.stream_reader.StreamReader`, CRCs
 checked, until the first damaged or incomplete record, and says what it holds;
@@ -21,15 +21,13 @@ from pathlib import Path
 from typing import Any
 from collections.abc import Callable, Iterator
 
-__all__ = ["BagHealth", "BagRecoverError", "RecoverStats", "bag_health", "recover"]
+from .errors import BagRecoverError
+from .metadata import dump_yaml, rosbag2_metadata
+
+__all__ = ["BagHealth", "RecoverStats", "bag_health", "recover"]
 
 MAGIC = b"\x89MCAP0\r\n"
-LIBRARY = "teleop_bringup.bag_recover"
-ROSBAG2_METADATA_VERSION = 9
-
-
-class BagRecoverError(Exception):
-    """A file that is no MCAP bag at all, or a copy that cannot be written (one line)."""
+LIBRARY = "teleop_bag.recover"
 
 
 class _Short(Exception):
@@ -292,9 +290,7 @@ def recover(src: str | os.PathLike, dst: str | os.PathLike, *,
 def _rosbag2_metadata(name: str, state: dict) -> str:
     """The ``rosbag2`` metadata record's YAML for the copy (rosbag2 metadata version 9)."""
     import yaml
-    start = state["first"] or 0
-    duration = (state["last"] - start) if state["last"] is not None else 0
-    per_topic: dict[str, dict] = {}
+    per_topic: dict[str, tuple[dict, list[int]]] = {}
     for cid, ch in state["channel_info"].items():
         entry = per_topic.get(ch.topic)
         if entry is None:
@@ -304,30 +300,14 @@ def _rosbag2_metadata(name: str, state: dict) -> str:
             except yaml.YAMLError:
                 qos = qos_text
             type_name = state["schema_info"].get(ch.schema_id, "")
-            entry = per_topic[ch.topic] = {
-                "topic_metadata": {
-                    "name": ch.topic, "type": type_name,
-                    "serialization_format": ch.message_encoding,
-                    "offered_qos_profiles": qos if qos is not None else [],
-                    "type_description_hash": ch.metadata.get("topic_type_hash", ""),
-                },
-                "message_count": 0,
-            }
-        entry["message_count"] += state["counts"].get(cid, 0)
-    count = sum(state["counts"].values())
-    doc = {
-        "version": ROSBAG2_METADATA_VERSION,
-        "storage_identifier": "mcap",
-        "duration": {"nanoseconds": duration},
-        "starting_time": {"nanoseconds_since_epoch": start},
-        "message_count": count,
-        "topics_with_message_count": list(per_topic.values()),
-        "compression_format": "",
-        "compression_mode": "",
-        "relative_file_paths": [name],
-        "files": [{"path": name, "starting_time": {"nanoseconds_since_epoch": start},
-                   "duration": {"nanoseconds": duration}, "message_count": count}],
-        "custom_data": {"recovered_by": LIBRARY},
-        "ros_distro": os.environ.get("ROS_DISTRO") or "jazzy",
-    }
-    return yaml.safe_dump(doc, default_flow_style=False, sort_keys=False)
+            entry = per_topic[ch.topic] = ({
+                "name": ch.topic, "type": type_name,
+                "serialization_format": ch.message_encoding,
+                "offered_qos_profiles": qos if qos is not None else [],
+                "type_description_hash": ch.metadata.get("topic_type_hash", ""),
+            }, [0])
+        entry[1][0] += state["counts"].get(cid, 0)
+    topics = [(meta, count[0]) for meta, count in per_topic.values()]
+    return dump_yaml(rosbag2_metadata(name, state["first"], state["last"], topics,
+                                      ros_distro=os.environ.get("ROS_DISTRO") or "jazzy",
+                                      custom_data={"recovered_by": LIBRARY}))
