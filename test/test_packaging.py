@@ -1,5 +1,5 @@
 """Packaging checks: the pip (pyproject.toml) and colcon (src/<pkg>/) views of
-the ROS 2 packages agree, and teleop_plants stays ROS-free."""
+the ROS 2 packages agree, and teleop_plants and teleop_bag stay ROS-free."""
 
 import configparser
 import os
@@ -30,36 +30,37 @@ PACKAGES = [p for p in _pyproject()["tool"]["setuptools"]["packages"] if "." not
 ENTRY_POINTS = {pkg: {name: target for name, target in _pyproject()["project"]["scripts"].items()
                       if target.startswith(pkg + ".")} for pkg in PACKAGES}
 
-# Top-level modules that would mean "teleop_plants pulled in ROS".
+# Top-level modules that would mean "the package pulled in ROS".
 ROS_MODULE_PREFIXES = ("rclpy", "rcl_interfaces", "std_msgs", "builtin_interfaces",
                        "rosidl_", "rpyutils", "ament_index_python")
 
 
-# -- teleop_plants is ROS-free ------------------------------------------------
+# -- teleop_plants and teleop_bag are ROS-free --------------------------------
 
-def test_teleop_plants_imports_no_ros():
-    """Import teleop_plants and every module in it (found with pkgutil, so new
+@pytest.mark.parametrize("pkg", ["teleop_plants", "teleop_bag"])
+def test_package_imports_no_ros(pkg):
+    """Import the package and every module in it (found with pkgutil, so new
     modules are covered automatically) in a fresh interpreter; none of them may
     pull in rclpy or any other ROS module."""
     code = textwrap.dedent(f"""
         import importlib, pkgutil, sys
-        import teleop_plants
+        import {pkg}
         # walk_packages swallows ImportErrors of subpackages; importing every
         # name again below re-raises them.
         names = [m.name for m in pkgutil.walk_packages(
-            teleop_plants.__path__, prefix='teleop_plants.')]
+            {pkg}.__path__, prefix='{pkg}.')]
         for name in names:
             importlib.import_module(name)
         ros = sorted(m for m in sys.modules
                      if m.split('.')[0].startswith({ROS_MODULE_PREFIXES!r}))
         assert 'rclpy' not in sys.modules, ros
-        assert not ros, 'teleop_plants imported ROS modules: %s' % ros
-        print('checked:', ' '.join(['teleop_plants'] + names))
+        assert not ros, '{pkg} imported ROS modules: %s' % ros
+        print('checked:', ' '.join(['{pkg}'] + names))
     """)
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True,
                           text=True, timeout=120, cwd=REPO)
     assert proc.returncode == 0, proc.stdout + proc.stderr
-    assert "checked: teleop_plants" in proc.stdout
+    assert f"checked: {pkg}" in proc.stdout
 
 
 # -- pyproject.toml (pip view) ------------------------------------------------
