@@ -113,13 +113,21 @@ class Ros2McapWriter:
     ``finish()`` (idempotent, also called on leaving the ``with`` block)
     writes the summary and closes the file.
 
-    :param path: the ``.mcap`` file to create; an existing file is refused
-        unless ``overwrite=True``.  Parent directories are created.
-    :param chunk_size: chunk bound in bytes of uncompressed records.
-    :param compression: ``'zstd'`` (default), ``'lz4'`` or None.
-    :param fsync: also fsync after each chunk (power-loss safety; slower).
-    :param ros_distro: stored in the rosbag2 metadata record
-        (default: $ROS_DISTRO, else ``jazzy``).
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The ``.mcap`` file to create; an existing file is refused unless
+        ``overwrite=True``.  Parent directories are created.
+    chunk_size : int
+        Chunk bound in bytes of uncompressed records.
+    compression : str or None
+        ``'zstd'`` (default), ``'lz4'`` or None.
+    overwrite : bool
+        Replace an existing file.
+    fsync : bool
+        Also fsync after each chunk (power-loss safety; slower).
+    ros_distro : str, optional
+        Stored in the rosbag2 metadata record (default: $ROS_DISTRO, else ``jazzy``).
     """
 
     def __init__(
@@ -207,12 +215,25 @@ class Ros2McapWriter:
     ) -> int:
         """Register ``topic`` (once) with its type; return the channel id.
 
-        :param qos_profiles_yaml: the offered QoS profiles, as the YAML string
-            rosbag2 writes, or as a list of mappings (see qos_profiles_yaml());
-            None = ``[]`` (unknown).
-        :param type_hash: ``RIHS01_...``; None = looked up with type_hash()
+        Parameters
+        ----------
+        topic : str
+            The topic name.
+        type_name : str
+            ``pkg/msg/Type``; a topic added again must have the same type.
+        qos_profiles_yaml : str or sequence of mapping, optional
+            The offered QoS profiles, as the YAML string rosbag2 writes, or as a list of
+            mappings (see teleop_bag.metadata.qos_profiles_yaml); None = ``[]`` (unknown).
+        type_hash : str, optional
+            ``RIHS01_...``; None = looked up with teleop_bag.definitions.type_hash
             (empty string if it cannot be found).
-        :param definition: the schema text; None = message_definition(type_name).
+        definition : str, optional
+            The schema text; None = teleop_bag.definitions.message_definition(type_name).
+
+        Returns
+        -------
+        int
+            The channel id.
         """
         with self._lock:
             self._check_open()
