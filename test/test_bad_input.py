@@ -281,7 +281,8 @@ def test_late_steps_are_counted_and_warned_about():
 def test_the_launchers_parameter_tables_are_what_the_nodes_declare():
     """--node-param is checked against teleop_bringup.launch_params.PARAMS: the very names and
     defaults the nodes declare (and each has a descriptor's description)."""
-    from teleop_bringup.interface_doc import node_parameters
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tools"))
+    from interface_doc import node_parameters
     from teleop_bringup.launch_params import NODES, PARAMS
     from teleop_channel.parameters import NODE_PARAMETERS
     declared = node_parameters()

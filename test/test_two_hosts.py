@@ -20,7 +20,7 @@ from pathlib import Path
 
 import pytest
 
-from teleop_bringup import netns
+import netns   # test/netns.py
 
 REASON = netns.probe()
 pytestmark = [pytest.mark.slow, pytest.mark.skipif(

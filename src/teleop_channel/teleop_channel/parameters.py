@@ -2,8 +2,9 @@
 
 One table of the nodes' own parameters (name -> description) and, for the scenario keys, a
 description derived from the scenario schema (teleop_scenario.config.describe_key). Every
-parameter is read-only: the nodes read their parameters once, at start. The README's
-interface table is generated from the same descriptors (teleop_bringup.interface_doc).
+parameter is read-only: the nodes read their parameters once, at start. The
+interface table of docs/interfaces.md is generated from the same descriptors
+(tools/interface_doc.py).
 """
 from __future__ import annotations
 
