@@ -1,5 +1,20 @@
-"""bench/run.py's headline keys (bench/results.json), targets and table."""
+"""bench/run.py's headline keys (bench/results.json), targets and table.
+
+``python bench/_table.py`` rewrites the table of docs/performance.md (between the
+``bench-table`` markers) from bench/results.json; test/test_bench_tools.py checks that the
+committed table is what results.json generates.
+"""
 from __future__ import annotations
+
+import json
+import re
+import sys
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+RESULTS = ROOT / "bench" / "results.json"
+DOC = ROOT / "docs" / "performance.md"
+BEGIN, END = "<!-- bench-table:begin -->", "<!-- bench-table:end -->"
 
 TARGETS = {   # key: (comparison, threshold)
     "lockstep_realtime_factor": (">=", 25.0),
@@ -317,3 +332,40 @@ def table(res: dict) -> str:
              f"{la.get('min')}/{la.get('median')}/{la.get('max')}", ""]
     lines += [f"{a:<{w0}}  {b:>{w1}} {c:<12} {d}" for a, b, c, d in rows]
     return "\n".join(lines)
+
+
+def markdown(res: dict) -> str:
+    """The table of ``table`` as markdown: the machine line, then one row per figure.
+
+    Parameters
+    ----------
+    res : dict
+        What bench/run.py writes to results.json.
+
+    Returns
+    -------
+    str
+        The machine line and a markdown table (figure, value, unit, target or note).
+    """
+    machine_line = table(res).split("\n", 1)[0]
+    cell = lambda text: text.strip().replace("|", "\\|") or " "
+    lines = [f"Machine: {machine_line.removeprefix('machine: ')}.", "",
+             "| figure | value | unit | target / note |", "| --- | ---: | --- | --- |"]
+    sub = lambda text: ("· " if text.startswith("  ") else "") + cell(text)   # a sub-row
+    lines += [f"| {sub(a)} | {cell(b)} | {cell(c)} | {cell(d)} |" for a, b, c, d in _rows(res)]
+    return "\n".join(lines)
+
+
+def update_doc(doc: Path = DOC, results: Path = RESULTS) -> bool:
+    """Rewrite the block between BEGIN and END in ``doc`` from ``results``; True if changed."""
+    text = doc.read_text()
+    block = f"{BEGIN}\n{markdown(json.loads(results.read_text()))}\n{END}"
+    new = re.sub(re.escape(BEGIN) + ".*?" + re.escape(END), lambda _: block, text, flags=re.S)
+    if new != text:
+        doc.write_text(new)
+    return new != text
+
+
+if __name__ == "__main__":
+    print(f"updated {DOC}" if update_doc() else f"{DOC} already current")
+    sys.exit(0)

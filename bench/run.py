@@ -26,7 +26,9 @@ Sections (each figure a median over repeats, every comparison measured in the sa
   memory      peak RSS against run length (50, 500, 3600 s of scenario): teleop-sim, each
               node, the launcher and its bag read-back (time too)       (bench_memory)
 
-``python bench/run.py [--quick] [--only SECTION ...] [--out FILE]``. ROS traffic stays on
+``python bench/run.py [--quick] [--only SECTION ...] [--out FILE]``. Writing the default
+bench/results.json also appends the run's headline line to bench/history.jsonl (one line a
+committed run: date, commit, host, headline figures); --out elsewhere does not. ROS traffic stays on
 this machine (ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST) on $ROS_DOMAIN_ID, or a domain
 derived from the pid. --quick: fewer and shorter runs (a smoke test, not the figures;
 memory then measures 50 and 200 s only). The machine's load average is sampled every 10 s
@@ -37,6 +39,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import subprocess
 import sys
 import threading
 import time
@@ -49,8 +52,11 @@ os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
 os.environ.setdefault("ROS_DOMAIN_ID", str(1 + os.getpid() % 100))
 
 from _common import machine  # noqa: E402
-from _table import headline, table  # noqa: E402
+from _table import TARGETS, headline, table  # noqa: E402
 
+HISTORY = HERE / "history.jsonl"
+# the figures of bench/history.jsonl: every target's key and the reference simulator's speed
+HISTORY_KEYS = ("reference_steps_per_s", *TARGETS)
 SECTIONS = ("host", "reference", "lockstep", "lockstep_arm", "realtime", "loaded", "recorder",
             "view", "scaling", "stability", "memory")
 ARM_CONFIG = str(HERE.parent / "config" / "planar2.yaml")
@@ -95,7 +101,6 @@ def _memory(lengths) -> dict:
     and exec (ru_maxrss), so every process this one (grown by the sections before) started
     itself would report at least this one's peak (measured: teleop-sim, the launcher and
     the read-back all "153 MB" in a --quick run)."""
-    import subprocess
     proc = subprocess.run([sys.executable, str(HERE / "bench_memory.py"), "--durations",
                            *(f"{d:g}" for d in lengths)], capture_output=True, text=True,
                           timeout=3600 + 10 * sum(lengths))
@@ -198,6 +203,46 @@ def compile_sources() -> None:
     compileall.compile_dir(str(HERE.parent / "src"), quiet=1)
 
 
+def history_entry(res: dict, commit: str | None) -> dict:
+    """One line of bench/history.jsonl for the results ``res`` of bench/run.py.
+
+    Parameters
+    ----------
+    res : dict
+        What bench/run.py writes to results.json (``started``, ``machine``, ``headline``).
+    commit : str or None
+        The commit whose tree was measured.
+
+    Returns
+    -------
+    dict
+        ``date``, ``commit``, ``host`` (CPU, cores, kernel), ``quick`` and the headline
+        figures of HISTORY_KEYS (None where a section did not run).
+    """
+    m, h = res.get("machine", {}), res.get("headline", res)
+    return {"date": res.get("started"), "commit": commit,
+            "host": f"{m.get('cores')} x {m.get('cpu')}, Linux {m.get('kernel')}",
+            "quick": bool(res.get("quick")), **{k: h.get(k) for k in HISTORY_KEYS}}
+
+
+def append_history(res: dict, commit: str | None, path: Path = HISTORY) -> dict:
+    """Append the run's line (history_entry) to ``path``; return it."""
+    entry = history_entry(res, commit)
+    with open(path, "a") as f:
+        f.write(json.dumps(entry, default=float) + "\n")
+    return entry
+
+
+def head_commit() -> str | None:
+    """The short hash of the checkout's HEAD, with ``+dirty`` when files differ; None off git."""
+    git = lambda *a: subprocess.run(["git", *a], cwd=HERE, capture_output=True, text=True)
+    head = git("rev-parse", "--short", "HEAD")
+    if head.returncode:
+        return None
+    dirty = git("status", "--porcelain", "--untracked-files=no", "--", "src", "config").stdout
+    return head.stdout.strip() + ("+dirty" if dirty.strip() else "")
+
+
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--quick", action="store_true", help="fewer and shorter runs (smoke test)")
@@ -216,6 +261,8 @@ def main(argv=None) -> int:
     res.update(res["headline"])                 # the issues' keys at the top level too
     res["bench_wall_s"] = time.time() - t0
     Path(a.out).write_text(json.dumps(res, indent=1, default=float) + "\n")
+    if Path(a.out).resolve() == (HERE / "results.json").resolve():
+        append_history(res, head_commit())
     print(table(res))
     print(f"\nwrote {a.out} ({res['bench_wall_s']:.0f} s)")
     return 0

@@ -167,3 +167,47 @@ def test_the_table_says_what_the_kernels_rt_throttling_was():
     assert "no RT throttling" in _throttle_note(
         {"throttling": {"kernel_sched_rt_runtime_us": -1}})
     assert _throttle_note({"throttling": {"skipped": "not root"}}) == ""
+
+
+def test_the_committed_performance_table_is_what_results_json_generates():
+    import json
+    import re
+
+    import _table
+    text = _table.DOC.read_text()
+    block = re.search(re.escape(_table.BEGIN) + r"\n(.*)\n" + re.escape(_table.END), text, re.S)
+    assert block, "docs/performance.md lacks the bench-table markers"
+    assert block.group(1) == _table.markdown(json.loads(_table.RESULTS.read_text())), (
+        "docs/performance.md's table is stale: run `.venv/bin/python bench/_table.py`")
+
+
+def test_a_run_appends_its_headline_line_to_the_history(tmp_path):
+    import json
+
+    import run
+    res = {"started": "2026-12-24 10:00:00", "quick": False,
+           "machine": {"cores": 2, "cpu": "Some CPU", "kernel": "7.3"},
+           "headline": {"reference_steps_per_s": 30000.0, "lockstep_realtime_factor": 25.5,
+                        "recorder_msgs_per_s": 30000, "unlisted_key": 1}}
+    path = tmp_path / "history.jsonl"
+    path.write_text('{"date": "earlier"}\n')
+    entry = run.append_history(res, "abc1234", path)
+    lines = [json.loads(line) for line in path.read_text().splitlines()]
+    assert lines == [{"date": "earlier"}, entry]
+    assert entry["date"] == "2026-12-24 10:00:00" and entry["commit"] == "abc1234"
+    assert entry["host"] == "2 x Some CPU, Linux 7.3" and entry["quick"] is False
+    assert entry["lockstep_realtime_factor"] == 25.5
+    assert entry["lockstep_end_to_end_factor"] is None          # a section that did not run
+    assert "unlisted_key" not in entry
+    assert set(entry) == {"date", "commit", "host", "quick", *run.HISTORY_KEYS}
+
+
+def test_the_history_has_a_line_per_committed_run_and_ends_with_results_json():
+    import json
+
+    import run
+    lines = [json.loads(line) for line in run.HISTORY.read_text().splitlines()]
+    assert lines and all(set(line) >= {"date", "commit", "host"} for line in lines)
+    results = json.loads((run.HERE / "results.json").read_text())
+    assert lines[-1]["date"] == results["started"]
+    assert lines[-1]["reference_steps_per_s"] == results["reference_steps_per_s"]
