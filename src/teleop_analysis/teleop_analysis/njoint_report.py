@@ -343,7 +343,7 @@ def _markdown(runs, base, figures, stab_lines, stab, word, rows, wall, max_delay
     v = base.values
     ch = v["channel"]
     parts = [
-        "## The 2-DOF experiment: the paper's n-DOF statement (issue 15)",
+        "## The 2-DOF experiment: the paper's n-DOF statement",
         "",
         'The paper states (Sec. 2) that "the presented algorithm will be also related for '
         'system with n-degrees of freedom". Tested here on two 2-link planar arms in a '
