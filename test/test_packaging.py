@@ -129,8 +129,9 @@ def _colcon_executable():
 
 
 @pytest.mark.slow
-def test_colcon_build_installs_entry_points(tmp_path):
-    """`colcon build` of src/ with no ROS installation at all.
+@pytest.mark.parametrize("symlink", [False, True], ids=["copy", "symlink-install"])
+def test_colcon_build_installs_entry_points(tmp_path, symlink):
+    """`colcon build` (and `colcon build --symlink-install`) of src/ with no ROS installation.
 
     Nothing ROS-specific is needed: colcon-ros recognizes the packages from
     package.xml (parsed by catkin_pkg) and builds the ament_python ones with
@@ -149,7 +150,8 @@ def test_colcon_build_installs_entry_points(tmp_path):
     cmd = [_colcon_executable(), "--log-base", str(log), "build",
            "--base-paths", str(SRC),
            "--build-base", str(build), "--install-base", str(install),
-           "--event-handlers", "console_cohesion+", "desktop_notification-"]
+           "--event-handlers", "console_cohesion+", "desktop_notification-",
+           *(["--symlink-install"] if symlink else [])]
     started = time.monotonic()
     proc = subprocess.run(cmd, cwd=tmp_path, env=env, capture_output=True,
                           text=True, timeout=300)
@@ -167,8 +169,9 @@ def test_colcon_build_installs_entry_points(tmp_path):
             assert os.access(exe, os.X_OK), f"{exe} not executable"
         # The scripts are setuptools' EASY-INSTALL-ENTRY-SCRIPT wrappers that
         # look the target up in the installed egg-info: check the targets there.
-        egg_infos = list((install / pkg / "lib").glob(
-            f"python3*/site-packages/{pkg}-*.egg-info"))
+        # (--symlink-install: `setup.py develop` leaves the egg-info in the build folder)
+        egg_infos = (list((build / pkg).glob(f"{pkg}.egg-info")) if symlink else list(
+            (install / pkg / "lib").glob(f"python3*/site-packages/{pkg}-*.egg-info")))
         assert len(egg_infos) == 1, egg_infos
         parser = configparser.ConfigParser(delimiters=("=",))
         parser.optionxform = str
