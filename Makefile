@@ -46,7 +46,7 @@ $(STAMP): pyproject.toml
 
 # One house style, checked before the tests (rules: [tool.ruff] in pyproject.toml).
 lint: venv
-	$(VENV)/bin/ruff check src test bench
+	$(VENV)/bin/ruff check src test bench tools
 
 test: lint
 	$(VPY) -m pytest -q test
