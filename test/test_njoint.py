@@ -17,7 +17,8 @@ from teleop_bringup.inprocess import run_inprocess
 from teleop_bringup.metrics import compute_metrics
 from teleop_bringup.sim import run_reference
 from teleop_bringup.trajectory import columns_equal
-from teleop_scenario.arm import is_arm, layouts_for
+from teleop_scenario.arm import layouts_for
+from teleop_scenario.kinds import ARM, ONE_DOF, kind
 from teleop_scenario.config import ConfigError, Scenario, load_scenario
 
 PY = sys.executable
@@ -35,7 +36,7 @@ def short(controller: str = "smc", duration: float = 4.0, extra=()) -> Scenario:
 
 def test_scenario_declares_its_arms_and_the_paper_scenario_stays_1dof():
     sc = load_scenario(CONFIG)
-    assert is_arm(sc) and not is_arm(load_scenario())
+    assert kind(sc) == ARM and kind(load_scenario()) == ONE_DOF
     assert sc.values["robots"]["joints"] == ["shoulder", "elbow"]
     # Table 2's case scales the slave's nominal model
     over = load_scenario(CONFIG, case="over")

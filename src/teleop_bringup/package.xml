@@ -3,7 +3,7 @@
 <package format="3">
   <name>teleop_bringup</name>
   <version>0.1.0</version>
-  <description>Scenario configuration, reference simulator, launcher and MCAP recorder.</description>
+  <description>Reference simulator, launcher, MCAP recorder, metrics and views of a run.</description>
   <maintainer email="maintainers@example.com">Teleop maintainers</maintainer>
   <license>Apache-2.0</license>
 

@@ -8,7 +8,6 @@
   <license>Apache-2.0</license>
 
   <exec_depend>teleop_plants</exec_depend>
-  <exec_depend>teleop_control</exec_depend>
   <exec_depend>teleop_scenario</exec_depend>
   <exec_depend>teleop_channel</exec_depend>
 

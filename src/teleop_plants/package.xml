@@ -3,7 +3,7 @@
 <package format="3">
   <name>teleop_plants</name>
   <version>0.1.0</version>
-  <description>ROS-free numpy models of the 1-DOF master/slave plants and their environment.</description>
+  <description>ROS-free models of the robots (1-DOF mass-dampers, n-link planar arms), their observers, operators and environments.</description>
   <maintainer email="maintainers@example.com">Teleop maintainers</maintainer>
   <license>Apache-2.0</license>
 

@@ -320,11 +320,11 @@ def _arm_scenario(args):
     """The scenario if it declares n-joint arms (teleop_scenario.arm), else None."""
     if args.config is None:
         return None
-    from teleop_scenario.arm import is_arm
+    from teleop_scenario.kinds import ARM, kind
     from teleop_scenario.config import load_scenario
     sc = load_scenario(args.config, case=args.case, controller=args.controller,
                        overrides=list(args.overrides))
-    return sc if is_arm(sc) else None
+    return sc if kind(sc) == ARM else None
 
 
 def _main_njoint(args, scenario) -> int:

@@ -87,7 +87,8 @@ class ArmView:
     def of_scenario(scenario) -> ArmView | None:
         """The view of an arm scenario (None for the 1-DOF one)."""
         from teleop_scenario import arm as arm_scenario
-        if not arm_scenario.is_arm(scenario):
+        from teleop_scenario.kinds import ARM, kind
+        if kind(scenario) != ARM:
             return None
         return ArmView(arm_scenario.joints(scenario),
                        tuple(arm_scenario.arm_params(scenario, "master").length),

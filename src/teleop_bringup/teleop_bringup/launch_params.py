@@ -149,8 +149,8 @@ def check_foxglove(address: str) -> tuple[str, int]:
 
 def _view_arm(scenario) -> dict:
     """The recorder's ``view_arm`` of an arm scenario (joints, link lengths), else none."""
-    from teleop_scenario.arm import is_arm
-    if not is_arm(scenario):     # the 1-DOF launcher's start imports no numpy (arm_view's)
+    from teleop_scenario.kinds import ARM, kind
+    if kind(scenario) != ARM:     # the 1-DOF launcher's start imports no numpy (arm_view's)
         return {}
     from .arm_view import ArmView
     arm = ArmView.of_scenario(scenario)

@@ -24,7 +24,7 @@ from collections.abc import Mapping
 
 import numpy as np
 
-from teleop_scenario.arm import is_arm
+from teleop_scenario.kinds import ARM, kind
 from teleop_scenario.config import Scenario
 
 from .blocks import BlockQueue
@@ -66,7 +66,7 @@ class MetricsAccumulator:
     """The :class:`Metrics` of a run fed in step order, a piece at a time (:meth:`add`)."""
 
     def __new__(cls, scenario: Scenario):
-        if cls is MetricsAccumulator and is_arm(scenario):   # n-joint arms: their own
+        if cls is MetricsAccumulator and kind(scenario) == ARM:   # n-joint arms: their own
             from .arm_metrics import ArmMetricsAccumulator
             return ArmMetricsAccumulator(scenario)
         return super().__new__(cls)
@@ -159,7 +159,7 @@ class MetricsAccumulator:
 def compute_metrics(cols: Mapping[str, np.ndarray], scenario: Scenario,
                     diverged: bool = False) -> Metrics:
     """The metrics of a whole run's columns (:class:`MetricsAccumulator` fed them once)."""
-    if is_arm(scenario):                 # n-joint arms: teleop_bringup.arm_metrics
+    if kind(scenario) == ARM:                 # n-joint arms: teleop_bringup.arm_metrics
         from .arm_metrics import compute_arm_metrics
         return compute_arm_metrics(cols, scenario, diverged)
     acc = MetricsAccumulator(scenario)

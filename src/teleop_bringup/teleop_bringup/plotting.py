@@ -17,8 +17,8 @@ def contact_intervals(t: np.ndarray, f_e: np.ndarray) -> list[tuple[float, float
 
 def plot_run(cols: Mapping[str, np.ndarray], scenario: Scenario, out: str,
              title: str = "") -> None:
-    from teleop_scenario.arm import is_arm
-    if is_arm(scenario):                 # n-joint arms: teleop_bringup.arm_plotting
+    from teleop_scenario.kinds import ARM, kind
+    if kind(scenario) == ARM:                 # n-joint arms: teleop_bringup.arm_plotting
         from .arm_plotting import plot_arm_run
         return plot_arm_run(cols, scenario, out, title)
     import matplotlib

@@ -14,16 +14,18 @@ station's, docs/sampled_data.md):
     period and step MuJoCo to k + 1 (mj_step2): the hand's torque is sampled and held.
 
 Rows are filled in one pass in the layout's order, checked by field name at construction
-(teleop_plants.joint_layouts.check_recipe). :func:`make_master_station` picks this station
-or the 1-DOF one from the scenario.
+(teleop_plants.joint_layouts.check_recipe). :func:`make_master_station` resolves a scenario
+(teleop_scenario.resolve) and builds this station or the 1-DOF one.
 """
 from __future__ import annotations
 
-from teleop_control import registry
+from teleop_plants.arm_side import ArmSide
 from teleop_plants.joint_laws import JointReader
 from teleop_plants.joint_layouts import check_recipe, per_joint
-from teleop_plants.observer import MASTER_SIGN
-from teleop_scenario import arm as arm_scenario
+from teleop_scenario.kinds import ARM
+from teleop_scenario.resolve import ArmMasterParams, resolve
+
+from .station import MasterStation
 
 SAMPLE = ("k", "t", "x_m__", "v_m__", "f_h_hat__", "f_e_hat_T__")
 TELEMETRY = ("k", "t", "p_d_x", "p_d_y", "p_m_x", "p_m_y", "x_m__", "v_m__", "f_h__",
@@ -32,24 +34,31 @@ TAIL = ("lateness", "remote_delay", "safe", "rx_rejected", "rx_stale")
 
 
 class ArmMasterStation:
-    """Steps the master arm; ``step(k, remote, safe)`` for k = 0, 1, 2, ... (module doc)."""
+    """Steps the master arm; ``step(k, remote, safe)`` for k = 0, 1, 2, ... (module doc).
 
-    def __init__(self, scenario):
-        sc = self.scenario = scenario
-        self.dt = sc.dt
-        self.joints = arm_scenario.joints(sc)
-        self.side = arm_scenario.arm_side(sc, "master", MASTER_SIGN)
-        self.path = arm_scenario.task_path(sc)
-        self.operator = arm_scenario.task_operator(sc)
-        spec = registry.get(sc.controller)
-        self.law = spec.make_master_arm(sc.values, sc.dt)
-        self.layouts = lay = arm_scenario.layouts_for(sc)
+    Parameters
+    ----------
+    params : ArmMasterParams
+        The master's part of a resolved arm scenario (teleop_scenario.resolve).
+    """
+
+    def __init__(self, params: ArmMasterParams):
+        self.p = params
+        self.dt = params.dt
+        self.joints = params.joints
+        plant, obs = params.plant, params.observer
+        self.side = ArmSide(plant.arm, plant.gravity, params.dt, plant.q0, obs.sign,
+                            plant.nominal, obs.gain, obs.model)
+        self.path = params.path
+        self.operator = params.operator
+        self.law = params.law.make()
+        self.layouts = lay = params.layouts
         self._remote = JointReader(lay.slave_sample.fields, self.joints)
-        self.watched = per_joint(("x_m", "v_m", "tau_m"), self.joints)
+        self.watched = per_joint(MasterStation.watched, self.joints)
         extra = lambda names: tuple(f"{n}__" for n in names)   # noqa: E731
-        check_recipe(lay.master_sample, SAMPLE + extra(spec.master_sample_fields)
+        check_recipe(lay.master_sample, SAMPLE + extra(params.law.sample_fields)
                      + ("stamp",), self.joints)
-        check_recipe(lay.master_telemetry, TELEMETRY + extra(spec.master_telemetry_fields)
+        check_recipe(lay.master_telemetry, TELEMETRY + extra(params.law.telemetry_fields)
                      + TAIL, self.joints)
         self._sample_row = lay.master_sample.row._make
         self._telemetry_row = lay.master_telemetry.row._make
@@ -91,7 +100,7 @@ class ArmMasterStation:
 
 def make_master_station(scenario):
     """The master station a scenario declares: the arm's, or the 1-DOF one."""
-    if arm_scenario.is_arm(scenario):
-        return ArmMasterStation(scenario)
-    from .station import MasterStation, master_params
-    return MasterStation(master_params(scenario))
+    resolved = resolve(scenario)
+    if resolved.kind == ARM:
+        return ArmMasterStation(resolved.master)
+    return MasterStation(resolved.master)

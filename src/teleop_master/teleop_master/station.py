@@ -14,47 +14,38 @@ the law removes force feedback (the f̂_e^T it returns, and echoes, is what it u
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
-from typing import Any
-from collections.abc import Mapping
-
-from teleop_control import registry
-from teleop_plants.observer import ObserverParams, observer_estimate, observer_init, observer_update
-from teleop_plants.operator import OperatorParams, operator_force_at
-from teleop_plants.path import PathParams, desired
-from teleop_plants.plant import ExternalForce, PlantParams, PlantState, rk4_step
-
-
-@dataclass(frozen=True)
-class MasterParams:
-    """Everything the master station needs (from the scenario)."""
-
-    plant: PlantParams
-    observer: ObserverParams
-    controller: str
-    operator: OperatorParams
-    path: PathParams
-    dt: float
-    values: Mapping[str, Any]     # the resolved scenario values the law is built from
-
-    def __post_init__(self):
-        registry.get(self.controller)     # KeyError naming the known controllers
+from teleop_plants.observer import observer_estimate, observer_init, observer_update
+from teleop_plants.operator import operator_force_at
+from teleop_plants.path import desired
+from teleop_plants.plant import ExternalForce, PlantState, rk4_step
+from teleop_scenario.resolve import MasterParams, resolve
 
 
 class MasterStation:
-    """Steps the master side; ``step(k, remote)`` must be called for k = 0, 1, 2, ..."""
+    """Steps the master side; ``step(k, remote)`` must be called for k = 0, 1, 2, ...
+
+    Parameters
+    ----------
+    params : MasterParams
+        The master's part of a resolved scenario (teleop_scenario.resolve).
+    initial : PlantState
+        The plant's state at k = 0.
+    hand : callable, optional
+        ``hand(t, x, v)`` replaces the operator model (tests apply force steps with it).
+    """
+
+    joints: tuple[str, ...] = ()
+    watched = ("x_m", "v_m", "tau_m")     # telemetry fields whose divergence stops the run
 
     def __init__(self, params: MasterParams, initial: PlantState = PlantState(),
                  hand: ExternalForce | None = None):
-        """``hand(t, x, v)`` replaces the operator model (tests apply force steps with it)."""
         self.p = params
         self._hand = hand
         self.state = initial
         self.obs = observer_init(params.observer, initial.v)
         self.k = 0
-        spec = registry.get(params.controller)
-        self.layouts = spec.layouts
-        self.law = spec.make_master(params.values, params.dt)
+        self.layouts = params.layouts
+        self.law = params.law.make()
         self._sample = self.layouts.master_sample.row
         self._telemetry = self.layouts.master_telemetry.row
         self._path_memo: dict[float, tuple[float, float]] = {}
@@ -102,7 +93,5 @@ class MasterStation:
 
 
 def master_params(scenario) -> MasterParams:
-    """The master's part of a :class:`teleop_scenario.config.Scenario`."""
-    return MasterParams(plant=scenario.plant("master"), observer=scenario.observer("master"),
-                        controller=scenario.controller, operator=scenario.operator,
-                        path=scenario.path, dt=scenario.dt, values=scenario.values)
+    """The master's part of a 1-DOF :class:`teleop_scenario.config.Scenario`."""
+    return resolve(scenario).master

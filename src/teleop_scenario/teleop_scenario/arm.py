@@ -34,33 +34,14 @@ from teleop_plants.layouts import LayoutSet
 from teleop_plants.schema import (ConfigError, finite, nonnegative, one_of,
                                   optional_nonnegative, optional_positive, positive)
 
+from .kinds import ARM, KINDS, kind, resolve_models
+
 if TYPE_CHECKING:
     from teleop_plants.arm import ArmParams, WallSpec
-    from teleop_plants.arm_side import ArmSide
     from teleop_plants.task_path import TaskOperator, TaskPath
 # The arm's models (numpy, MuJoCo) are imported where an arm scenario needs them: every
 # scenario is loaded through this module (config._arm_model), teleop-launch's before it
 # starts the nodes, and a 1-DOF run never needs them.
-
-MODELS = ("mass_damper", "planar_arm")
-ARM_MODEL = "planar_arm"
-DEFAULT_FILE = "planar2.yaml"    # the defaults the nodes declare for an arm scenario
-
-
-def robot_model(data: Mapping[str, Any]) -> str:
-    """The model a scenario's nested values declare (``mass_damper`` when absent)."""
-    robots = data.get("robots") if isinstance(data, Mapping) else None
-    if robots is None:
-        return "mass_damper"
-    if not isinstance(robots, Mapping):
-        raise ConfigError(f"robots = {robots!r}: expected a mapping of keys")
-    return one_of(*MODELS)("robots.model", robots.get("model", "mass_damper"))
-
-
-def is_arm(scenario) -> bool:
-    """Whether a resolved :class:`~teleop_scenario.config.Scenario` is of n-joint arms."""
-    return robot_model(scenario.values) == ARM_MODEL
-
 
 # ---- checks of lists ------------------------------------------------------------------------
 def _list(key: str, value: Any, n: int | None) -> list:
@@ -125,7 +106,7 @@ def arm_schema(n: int, base: Mapping[str, Any]) -> dict[str, Any]:
         }
     schema: dict[str, Any] = {key: base[key] for key in SHARED}
     schema.update({
-        "robots": {"model": one_of(ARM_MODEL), "joints": _joint_names, "gravity": finite,
+        "robots": {"model": one_of(KINDS[ARM].model), "joints": _joint_names, "gravity": finite,
                    "q0": per_joint(finite, n)},
         "master": side(), "slave": side(),
         "operator": {"k_h": nonnegative, "b_h": nonnegative},
@@ -173,24 +154,7 @@ def validate(data: Mapping[str, Any], base: Mapping[str, Any], validate_tree,
         raise ConfigError("robots.joints: missing key")
     n = len(_joint_names("robots.joints", robots["joints"]))
     values = validate_tree(arm_schema(n, base), data, "")
-    return _finish(_resolve(values), delay_steps)
-
-
-def _resolve(values: dict[str, Any]) -> dict[str, Any]:
-    case = values["case"]
-    if case not in values["cases"]:
-        raise ConfigError(f"case = {case!r}: must be one of {', '.join(values['cases'])}")
-    scale = values["cases"][case]
-    nominal = values["slave"]["nominal"]
-    nominal["m_scale"] *= scale["m_hat_scale"]
-    nominal["c_scale"] *= scale["c_hat_scale"]
-    for side in ("master", "slave"):
-        obs, nom = values[side]["observer"], values[side]["nominal"]
-        if obs["m_scale"] is None:
-            obs["m_scale"] = nom["m_scale"]
-        if obs["c_scale"] is None:
-            obs["c_scale"] = nom["c_scale"]
-    return values
+    return _finish(resolve_models(values, ARM), delay_steps)
 
 
 def _finish(values: dict[str, Any], delay_steps) -> dict[str, Any]:
@@ -253,7 +217,7 @@ def joints(scenario) -> tuple[str, ...]:
 
 def scenario_joints(scenario) -> tuple[str, ...]:
     """The joints of an arm scenario, () for the 1-DOF one (the per-joint columns' names)."""
-    return joints(scenario) if is_arm(scenario) else ()
+    return joints(scenario) if kind(scenario) == ARM else ()
 
 
 def arm_params(scenario, side: str) -> ArmParams:
@@ -295,22 +259,16 @@ def task_operator(scenario) -> TaskOperator:
     return TaskOperator(k_h=float(o["k_h"]), b_h=float(o["b_h"]))
 
 
-def arm_side(scenario, side: str, sign: float, wall: WallSpec | None = None) -> ArmSide:
-    """The arm of ``side`` ("master"/"slave") with its models and observer (sign: the
-    observer's sigma, teleop_plants.momentum)."""
-    from teleop_plants.arm_side import ArmSide
-    values = scenario.values[side]
-    nom, obs = values["nominal"], values["observer"]
-    return ArmSide(arm_params(scenario, side), gravity(scenario), scenario.dt,
-                   initial_angles(scenario, side), sign, (nom["m_scale"], nom["c_scale"]),
-                   obs["gain"], (obs["m_scale"], obs["c_scale"]), wall)
-
-
 def layouts_for(scenario) -> LayoutSet:
     """The wire layouts of a scenario: its controller's, per joint for arms."""
     spec = registry.get(scenario.controller)
-    if not is_arm(scenario):
+    if kind(scenario) != ARM:
         return spec.layouts
+    return arm_layouts(scenario, spec)
+
+
+def arm_layouts(scenario, spec) -> LayoutSet:
+    """The per-joint wire layouts of an arm scenario with the controller ``spec``."""
     return arm_layout_set(joints(scenario), initial_angles(scenario, "master"),
                           initial_angles(scenario, "slave"), spec.master_sample_fields,
                           spec.slave_sample_fields, spec.master_telemetry_fields,

@@ -28,6 +28,8 @@ from teleop_plants.wall import WallParams
 
 from teleop_control import registry
 
+from .kinds import ARM, KINDS, ONE_DOF, model_kind, resolve_models
+
 
 # The most steps (duration / dt) a scenario may have unless the caller raises the limit
 # (--max-steps): 10^7 is 2.8 h at 1 kHz. Memory no longer grows with the run (teleop-sim and
@@ -218,12 +220,6 @@ def apply_override(data: dict[str, Any], key: str, value: Any) -> None:
 
 
 # ---- the typed scenario ------------------------------------------------------------------
-def _nested_get(data: Mapping[str, Any], key: str) -> Any:
-    for part in key.split("."):
-        data = data[part]
-    return data
-
-
 @dataclass(frozen=True)
 class Scenario:
     """A resolved, validated scenario: the selections applied, every model filled in."""
@@ -271,10 +267,6 @@ class Scenario:
     def section(self, side: str, name: str) -> dict[str, float]:
         """One sub-section of a side, e.g. section("slave", "impedance")."""
         return dict(self.values[side][name])
-
-    @property
-    def impairment_seed(self) -> int:
-        return self.values["channel"]["impairments"]["seed"]
 
     @property
     def watchdog_timeout(self) -> float:
@@ -364,7 +356,7 @@ def describe_key(key: str) -> str:
     rule, source = walk(SCHEMA), "config/paper.yaml"
     if rule is None:                       # a key of the n-joint arms' schema
         from . import arm
-        rule, source = walk(arm.arm_schema(2, SCHEMA)), f"config/{arm.DEFAULT_FILE}"
+        rule, source = walk(arm.arm_schema(2, SCHEMA)), f"config/{KINDS[ARM].default_file}"
     name = getattr(rule, "__name__", "")
     what = _CHECK_TEXT.get(name, "")
     if name.startswith("per_joint_"):
@@ -391,8 +383,8 @@ def flat_keys() -> list[str]:
     (read and validated from its file: numpy and the arm modules load with it)."""
     keys = one_dof_keys()
     try:
-        from . import arm
-        arm_keys = list(load_scenario(default_config_path(arm.DEFAULT_FILE)).to_flat())
+        arm_keys = list(load_scenario(default_config_path(KINDS[ARM].default_file))
+                        .to_flat())
     except ConfigError:                  # no arm scenario file installed
         arm_keys = []
     return keys + [k for k in ["robots.model"] + arm_keys if k not in keys]
@@ -440,24 +432,6 @@ def _check_excitation(e: Mapping[str, Any], dt: float) -> None:
     if e["omega_max"] >= math.pi / dt:
         raise ConfigError(f"excitation.omega_max = {e['omega_max']!r}: must be below the "
                           f"Nyquist frequency π/dt = {math.pi / dt:.6g} rad/s")
-
-
-def _resolve(values: dict[str, Any]) -> dict[str, Any]:
-    """Apply the case (Table 2) to the slave's nominal model; fill observer models."""
-    case = values["case"]
-    if case not in values["cases"]:
-        raise ConfigError(f"case = {case!r}: must be one of {', '.join(values['cases'])}")
-    scale = values["cases"][case]
-    nominal = values["slave"]["nominal"]
-    nominal["m_hat"] *= scale["m_hat_scale"]
-    nominal["c_hat"] *= scale["c_hat_scale"]
-    for side in ("master", "slave"):
-        obs, nom = values[side]["observer"], values[side]["nominal"]
-        if obs["m_hat"] is None:
-            obs["m_hat"] = nom["m_hat"]
-        if obs["c_hat"] is None:
-            obs["c_hat"] = nom["c_hat"]
-    return values
 
 
 def default_config_path(name: str = "paper.yaml") -> Path:
@@ -530,7 +504,7 @@ def load_scenario(path: str | os.PathLike | None = None, *, case: str | None = N
         return Scenario(arm.validate(data, SCHEMA, _validate, delay_steps))
     values = _validate(SCHEMA, data, "")
     check_steps(values, max_steps)
-    return Scenario(_finish(_resolve(values)))
+    return Scenario(_finish(resolve_models(values, ONE_DOF)))
 
 
 def scenario_from_values(values: Mapping[str, Any]) -> Scenario:
@@ -540,14 +514,13 @@ def scenario_from_values(values: Mapping[str, Any]) -> Scenario:
     if _arm_model(data):
         from . import arm
         return Scenario(arm.validate(data, SCHEMA, _validate, delay_steps))
-    return Scenario(_finish(_resolve(_validate(SCHEMA, data, ""))))
+    return Scenario(_finish(resolve_models(_validate(SCHEMA, data, ""), ONE_DOF)))
 
 
 def _arm_model(data: dict[str, Any]) -> bool:
     """True for a scenario of n-joint arms (teleop_scenario.arm); a ``robots`` section of the
     1-DOF model (``model: mass_damper``, nothing else) is dropped: the paper's system."""
-    from .arm import robot_model
-    if robot_model(data) != "mass_damper":
+    if model_kind(data) != ONE_DOF:
         return True
     robots = data.pop("robots", None)
     if robots is not None and set(robots) - {"model"}:

@@ -15,28 +15,28 @@ from __future__ import annotations
 from typing import Any
 
 from .config import ConfigError, Scenario, load_scenario
+from .kinds import ARM, KINDS, MODELS, ONE_DOF
 
 MODEL_KEY = "robots.model"
 
 
 def declare_scenario(node: Any) -> Scenario:
     """Declare the scenario parameters on ``node``; ConfigError if they do not validate."""
-    model = node.declare_parameter(MODEL_KEY, "mass_damper").value
-    if model == "mass_damper":
+    one_dof = KINDS[ONE_DOF].model
+    model = node.declare_parameter(MODEL_KEY, one_dof).value
+    if model == one_dof:
         defaults = load_scenario().to_flat()
     else:
-        from . import arm
-        if model != arm.ARM_MODEL:
-            raise ConfigError(f"{MODEL_KEY} = {model!r}: must be one of "
-                              f"{', '.join(arm.MODELS)}")
+        if model != KINDS[ARM].model:
+            raise ConfigError(f"{MODEL_KEY} = {model!r}: must be one of {', '.join(MODELS)}")
         from .config import default_config_path
-        defaults = load_scenario(default_config_path(arm.DEFAULT_FILE)).to_flat()
+        defaults = load_scenario(default_config_path(KINDS[ARM].default_file)).to_flat()
         defaults.pop(MODEL_KEY)
     values = {}
     for key, default in defaults.items():
         value = node.declare_parameter(key, default).value
         values[key] = value
-    if model != "mass_damper":
+    if model != one_dof:
         values[MODEL_KEY] = model
     return Scenario.from_flat(values)
 

@@ -15,15 +15,18 @@ Sampled-data contract at step k, t = k dt (as the 1-DOF station's, docs/sampled_
  7. emit the sample and the telemetry.
 
 Rows are filled in one pass in the layout's order, checked by field name at construction.
-:func:`make_slave_station` picks this station or the 1-DOF one from the scenario.
+:func:`make_slave_station` resolves a scenario (teleop_scenario.resolve) and builds this
+station or the 1-DOF one.
 """
 from __future__ import annotations
 
-from teleop_control import registry
+from teleop_plants.arm_side import ArmSide
 from teleop_plants.joint_laws import JointReader
 from teleop_plants.joint_layouts import check_recipe, per_joint
-from teleop_plants.observer import SLAVE_SIGN
-from teleop_scenario import arm as arm_scenario
+from teleop_scenario.kinds import ARM
+from teleop_scenario.resolve import ArmSlaveParams, resolve
+
+from .station import SlaveStation
 
 SAMPLE = ("k", "t", "x_s__", "v_s__", "f_e_hat__")
 TELEMETRY = ("k", "t", "p_s_x", "p_s_y", "x_s__", "v_s__", "f_e__", "f_e_hat__", "x_m_T__",
@@ -32,23 +35,29 @@ TAIL = ("lateness", "remote_delay", "safe", "rx_rejected", "rx_stale")
 
 
 class ArmSlaveStation:
-    """Steps the slave arm; ``step(k, remote, safe)`` for k = 0, 1, 2, ... (module doc)."""
+    """Steps the slave arm; ``step(k, remote, safe)`` for k = 0, 1, 2, ... (module doc).
 
-    def __init__(self, scenario):
-        sc = self.scenario = scenario
-        self.dt = sc.dt
-        self.joints = arm_scenario.joints(sc)
-        self.side = arm_scenario.arm_side(sc, "slave", SLAVE_SIGN,
-                                          wall=arm_scenario.wall_spec(sc))
-        spec = registry.get(sc.controller)
-        self.law = spec.make_slave_arm(sc.values, sc.dt)
-        self.layouts = lay = arm_scenario.layouts_for(sc)
+    Parameters
+    ----------
+    params : ArmSlaveParams
+        The slave's part of a resolved arm scenario (teleop_scenario.resolve).
+    """
+
+    def __init__(self, params: ArmSlaveParams):
+        self.p = params
+        self.dt = params.dt
+        self.joints = params.joints
+        plant, obs = params.plant, params.observer
+        self.side = ArmSide(plant.arm, plant.gravity, params.dt, plant.q0, obs.sign,
+                            plant.nominal, obs.gain, obs.model, params.wall)
+        self.law = params.law.make()
+        self.layouts = lay = params.layouts
         self._remote = JointReader(lay.master_sample.fields, self.joints)
-        self.watched = per_joint(("x_s", "v_s", "tau_s"), self.joints)
+        self.watched = per_joint(SlaveStation.watched, self.joints)
         extra = lambda names: tuple(f"{n}__" for n in names)   # noqa: E731
-        check_recipe(lay.slave_sample, SAMPLE + extra(spec.slave_sample_fields) + ("stamp",),
-                     self.joints)
-        check_recipe(lay.slave_telemetry, TELEMETRY + extra(spec.slave_telemetry_fields)
+        check_recipe(lay.slave_sample, SAMPLE + extra(params.law.sample_fields)
+                     + ("stamp",), self.joints)
+        check_recipe(lay.slave_telemetry, TELEMETRY + extra(params.law.telemetry_fields)
                      + TAIL, self.joints)
         self._sample_row = lay.slave_sample.row._make
         self._telemetry_row = lay.slave_telemetry.row._make
@@ -87,7 +96,7 @@ class ArmSlaveStation:
 
 def make_slave_station(scenario):
     """The slave station a scenario declares: the arm's (MuJoCo), or the 1-DOF one."""
-    if arm_scenario.is_arm(scenario):
-        return ArmSlaveStation(scenario)
-    from .station import SlaveStation, slave_params
-    return SlaveStation(slave_params(scenario))
+    resolved = resolve(scenario)
+    if resolved.kind == ARM:
+        return ArmSlaveStation(resolved.slave)
+    return SlaveStation(resolved.slave)

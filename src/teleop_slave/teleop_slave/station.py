@@ -15,42 +15,33 @@ f_h_hat_T, f_e_hat_TT as returned by the law; remote_k still names the held samp
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
-from typing import Any
-from collections.abc import Mapping
-
-from teleop_control import registry
-from teleop_plants.observer import ObserverParams, observer_estimate, observer_init, observer_update
-from teleop_plants.plant import PlantParams, PlantState, rk4_step
-from teleop_plants.wall import WallParams, wall_force
-
-
-@dataclass(frozen=True)
-class SlaveParams:
-    """Everything the slave station needs (from the scenario)."""
-
-    plant: PlantParams
-    observer: ObserverParams
-    controller: str
-    wall: WallParams
-    dt: float
-    values: Mapping[str, Any]     # the resolved scenario values the law is built from
-
-    def __post_init__(self):
-        registry.get(self.controller)     # KeyError naming the known controllers
+from teleop_plants.observer import observer_estimate, observer_init, observer_update
+from teleop_plants.plant import PlantState, rk4_step
+from teleop_plants.wall import wall_force
+from teleop_scenario.resolve import SlaveParams, resolve
 
 
 class SlaveStation:
-    """Steps the slave side; ``step(k, remote)`` must be called for k = 0, 1, 2, ..."""
+    """Steps the slave side; ``step(k, remote)`` must be called for k = 0, 1, 2, ...
+
+    Parameters
+    ----------
+    params : SlaveParams
+        The slave's part of a resolved scenario (teleop_scenario.resolve).
+    initial : PlantState
+        The plant's state at k = 0.
+    """
+
+    joints: tuple[str, ...] = ()
+    watched = ("x_s", "v_s", "tau_s")     # telemetry fields whose divergence stops the run
 
     def __init__(self, params: SlaveParams, initial: PlantState = PlantState()):
         self.p = params
         self.state = initial
         self.obs = observer_init(params.observer, initial.v)
         self.k = 0
-        spec = registry.get(params.controller)
-        self.layouts = spec.layouts
-        self.law = spec.make_slave(params.values, params.dt)
+        self.layouts = params.layouts
+        self.law = params.law.make()
         self._sample = self.layouts.slave_sample.row
         self._telemetry = self.layouts.slave_telemetry.row
 
@@ -81,7 +72,5 @@ class SlaveStation:
 
 
 def slave_params(scenario) -> SlaveParams:
-    """The slave's part of a :class:`teleop_scenario.config.Scenario`."""
-    return SlaveParams(plant=scenario.plant("slave"), observer=scenario.observer("slave"),
-                       controller=scenario.controller, wall=scenario.wall, dt=scenario.dt,
-                       values=scenario.values)
+    """The slave's part of a 1-DOF :class:`teleop_scenario.config.Scenario`."""
+    return resolve(scenario).slave
