@@ -20,9 +20,9 @@ from teleop_bringup.inprocess import run_inprocess
 from teleop_bringup.sim import run_reference
 from teleop_control import pd
 from teleop_control.tdpa import MasterTDPA, SlaveTDPA
-from teleop_control.tdpa_arm import MasterArmTDPA, SlaveArmTDPA
+from teleop_control.tdpa import master_arm as MasterArmTDPA, slave_arm as SlaveArmTDPA
 from teleop_control.wave import MasterWave, SlaveWave
-from teleop_control.wave_arm import MasterArmWave, SlaveArmWave
+from teleop_control.wave import master_arm as MasterArmWave, slave_arm as SlaveArmWave
 from teleop_plants.arm import ArmParams, gravity_torque
 from teleop_plants.joint_laws import ArmModel, JointView, PlanarGravity
 from teleop_plants.mujoco_arm import MujocoArm

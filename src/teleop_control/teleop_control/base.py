@@ -39,8 +39,10 @@ arrays over the joints and the controller's model of the arm at the sample
     tau, f_e_hat_T, sample_extra, telemetry_extra = law.step(k, q, v, f_h_hat, model, remote, safe)
     tau, held, sample_extra, telemetry_extra = law.step(k, q, v, f_e_hat, model, remote, safe)
 
-returning arrays (n,) (every extra field is per joint). None: the controller has no n-joint
-form, and an arm scenario refuses it. ``check_arm(values)``: the load-time cross-key checks
+returning arrays (n,) (every extra field is per joint). A law that acts joint by joint is
+its 1-DOF law lifted by :class:`teleop_control.joint_lift.PerJoint` (one copy per joint
+plus a compensation torque). None: the controller has no n-joint form, and an arm scenario
+refuses it. ``check_arm(values)``: the load-time cross-key checks
 of an arm scenario (its numeric parameters are lists, one per joint); ``check`` is not
 called for arms.
 """

@@ -34,7 +34,7 @@ from collections.abc import Mapping
 from teleop_plants.schema import ConfigError, nonnegative, one_of
 
 from .base import ControllerSpec
-from .pd_arm import MasterArmPD, SlaveArmPD
+from .joint_lift import PerJoint, bias
 
 SCHEMA = {"pd": {"k_m": nonnegative, "b_m": nonnegative, "k_s": nonnegative,
                  "b_s": nonnegative, "damping_check": one_of("warn", "refuse")}}
@@ -154,12 +154,18 @@ class SlavePD:
         return coupling - self.b * v, held, (), (coupling,)
 
 
+# n-joint arms: the coupling per joint plus the model's bias torques n̂ = Ĉ q' + ĝ, so the
+# arms do not sag (teleop_control.joint_lift):
+#   tau_m = -K_m (q_m - q_s^T / kp) - B_m q_m' + n̂_m,   tau_s = K_s (kp q_m^T - q_s) - B_s q_s' + n̂_s
+master_arm = PerJoint(MasterPD, tuple(SCHEMA), "master", bias)
+slave_arm = PerJoint(SlavePD, tuple(SCHEMA), "slave", bias)
+
 CONTROLLERS = (
     ControllerSpec(name="pd", summary="position-position PD coupling with damping injection "
                    "(Nuño et al. 2011; Lee & Spong 2006)",
                    schema=SCHEMA, make_master=MasterPD, make_slave=SlavePD, check=check,
                    master_telemetry_fields=("coupling",),
                    slave_telemetry_fields=("coupling",),
-                   make_master_arm=MasterArmPD, make_slave_arm=SlaveArmPD,
+                   make_master_arm=master_arm, make_slave_arm=slave_arm,
                    check_arm=check_arm),
 )

@@ -45,8 +45,8 @@ from collections.abc import Mapping
 from teleop_plants.schema import boolean, nonnegative, positive
 
 from .base import ControllerSpec
-from .tdpa_arm import MasterArmTDPA, SlaveArmTDPA
-from .tdpa_core import PortEnergy, admittance_pc, impedance_pc  # noqa: F401
+from .joint_lift import PerJoint, gravity
+from .tdpa_core import PortEnergy, admittance_pc, impedance_pc
 from .wave import require_unit_scale
 
 SCHEMA = {"tdpa": {"k_s": positive, "b_s": nonnegative, "b_m": nonnegative, "pc": boolean,
@@ -116,6 +116,12 @@ def check(values: Mapping[str, Any]) -> None:
     require_unit_scale(values, "tdpa")
 
 
+# n-joint arms: a time-delay power network per joint, gravity compensated
+# (teleop_control.joint_lift): tau_s = F_s + ĝ_s(q_s), tau_m = -F_md - B_m q_m' + ĝ_m(q_m);
+# per-joint observers and PCs imply the total port's passivity (docs/derivation.md §14)
+master_arm = PerJoint(MasterTDPA, tuple(SCHEMA), "master", gravity)
+slave_arm = PerJoint(SlaveTDPA, tuple(SCHEMA), "slave", gravity)
+
 CONTROLLERS = (
     ControllerSpec(
         name="tdpa", summary="time-domain passivity approach, time-delay power network "
@@ -125,5 +131,5 @@ CONTROLLERS = (
         master_telemetry_fields=("f_disp", "e_in", "e_out", "e_obs", "alpha", "e_pc"),
         slave_telemetry_fields=("f_c", "x_sd", "v_sd", "drift", "e_in", "e_out", "e_obs",
                                 "beta", "e_pc"),
-        make_master_arm=MasterArmTDPA, make_slave_arm=SlaveArmTDPA, check_arm=check),
+        make_master_arm=master_arm, make_slave_arm=slave_arm, check_arm=check),
 )

@@ -1,4 +1,4 @@
-"""The port energies and passivity controllers of ``tdpa`` (teleop_control.tdpa, tdpa_arm):
+"""The port energies and passivity controllers of ``tdpa`` (teleop_control.tdpa):
 pure functions of one port, shared by the 1-DOF and the n-joint laws (docs/derivation.md §11,
 §14). Units: forces N·m, velocities rad/s, energies J, dt s.
 """

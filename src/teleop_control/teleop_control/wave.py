@@ -42,9 +42,8 @@ from collections.abc import Mapping
 from teleop_plants.schema import ConfigError, boolean, nonnegative, positive
 
 from .base import ControllerSpec
-from .wave_arm import MasterArmWave, SlaveArmWave
-from .wave_core import (WaveFilter, master_transform, slave_force,  # noqa: F401
-                        slave_transform, wave_params, wave_power)
+from .joint_lift import PerJoint, gravity
+from .wave_core import WaveFilter, master_transform, slave_force, slave_transform, wave_params
 
 SCHEMA = {"wave": {"b": positive, "k_s": nonnegative, "b_s": nonnegative,
                    "matching": boolean, "filter_hz": nonnegative, "integrals": boolean}}
@@ -135,6 +134,11 @@ def require_unit_scale(values: Mapping[str, Any], name: str) -> None:
                               f"set scale.{key}=1")
 
 
+# n-joint arms: one wave channel per joint, gravity compensated (teleop_control.joint_lift):
+#   tau_m = -F_m + ĝ_m(q_m),   tau_s = F_s + ĝ_s(q_s)   (docs/derivation.md §14)
+master_arm = PerJoint(MasterWave, tuple(SCHEMA), "master", gravity)
+slave_arm = PerJoint(SlaveWave, tuple(SCHEMA), "slave", gravity)
+
 CONTROLLERS = (
     ControllerSpec(
         name="wave", summary="wave variables (Niemeyer & Slotine 1991, 2004): matching, "
@@ -143,5 +147,5 @@ CONTROLLERS = (
         master_sample_fields=("u_w", "u_int"), slave_sample_fields=("v_w",),
         master_telemetry_fields=("u_w", "v_w", "f_disp", "e_sent", "e_recv"),
         slave_telemetry_fields=("u_w", "v_w", "f_w", "x_sd", "v_sd", "e_sent", "e_recv"),
-        make_master_arm=MasterArmWave, make_slave_arm=SlaveArmWave, check_arm=check),
+        make_master_arm=master_arm, make_slave_arm=slave_arm, check_arm=check),
 )

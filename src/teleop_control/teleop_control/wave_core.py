@@ -1,4 +1,4 @@
-"""The wave transforms of ``wave`` (teleop_control.wave, wave_arm): pure functions of one
+"""The wave transforms of ``wave`` (teleop_control.wave): pure functions of one
 port, shared by the 1-DOF and the n-joint laws (docs/derivation.md §10, §14).
 
 Units: b in N·m·s/rad, velocities rad/s, forces N·m, waves √(N·m·rad/s).
