@@ -89,7 +89,7 @@ path:                # the operator's target: minimum-jerk moves between waypoin
 pd: {k_m: [4.0, 2.0], b_m: [0.5, 0.2], k_s: [40.0, 20.0], b_s: [1.0, 0.5],   # per joint
      damping_check: warn}   # per joint 4 b_m b_s >= k_m k_s T², k_s = κ k_m (derivation §14.3)
 
-# `wave` per joint (teleop_control/wave_arm.py; docs/derivation.md §14): b the wave impedance
+# `wave` per joint (teleop_control/wave.py per joint; docs/derivation.md §14): b the wave impedance
 # of each joint's channel (N·m·s/rad), k_s, b_s the slave's PD on its command q_sd (b_s := b
 # when matching), filter_hz the low-pass on each received wave (Hz, 0 = off). Gravity
 # compensated on both arms. Requires kp = kf = 1.

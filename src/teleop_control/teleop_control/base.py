@@ -5,8 +5,11 @@ tuple of :class:`ControllerSpec`; :mod:`teleop_control.registry` finds it. A spe
 
 * ``name`` (the scenario's ``controller`` value and every CLI's ``--controller`` choice);
 * ``schema``: its parameter sections, dotted path -> {key: check} with the checks of
-  :mod:`teleop_plants.schema` (validated with the rest of the scenario; the sections must be
-  in the scenario file); sections may be shared by the specs of one family;
+  :mod:`teleop_plants.schema` (validated with the rest of the scenario); sections may be
+  shared by the specs of one family;
+* ``defaults``: the same sections' values, dotted path -> {key: value}, which a scenario
+  file that leaves a section out gets (an arm scenario one value per joint for each
+  number): adding a controller edits no scenario file;
 * the fields each side adds to what it sends (``master_sample_fields``,
   ``slave_sample_fields``) and to its telemetry (``*_telemetry_fields``), which
   :func:`teleop_plants.layouts.layout_set` turns into the wire layouts;
@@ -86,6 +89,7 @@ class ControllerSpec:
     make_master: Callable[[Mapping[str, Any], float], MasterLaw]
     make_slave: Callable[[Mapping[str, Any], float], SlaveLaw]
     schema: Mapping[str, Mapping[str, Any]] = field(default_factory=dict)
+    defaults: Mapping[str, Mapping[str, Any]] = field(default_factory=dict)
     master_sample_fields: tuple[str, ...] = ()
     slave_sample_fields: tuple[str, ...] = ()
     master_telemetry_fields: tuple[str, ...] = ()

@@ -37,6 +37,11 @@ IMPEDANCE = {"m_bar": positive, "c_bar": nonnegative, "k_bar": nonnegative}
 SLIDING = {"k_g": nonnegative, "phi": positive}
 SCHEMA = {"master.impedance": IMPEDANCE, "master.sliding": SLIDING,
           "slave.impedance": IMPEDANCE, "slave.sliding": SLIDING}
+# Table 1's target impedances; K_g, φ assumed (README, "Assumptions")
+DEFAULTS = {"master.impedance": {"m_bar": 0.1, "c_bar": 0.5, "k_bar": 0.2},
+            "master.sliding": {"k_g": 2.0, "phi": 0.5},
+            "slave.impedance": {"m_bar": 0.0125, "c_bar": 0.7, "k_bar": 20.0},
+            "slave.sliding": {"k_g": 2.0, "phi": 0.5}}
 
 
 # ---- master (eqs. 17-21) -------------------------------------------------------------------
@@ -174,7 +179,7 @@ PAPER_CSV = BASE_CSV[:16] + (("a_m_T", "slave", "a_m_T"), ("x_tilde", "slave", "
 
 def _spec(name: str, smc: bool, summary: str) -> ControllerSpec:
     return ControllerSpec(
-        name=name, summary=summary, schema=SCHEMA,
+        name=name, summary=summary, schema=SCHEMA, defaults=DEFAULTS,
         make_master=lambda values, dt: MasterImpedanceLaw(values, dt, smc),
         make_slave=lambda values, dt: SlaveImpedanceLaw(values, dt, smc),
         master_telemetry_fields=("s_m", "switching"),

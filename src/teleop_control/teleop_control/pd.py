@@ -38,6 +38,8 @@ from .joint_lift import PerJoint, bias
 
 SCHEMA = {"pd": {"k_m": nonnegative, "b_m": nonnegative, "k_s": nonnegative,
                  "b_s": nonnegative, "damping_check": one_of("warn", "refuse")}}
+# equal springs (the operator feels the slave's spring force); met up to a 141 ms round trip
+DEFAULTS = {"pd": {"k_m": 20.0, "b_m": 2.0, "k_s": 20.0, "b_s": 1.0, "damping_check": "warn"}}
 
 
 def delay_bound(values: Mapping[str, Any]) -> float:
@@ -163,7 +165,8 @@ slave_arm = PerJoint(SlavePD, tuple(SCHEMA), "slave", bias)
 CONTROLLERS = (
     ControllerSpec(name="pd", summary="position-position PD coupling with damping injection "
                    "(Nuño et al. 2011; Lee & Spong 2006)",
-                   schema=SCHEMA, make_master=MasterPD, make_slave=SlavePD, check=check,
+                   schema=SCHEMA, defaults=DEFAULTS, make_master=MasterPD,
+                   make_slave=SlavePD, check=check,
                    master_telemetry_fields=("coupling",),
                    slave_telemetry_fields=("coupling",),
                    make_master_arm=master_arm, make_slave_arm=slave_arm,

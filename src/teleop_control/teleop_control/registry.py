@@ -55,3 +55,18 @@ def schema_sections() -> dict[str, Mapping[str, Any]]:
                 raise RuntimeError(f"section {path!r} declared by two controller families")
             out[path] = section
     return out
+
+
+def section_defaults() -> dict[str, Mapping[str, Any]]:
+    """Every controller's parameter sections' defaults, dotted path -> {key: value}: what a
+    scenario file that leaves the section out gets (RuntimeError if a spec's defaults do
+    not give exactly its schema's keys)."""
+    out: dict[str, Mapping[str, Any]] = {}
+    for spec in _specs().values():
+        for path, section in spec.schema.items():
+            default = spec.defaults.get(path)
+            if default is None or set(default) != set(section):
+                raise RuntimeError(f"controller {spec.name!r}: defaults of section {path!r} "
+                                   f"must give exactly its keys ({', '.join(section)})")
+            out[path] = default
+    return out

@@ -51,6 +51,8 @@ from .wave import require_unit_scale
 
 SCHEMA = {"tdpa": {"k_s": positive, "b_s": nonnegative, "b_m": nonnegative, "pc": boolean,
                    "drift": boolean, "drift_gain": nonnegative}}
+DEFAULTS = {"tdpa": {"k_s": 20.0, "b_s": 1.0, "b_m": 1.0, "pc": True, "drift": True,
+                     "drift_gain": 2.0}}
 
 
 class MasterTDPA:
@@ -126,7 +128,7 @@ CONTROLLERS = (
     ControllerSpec(
         name="tdpa", summary="time-domain passivity approach, time-delay power network "
         "(Ryu, Artigas, Preusche 2010; Artigas et al. 2011)", schema=SCHEMA,
-        make_master=MasterTDPA, make_slave=SlaveTDPA, check=check,
+        defaults=DEFAULTS, make_master=MasterTDPA, make_slave=SlaveTDPA, check=check,
         master_sample_fields=("e_in", "e_out"), slave_sample_fields=("f_c", "e_in", "e_out"),
         master_telemetry_fields=("f_disp", "e_in", "e_out", "e_obs", "alpha", "e_pc"),
         slave_telemetry_fields=("f_c", "x_sd", "v_sd", "drift", "e_in", "e_out", "e_obs",

@@ -47,6 +47,8 @@ from .wave_core import WaveFilter, master_transform, slave_force, slave_transfor
 
 SCHEMA = {"wave": {"b": positive, "k_s": nonnegative, "b_s": nonnegative,
                    "matching": boolean, "filter_hz": nonnegative, "integrals": boolean}}
+DEFAULTS = {"wave": {"b": 5.0, "k_s": 20.0, "b_s": 1.0, "matching": True, "filter_hz": 10.0,
+                     "integrals": True}}
 
 
 # ---- the laws --------------------------------------------------------------------------------
@@ -142,8 +144,8 @@ slave_arm = PerJoint(SlaveWave, tuple(SCHEMA), "slave", gravity)
 CONTROLLERS = (
     ControllerSpec(
         name="wave", summary="wave variables (Niemeyer & Slotine 1991, 2004): matching, "
-        "filtering, wave integrals", schema=SCHEMA, make_master=MasterWave,
-        make_slave=SlaveWave, check=check,
+        "filtering, wave integrals", schema=SCHEMA, defaults=DEFAULTS,
+        make_master=MasterWave, make_slave=SlaveWave, check=check,
         master_sample_fields=("u_w", "u_int"), slave_sample_fields=("v_w",),
         master_telemetry_fields=("u_w", "v_w", "f_disp", "e_sent", "e_recv"),
         slave_telemetry_fields=("u_w", "v_w", "f_w", "x_sd", "v_sd", "e_sent", "e_recv"),

@@ -102,7 +102,7 @@ EXCITATION_SCHEMA = {
     "periods": integer_at_least(2),         # the first: fade-in and settling; the rest measured
 }
 
-SCHEMA: dict[str, Any] = {
+_BASE_SCHEMA: dict[str, Any] = {
     "dt": positive,
     "duration": positive,
     "controller": lambda key, value: one_of(*controller_names())(key, value),
@@ -126,17 +126,21 @@ def controller_names() -> tuple[str, ...]:
     return registry.names()
 
 
-def _add_controller_sections(schema: dict[str, Any]) -> None:
-    """Each controller family's parameter sections, at their dotted paths."""
+def scenario_schema() -> dict[str, Any]:
+    """The 1-DOF scenario's schema: :data:`_BASE_SCHEMA` with the parameter sections of every
+    controller registered now, at their dotted paths (read on every load: a test may
+    register a controller of its own)."""
+    schema = dict(_BASE_SCHEMA)
     for path, section in registry.schema_sections().items():
         node = schema
         *parents, last = path.split(".")
         for part in parents:
-            node = node.setdefault(part, {})
+            node[part] = node = dict(node.get(part, {}))
         node[last] = dict(section)
+    return schema
 
 
-_add_controller_sections(SCHEMA)
+SCHEMA = scenario_schema()     # with the product's controllers
 
 
 def _validate(schema: Mapping[str, Any], data: Any, prefix: str) -> dict[str, Any]:
@@ -337,8 +341,8 @@ class Scenario:
         nested["cases"] = {case: {"m_hat_scale": 1.0, "c_hat_scale": 1.0}}  # already applied
         if _arm_model(nested):
             from . import arm
-            return cls(arm.validate(nested, SCHEMA, _validate, delay_steps))
-        return cls(_finish(_validate(SCHEMA, nested, "")))
+            return cls(arm.validate(nested, scenario_schema(), _validate, delay_steps))
+        return cls(_finish(_validate(scenario_schema(), nested, "")))
 
 
 _CHECK_TEXT = {"positive": "> 0", "nonnegative": ">= 0", "finite": "a finite number",
@@ -490,6 +494,7 @@ def load_scenario(path: str | os.PathLike | None = None, *, case: str | None = N
     """Read, override, select and validate; raise ConfigError on anything that must not run
     (including more than ``max_steps`` steps; None: no limit)."""
     data = read_yaml(path if path is not None else default_config_path())
+    with_controller_defaults(data)
     for item in overrides:
         key, value = parse_set(item)
         apply_override(data, key, value)
@@ -501,8 +506,8 @@ def load_scenario(path: str | os.PathLike | None = None, *, case: str | None = N
         data["duration"] = duration
     if _arm_model(data):
         from . import arm
-        return Scenario(arm.validate(data, SCHEMA, _validate, delay_steps))
-    values = _validate(SCHEMA, data, "")
+        return Scenario(arm.validate(data, scenario_schema(), _validate, delay_steps))
+    values = _validate(scenario_schema(), data, "")
     check_steps(values, max_steps)
     return Scenario(_finish(resolve_models(values, ONE_DOF)))
 
@@ -511,10 +516,37 @@ def scenario_from_values(values: Mapping[str, Any]) -> Scenario:
     """Validate an in-memory nested mapping as if it had been read from a file."""
     import copy
     data = copy.deepcopy(dict(values))
+    with_controller_defaults(data)
     if _arm_model(data):
         from . import arm
-        return Scenario(arm.validate(data, SCHEMA, _validate, delay_steps))
-    return Scenario(_finish(resolve_models(_validate(SCHEMA, data, ""), ONE_DOF)))
+        return Scenario(arm.validate(data, scenario_schema(), _validate, delay_steps))
+    values = _validate(scenario_schema(), data, "")
+    return Scenario(_finish(resolve_models(values, ONE_DOF)))
+
+
+def with_controller_defaults(data: dict[str, Any]) -> None:
+    """Add each controller section that a scenario's nested values leave out, with the
+    controller's defaults (``ControllerSpec.defaults``), in place; on an arm scenario the
+    sections of the controllers with an n-joint form, each number once per joint."""
+    defaults = registry.section_defaults()
+    paths: Any = defaults
+    joints = None
+    if model_kind(data) == ARM:
+        from . import arm
+        paths = arm.arm_sections()
+        given = data["robots"].get("joints")
+        joints = len(given) if isinstance(given, list) else None
+
+    def fill(value: Any) -> Any:
+        number = isinstance(value, (int, float)) and not isinstance(value, bool)
+        return [value] * joints if joints is not None and number else value
+    for path in paths:
+        *parents, last = path.split(".")
+        node: Any = data
+        for part in parents:
+            node = node.get(part) if isinstance(node, dict) else None
+        if isinstance(node, dict) and last not in node:
+            node[last] = {k: fill(v) for k, v in defaults[path].items()}
 
 
 def _arm_model(data: dict[str, Any]) -> bool:
