@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from teleop_analysis import bag_cli
+from teleop_analysis.bag import cli as bag_cli
 from teleop_bringup import ros_cdr
 from teleop_bringup.arm_metrics import tip_forces
 from teleop_bringup.arm_view import ArmView

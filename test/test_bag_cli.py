@@ -6,7 +6,8 @@ import math
 import numpy as np
 import pytest
 
-from teleop_analysis import bag_cli
+from teleop_analysis.bag import cli as bag_cli
+from teleop_analysis.bag.export import topic_file_stem
 from teleop_bringup import sim_cli
 from teleop_bringup.bag_reader import read_trajectory
 from teleop_bringup.inprocess import run_inprocess
@@ -81,7 +82,7 @@ def test_export_per_topic_csv_and_npz(bag, tmp_path, capsys):
     rc, out, err = run_cli(capsys, "export", bag, "--csv", d)
     assert rc == 0, err
     files = sorted(p.name for p in d.iterdir())
-    assert files == sorted(bag_cli.topic_file_stem(t) + ".csv" for t in topics.ALL_TOPICS)
+    assert files == sorted(topic_file_stem(t) + ".csv" for t in topics.ALL_TOPICS)
     tel = read_csv(d / "teleop_slave_telemetry.csv")
     assert list(tel) == ["log_time_ns"] + list(LAYOUTS["slave_telemetry"].fields)
     np.testing.assert_array_equal(tel["k"], np.arange(1000))

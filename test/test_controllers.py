@@ -52,7 +52,7 @@ def test_pd_launch_csv_equals_teleop_sim(tmp_path):
     assert run.returncode == 0, run.stderr
     subprocess.run([PY, "-m", "teleop_bringup.sim_cli", *args, "--csv", str(sim_csv)],
                    check=True, capture_output=True)
-    subprocess.run([PY, "-m", "teleop_analysis.bag_cli", "export", str(bag), "--csv",
+    subprocess.run([PY, "-m", "teleop_analysis.bag.cli", "export", str(bag), "--csv",
                     str(bag_csv)], check=True, capture_output=True)
     assert "coupling_m" in sim_csv.read_text().splitlines()[0]
     assert bag_csv.read_text() == sim_csv.read_text()

@@ -69,7 +69,7 @@ def test_launch_end_to_end_is_lossless_and_bit_exact(tmp_path):
     sim_csv, bag_csv = tmp_path / "sim.csv", tmp_path / "bag.csv"
     subprocess.run([PY, "-m", "teleop_bringup.sim_cli", *args, "--csv", str(sim_csv)],
                    check=True, capture_output=True)
-    subprocess.run([PY, "-m", "teleop_analysis.bag_cli", "export", str(bag), "--csv",
+    subprocess.run([PY, "-m", "teleop_analysis.bag.cli", "export", str(bag), "--csv",
                     str(bag_csv)], check=True, capture_output=True)
     assert bag_csv.read_text() == sim_csv.read_text()
 

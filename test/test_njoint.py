@@ -106,13 +106,13 @@ def test_launch_csv_equals_teleop_sim_bytes(tmp_path):
     sim = subprocess.run([PY, "-m", "teleop_bringup.sim_cli", *args, "--csv", str(sim_csv)],
                          check=True, capture_output=True, text=True)
     assert "tip force" in sim.stdout                 # the arm metrics' summary
-    subprocess.run([PY, "-m", "teleop_analysis.bag_cli", "export", str(bag), "--csv",
+    subprocess.run([PY, "-m", "teleop_analysis.bag.cli", "export", str(bag), "--csv",
                     str(bag_csv)], check=True, capture_output=True)
     header = sim_csv.read_text().splitlines()[0].split(",")
     assert header[:8] == ["k", "t", "p_d_x", "p_d_y", "p_m_x", "p_m_y", "p_s_x", "p_s_y"]
     assert "f_e_hat__elbow" in header and "s_s__shoulder" in header
     assert bag_csv.read_bytes() == sim_csv.read_bytes()
-    metrics = subprocess.run([PY, "-m", "teleop_analysis.bag_cli", "metrics", str(bag), *args,
+    metrics = subprocess.run([PY, "-m", "teleop_analysis.bag.cli", "metrics", str(bag), *args,
                               "--json"], capture_output=True, text=True, timeout=60)
     assert metrics.returncode == 0, metrics.stderr
     assert '"force_rms_error"' in metrics.stdout and '"phases"' in metrics.stdout

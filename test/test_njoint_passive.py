@@ -172,7 +172,7 @@ def test_launch_csv_equals_teleop_sim_bytes(controller, tmp_path):
     assert run.returncode == 0, run.stdout + run.stderr
     subprocess.run([PY, "-m", "teleop_bringup.sim_cli", *args, "--csv", str(sim_csv)],
                    check=True, capture_output=True, text=True)
-    subprocess.run([PY, "-m", "teleop_analysis.bag_cli", "export", str(bag), "--csv",
+    subprocess.run([PY, "-m", "teleop_analysis.bag.cli", "export", str(bag), "--csv",
                     str(bag_csv)], check=True, capture_output=True)
     header = sim_csv.read_text().splitlines()[0].split(",")
     field = {"wave": "e_sent_m__elbow", "tdpa": "e_obs_s__shoulder"}[controller]

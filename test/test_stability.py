@@ -16,9 +16,10 @@ import pytest
 
 from teleop_analysis.hybrid import (LoopModel, characteristic, hybrid_derived, hybrid_ideal,
                                     hybrid_printed)
-from teleop_analysis.llewellyn import (apply_key, check, count_rhp_zeros, eta,
-                                       frequency_conditions, max_round_trip_delay,
-                                       one_plus_cos_angle, pole_check, stability_map)
+from teleop_analysis.llewellyn import (apply_key, check, eta, frequency_conditions,
+                                       max_round_trip_delay, one_plus_cos_angle, pole_check,
+                                       stability_map)
+from teleop_analysis.llewellyn_poles import count_rhp_zeros
 from teleop_analysis.stability_cli import ScenarioSource, main
 from teleop_analysis.timedomain import simulate_two_port, sinusoid_response
 

@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from teleop_analysis import bag_cli
+from teleop_analysis.bag import cli as bag_cli
 from teleop_bringup import ros_cdr
 from teleop_bringup.mcap_writer import Ros2McapWriter, message_definition
 from teleop_bringup.sim import run_reference

@@ -15,7 +15,7 @@ import time
 import numpy as np
 import pytest
 
-from teleop_analysis import bag_cli
+from teleop_analysis.bag import cli as bag_cli
 from teleop_bringup.bag_reader import read_rows
 from teleop_bringup.view import VIEW_TOPICS, view_topic
 from teleop_channel import topics

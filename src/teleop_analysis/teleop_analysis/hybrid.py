@@ -237,7 +237,6 @@ def printed_rational(model: LoopModel) -> dict[str, tuple[np.ndarray, np.ndarray
 X_S, FH_HAT, FE_HAT, TAU_M, TAU_S, F_H, S_M, S_S = range(8)
 R_SM, R_SS = 6, 7        # rows of the two sliding equations (kept last: dropped without smc)
 CHUNK = 4096             # frequencies per batched solve (keeps the work arrays in cache)
-UNKNOWNS = ("X_s", "F_h_hat", "F_e_hat", "tau_m", "tau_s", "F_h", "S_m", "S_s")
 
 
 def loop_matrices(model: LoopModel, s, *, z1=None, z2=None) -> tuple[np.ndarray, np.ndarray]:

@@ -28,7 +28,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from .hybrid import FORMS, LoopModel, frequency_grid, hybrid_matrix
-from .llewellyn_poles import PoleCheck, count_rhp_zeros, pole_check, poles_printed  # noqa: F401
+from .llewellyn_poles import PoleCheck, pole_check
 
 DEFAULT_OMEGA_MIN = 1e-3
 DEFAULT_POINTS = 4000

@@ -76,14 +76,6 @@ def tip_jacobian(arm: ArmParams, q: np.ndarray) -> np.ndarray:
     return np.vstack([jx, jy])
 
 
-def tip_positions(arm: ArmParams, q: np.ndarray) -> np.ndarray:
-    """Tip positions (steps × 2) of joint trajectories q (steps × n)."""
-    th = np.cumsum(np.asarray(q, dtype=float), axis=1)
-    lengths = np.asarray(arm.length)
-    return np.stack([(lengths * np.cos(th)).sum(axis=1), (lengths * np.sin(th)).sum(axis=1)],
-                    axis=1)
-
-
 def tip_jacobians(arm: ArmParams, q: np.ndarray) -> np.ndarray:
     """J(q) of joint trajectories q (steps × n): steps × 2 × n."""
     th = np.cumsum(np.atleast_2d(np.asarray(q, dtype=float)), axis=1)

@@ -24,6 +24,9 @@ from teleop_plants.observer import MASTER_SIGN, SLAVE_SIGN, ObserverParams
 from teleop_plants.operator import EXCITATION_QUANTITIES, Excitation, OperatorParams, multisine
 from teleop_plants.path import PathParams
 from teleop_plants.plant import PlantParams
+from teleop_plants.schema import (ConfigError, boolean, finite, integer_at_least, nonnegative,
+                                  one_of, optional_nonnegative, optional_positive, positive,
+                                  probability)
 from teleop_plants.wall import WallParams
 
 from teleop_control import registry
@@ -48,11 +51,6 @@ def delay_steps(delay: float, dt: float) -> int:
     if abs(d - n) > 1e-9 * max(1.0, abs(d)):
         raise ValueError(f"not a whole number of samples (dt = {dt!r} s, T/dt = {d:.6g})")
     return int(n)
-
-
-from teleop_plants.schema import (Check, ConfigError, boolean, finite,  # noqa: F401, E402
-                                  integer_at_least, nonnegative, one_of, optional_nonnegative,
-                                  optional_positive, positive, probability)
 
 
 def _plant():

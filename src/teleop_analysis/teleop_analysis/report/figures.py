@@ -9,10 +9,11 @@ from pathlib import Path
 import numpy as np
 
 from .metrics import WINDOW_TITLES, peak_deviation
-from .plan import BASELINE, PROPOSED, Plan, case_label
+from ..cases import case_label
+from .plan import BASELINE, PROPOSED, Plan
 from .results import ReportRuns, RunOutcome
 from .verdicts import THRESHOLDS
-from .figure_common import DPI, delay_text, legend_unique, plt_agg  # noqa: F401
+from .figure_common import DPI, delay_text, plt_agg
 
 WINDOW_COLORS = {"contact_onset": "#f6d7b0", "held_contact": "0.88", "release": "#cfe3f3"}
 

@@ -25,7 +25,7 @@ from teleop_scenario.config import Scenario, load_scenario
 
 from . import stability
 
-from ..cases import case_label, reference_case  # noqa: F401  (re-exported)
+from ..cases import reference_case
 from .text import ms
 
 DEFAULT_DELAYS_MS = (1.0, 10.0, 50.0, 100.0, 200.0)

@@ -41,10 +41,6 @@ class FormFinding:
     limiting: str                  # what fails just above the maximum
     runnable_ms: float | None      # the largest whole-sample T1 = T2 (ms) within it
 
-    @property
-    def certifies_scenario(self) -> bool:
-        return self.absolutely_stable
-
 
 def _failing(r) -> list[str]:
     out = []
