@@ -19,7 +19,6 @@ Rows are filled in one pass in the layout's order, checked by field name at cons
 """
 from __future__ import annotations
 
-from teleop_plants.arm_side import ArmSide
 from teleop_plants.joint_laws import JointReader
 from teleop_plants.joint_layouts import check_recipe, per_joint
 from teleop_scenario.kinds import ARM
@@ -43,6 +42,8 @@ class ArmMasterStation:
     """
 
     def __init__(self, params: ArmMasterParams):
+        # the arm's models (numpy, MuJoCo) only when an arm is built: every node imports this
+        from teleop_plants.arm_side import ArmSide
         self.p = params
         self.dt = params.dt
         self.joints = params.joints

@@ -1,7 +1,9 @@
 """The scenario: config/paper.yaml loaded into typed, validated objects.
 
 The file is the single source of truth; this module holds only its schema (which keys
-exist, what each must satisfy), never values. ``load_scenario`` reads a file, applies
+exist, what each must satisfy), never values. A controller's parameter section that the file
+leaves out takes the controller's defaults (``ControllerSpec.defaults``), so adding a
+controller edits no scenario file. ``load_scenario`` reads a file, applies
 ``--set section.key=value`` overrides, then the named selections ``case`` (Table 2: a scale
 on the slave's nominal model) and ``controller``; the result is a :class:`Scenario` whose
 ``to_flat()`` / ``from_flat()`` carry it, resolved, as ROS parameters to the nodes.

@@ -20,7 +20,6 @@ station or the 1-DOF one.
 """
 from __future__ import annotations
 
-from teleop_plants.arm_side import ArmSide
 from teleop_plants.joint_laws import JointReader
 from teleop_plants.joint_layouts import check_recipe, per_joint
 from teleop_scenario.kinds import ARM
@@ -44,6 +43,8 @@ class ArmSlaveStation:
     """
 
     def __init__(self, params: ArmSlaveParams):
+        # the arm's models (numpy, MuJoCo) only when an arm is built: every node imports this
+        from teleop_plants.arm_side import ArmSide
         self.p = params
         self.dt = params.dt
         self.joints = params.joints
