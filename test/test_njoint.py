@@ -17,7 +17,8 @@ from teleop_bringup.inprocess import run_inprocess
 from teleop_bringup.metrics import compute_metrics
 from teleop_bringup.sim import run_reference
 from teleop_bringup.trajectory import columns_equal
-from teleop_scenario.arm import is_arm, layouts_for
+from teleop_scenario.arm import layouts_for
+from teleop_scenario.kinds import ARM, ONE_DOF, kind
 from teleop_scenario.config import ConfigError, Scenario, load_scenario
 
 PY = sys.executable
@@ -35,7 +36,7 @@ def short(controller: str = "smc", duration: float = 4.0, extra=()) -> Scenario:
 
 def test_scenario_declares_its_arms_and_the_paper_scenario_stays_1dof():
     sc = load_scenario(CONFIG)
-    assert is_arm(sc) and not is_arm(load_scenario())
+    assert kind(sc) == ARM and kind(load_scenario()) == ONE_DOF
     assert sc.values["robots"]["joints"] == ["shoulder", "elbow"]
     # Table 2's case scales the slave's nominal model
     over = load_scenario(CONFIG, case="over")
@@ -105,13 +106,13 @@ def test_launch_csv_equals_teleop_sim_bytes(tmp_path):
     sim = subprocess.run([PY, "-m", "teleop_bringup.sim_cli", *args, "--csv", str(sim_csv)],
                          check=True, capture_output=True, text=True)
     assert "tip force" in sim.stdout                 # the arm metrics' summary
-    subprocess.run([PY, "-m", "teleop_analysis.bag_cli", "export", str(bag), "--csv",
+    subprocess.run([PY, "-m", "teleop_analysis.bag.cli", "export", str(bag), "--csv",
                     str(bag_csv)], check=True, capture_output=True)
     header = sim_csv.read_text().splitlines()[0].split(",")
     assert header[:8] == ["k", "t", "p_d_x", "p_d_y", "p_m_x", "p_m_y", "p_s_x", "p_s_y"]
     assert "f_e_hat__elbow" in header and "s_s__shoulder" in header
     assert bag_csv.read_bytes() == sim_csv.read_bytes()
-    metrics = subprocess.run([PY, "-m", "teleop_analysis.bag_cli", "metrics", str(bag), *args,
+    metrics = subprocess.run([PY, "-m", "teleop_analysis.bag.cli", "metrics", str(bag), *args,
                               "--json"], capture_output=True, text=True, timeout=60)
     assert metrics.returncode == 0, metrics.stderr
     assert '"force_rms_error"' in metrics.stdout and '"phases"' in metrics.stdout

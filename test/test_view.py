@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from teleop_analysis import bag_cli
+from teleop_analysis.bag import cli as bag_cli
 from teleop_bag import cdr
 from teleop_bag.definitions import message_definition
 from teleop_bag.writer import Ros2McapWriter

@@ -1,7 +1,9 @@
 """The scenario: config/paper.yaml loaded into typed, validated objects.
 
 The file is the single source of truth; this module holds only its schema (which keys
-exist, what each must satisfy), never values. ``load_scenario`` reads a file, applies
+exist, what each must satisfy), never values. A controller's parameter section that the file
+leaves out takes the controller's defaults (``ControllerSpec.defaults``), so adding a
+controller edits no scenario file. ``load_scenario`` reads a file, applies
 ``--set section.key=value`` overrides, then the named selections ``case`` (Table 2: a scale
 on the slave's nominal model) and ``controller``; the result is a :class:`Scenario` whose
 ``to_flat()`` / ``from_flat()`` carry it, resolved, as ROS parameters to the nodes.
@@ -24,9 +26,14 @@ from teleop_plants.observer import MASTER_SIGN, SLAVE_SIGN, ObserverParams
 from teleop_plants.operator import EXCITATION_QUANTITIES, Excitation, OperatorParams, multisine
 from teleop_plants.path import PathParams
 from teleop_plants.plant import PlantParams
+from teleop_plants.schema import (ConfigError, boolean, finite, integer_at_least, nonnegative,
+                                  one_of, optional_nonnegative, optional_positive, positive,
+                                  probability)
 from teleop_plants.wall import WallParams
 
 from teleop_control import registry
+
+from .kinds import ARM, KINDS, ONE_DOF, model_kind, resolve_models
 
 
 # The most steps (duration / dt) a scenario may have unless the caller raises the limit
@@ -46,11 +53,6 @@ def delay_steps(delay: float, dt: float) -> int:
     if abs(d - n) > 1e-9 * max(1.0, abs(d)):
         raise ValueError(f"not a whole number of samples (dt = {dt!r} s, T/dt = {d:.6g})")
     return int(n)
-
-
-from teleop_plants.schema import (Check, ConfigError, boolean, finite,  # noqa: F401, E402
-                                  integer_at_least, nonnegative, one_of, optional_nonnegative,
-                                  optional_positive, positive, probability)
 
 
 def _plant():
@@ -100,7 +102,7 @@ EXCITATION_SCHEMA = {
     "periods": integer_at_least(2),         # the first: fade-in and settling; the rest measured
 }
 
-SCHEMA: dict[str, Any] = {
+_BASE_SCHEMA: dict[str, Any] = {
     "dt": positive,
     "duration": positive,
     "controller": lambda key, value: one_of(*controller_names())(key, value),
@@ -124,17 +126,21 @@ def controller_names() -> tuple[str, ...]:
     return registry.names()
 
 
-def _add_controller_sections(schema: dict[str, Any]) -> None:
-    """Each controller family's parameter sections, at their dotted paths."""
+def scenario_schema() -> dict[str, Any]:
+    """The 1-DOF scenario's schema: :data:`_BASE_SCHEMA` with the parameter sections of every
+    controller registered now, at their dotted paths (read on every load: a test may
+    register a controller of its own)."""
+    schema = dict(_BASE_SCHEMA)
     for path, section in registry.schema_sections().items():
         node = schema
         *parents, last = path.split(".")
         for part in parents:
-            node = node.setdefault(part, {})
+            node[part] = node = dict(node.get(part, {}))
         node[last] = dict(section)
+    return schema
 
 
-_add_controller_sections(SCHEMA)
+SCHEMA = scenario_schema()     # with the product's controllers
 
 
 def _validate(schema: Mapping[str, Any], data: Any, prefix: str) -> dict[str, Any]:
@@ -218,12 +224,6 @@ def apply_override(data: dict[str, Any], key: str, value: Any) -> None:
 
 
 # ---- the typed scenario ------------------------------------------------------------------
-def _nested_get(data: Mapping[str, Any], key: str) -> Any:
-    for part in key.split("."):
-        data = data[part]
-    return data
-
-
 @dataclass(frozen=True)
 class Scenario:
     """A resolved, validated scenario: the selections applied, every model filled in."""
@@ -271,10 +271,6 @@ class Scenario:
     def section(self, side: str, name: str) -> dict[str, float]:
         """One sub-section of a side, e.g. section("slave", "impedance")."""
         return dict(self.values[side][name])
-
-    @property
-    def impairment_seed(self) -> int:
-        return self.values["channel"]["impairments"]["seed"]
 
     @property
     def watchdog_timeout(self) -> float:
@@ -345,8 +341,8 @@ class Scenario:
         nested["cases"] = {case: {"m_hat_scale": 1.0, "c_hat_scale": 1.0}}  # already applied
         if _arm_model(nested):
             from . import arm
-            return cls(arm.validate(nested, SCHEMA, _validate, delay_steps))
-        return cls(_finish(_validate(SCHEMA, nested, "")))
+            return cls(arm.validate(nested, scenario_schema(), _validate, delay_steps))
+        return cls(_finish(_validate(scenario_schema(), nested, "")))
 
 
 _CHECK_TEXT = {"positive": "> 0", "nonnegative": ">= 0", "finite": "a finite number",
@@ -364,7 +360,7 @@ def describe_key(key: str) -> str:
     rule, source = walk(SCHEMA), "config/paper.yaml"
     if rule is None:                       # a key of the n-joint arms' schema
         from . import arm
-        rule, source = walk(arm.arm_schema(2, SCHEMA)), f"config/{arm.DEFAULT_FILE}"
+        rule, source = walk(arm.arm_schema(2, SCHEMA)), f"config/{KINDS[ARM].default_file}"
     name = getattr(rule, "__name__", "")
     what = _CHECK_TEXT.get(name, "")
     if name.startswith("per_joint_"):
@@ -391,8 +387,8 @@ def flat_keys() -> list[str]:
     (read and validated from its file: numpy and the arm modules load with it)."""
     keys = one_dof_keys()
     try:
-        from . import arm
-        arm_keys = list(load_scenario(default_config_path(arm.DEFAULT_FILE)).to_flat())
+        arm_keys = list(load_scenario(default_config_path(KINDS[ARM].default_file))
+                        .to_flat())
     except ConfigError:                  # no arm scenario file installed
         arm_keys = []
     return keys + [k for k in ["robots.model"] + arm_keys if k not in keys]
@@ -440,24 +436,6 @@ def _check_excitation(e: Mapping[str, Any], dt: float) -> None:
     if e["omega_max"] >= math.pi / dt:
         raise ConfigError(f"excitation.omega_max = {e['omega_max']!r}: must be below the "
                           f"Nyquist frequency π/dt = {math.pi / dt:.6g} rad/s")
-
-
-def _resolve(values: dict[str, Any]) -> dict[str, Any]:
-    """Apply the case (Table 2) to the slave's nominal model; fill observer models."""
-    case = values["case"]
-    if case not in values["cases"]:
-        raise ConfigError(f"case = {case!r}: must be one of {', '.join(values['cases'])}")
-    scale = values["cases"][case]
-    nominal = values["slave"]["nominal"]
-    nominal["m_hat"] *= scale["m_hat_scale"]
-    nominal["c_hat"] *= scale["c_hat_scale"]
-    for side in ("master", "slave"):
-        obs, nom = values[side]["observer"], values[side]["nominal"]
-        if obs["m_hat"] is None:
-            obs["m_hat"] = nom["m_hat"]
-        if obs["c_hat"] is None:
-            obs["c_hat"] = nom["c_hat"]
-    return values
 
 
 def default_config_path(name: str = "paper.yaml") -> Path:
@@ -516,6 +494,7 @@ def load_scenario(path: str | os.PathLike | None = None, *, case: str | None = N
     """Read, override, select and validate; raise ConfigError on anything that must not run
     (including more than ``max_steps`` steps; None: no limit)."""
     data = read_yaml(path if path is not None else default_config_path())
+    with_controller_defaults(data)
     for item in overrides:
         key, value = parse_set(item)
         apply_override(data, key, value)
@@ -527,27 +506,53 @@ def load_scenario(path: str | os.PathLike | None = None, *, case: str | None = N
         data["duration"] = duration
     if _arm_model(data):
         from . import arm
-        return Scenario(arm.validate(data, SCHEMA, _validate, delay_steps))
-    values = _validate(SCHEMA, data, "")
+        return Scenario(arm.validate(data, scenario_schema(), _validate, delay_steps))
+    values = _validate(scenario_schema(), data, "")
     check_steps(values, max_steps)
-    return Scenario(_finish(_resolve(values)))
+    return Scenario(_finish(resolve_models(values, ONE_DOF)))
 
 
 def scenario_from_values(values: Mapping[str, Any]) -> Scenario:
     """Validate an in-memory nested mapping as if it had been read from a file."""
     import copy
     data = copy.deepcopy(dict(values))
+    with_controller_defaults(data)
     if _arm_model(data):
         from . import arm
-        return Scenario(arm.validate(data, SCHEMA, _validate, delay_steps))
-    return Scenario(_finish(_resolve(_validate(SCHEMA, data, ""))))
+        return Scenario(arm.validate(data, scenario_schema(), _validate, delay_steps))
+    values = _validate(scenario_schema(), data, "")
+    return Scenario(_finish(resolve_models(values, ONE_DOF)))
+
+
+def with_controller_defaults(data: dict[str, Any]) -> None:
+    """Add each controller section that a scenario's nested values leave out, with the
+    controller's defaults (``ControllerSpec.defaults``), in place; on an arm scenario the
+    sections of the controllers with an n-joint form, each number once per joint."""
+    defaults = registry.section_defaults()
+    paths: Any = defaults
+    joints = None
+    if model_kind(data) == ARM:
+        from . import arm
+        paths = arm.arm_sections()
+        given = data["robots"].get("joints")
+        joints = len(given) if isinstance(given, list) else None
+
+    def fill(value: Any) -> Any:
+        number = isinstance(value, (int, float)) and not isinstance(value, bool)
+        return [value] * joints if joints is not None and number else value
+    for path in paths:
+        *parents, last = path.split(".")
+        node: Any = data
+        for part in parents:
+            node = node.get(part) if isinstance(node, dict) else None
+        if isinstance(node, dict) and last not in node:
+            node[last] = {k: fill(v) for k, v in defaults[path].items()}
 
 
 def _arm_model(data: dict[str, Any]) -> bool:
     """True for a scenario of n-joint arms (teleop_scenario.arm); a ``robots`` section of the
     1-DOF model (``model: mass_damper``, nothing else) is dropped: the paper's system."""
-    from .arm import robot_model
-    if robot_model(data) != "mass_damper":
+    if model_kind(data) != ONE_DOF:
         return True
     robots = data.pop("robots", None)
     if robots is not None and set(robots) - {"model"}:
