@@ -147,11 +147,6 @@ class TwoHosts:
                            capture_output=True, text=True, check=True, timeout=10)
         return dict(zip(names, (int(x) for x in r.stdout.split())))
 
-    def set_link(self, up: bool) -> None:
-        """Take the link down or up (both ends), e.g. for an outage."""
-        for s in SIDES:
-            _ip("-n", self.ns[s], "link", "set", self.veth[s], "up" if up else "down")
-
     def __enter__(self) -> TwoHosts:
         return self.create()
 

@@ -4,15 +4,18 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from teleop_scenario.cli import BadInput
+from teleop_scenario.cli import Exit, register_error
 
 FLOAT64_MULTIARRAY = "std_msgs/msg/Float64MultiArray"
 MCAP_MAGIC = b"\x89MCAP0\r\n"
 
 
-class BagError(BadInput):
-    """A file that is not a readable teleop bag (the message says why, in one line; a
-    command reports it as ``prog: error: ...``, exit 2)."""
+class BagError(Exception):
+    """A file that is not a readable teleop bag (the message says why, in one line; every
+    command reports it as ``prog: error: ...``, exit 2: registered with the CLI's errors)."""
+
+
+register_error(BagError, Exit.BAD_INPUT)
 
 
 def resolve(path: str | Path):

@@ -472,12 +472,13 @@ class Launcher:
             extra += max(0, r - s)
             mark = "  LOST" if r < s else "  EXTRA" if r > s else ""
             print(f"{topic:34s} {s:10d} {r:10d}{mark}")
+        from .bag_files import BagError
         from .readback import read_back
         try:
             back = read_back(self.bag, self.scenario, self.mode, self.run_id,
                              late_bound=self.late_bound, late_warn=self.late_warn,
                              diverged=diverged)
-        except BadInput as err:           # a BagError: the recorder left no readable bag
+        except BagError as err:           # the recorder left no readable bag
             if diverged:                  # diverged before every side's telemetry was out
                 return self.fail(Exit.FAILED, describe_divergence(
                     find_divergence(self.bag, self.diverged_at, self.run_id), Exit.FAILED))

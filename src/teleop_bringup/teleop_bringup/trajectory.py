@@ -66,11 +66,6 @@ def guess_controller(master_fields, slave_fields) -> tuple[str, tuple[str, ...]]
     raise ValueError("telemetry fields of no registered controller")
 
 
-def _guess_controller(master_fields, slave_fields) -> str:
-    """The controller only (:func:`guess_controller` gives the joints too)."""
-    return guess_controller(master_fields, slave_fields)[0]
-
-
 @dataclass
 class Trajectory:
     """Master and slave telemetry as arrays, one entry per step, indexed by field name."""

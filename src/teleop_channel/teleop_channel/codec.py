@@ -32,7 +32,7 @@ import math
 import operator
 from array import array
 from typing import Any
-from collections.abc import Iterable, Sequence
+from collections.abc import Sequence
 
 from teleop_plants.layouts import Delivery, Layout
 
@@ -265,7 +265,3 @@ def rows_from_flat(layout: Layout, data: Sequence[float], n: int) -> list[Any]:
                                             [v == 1.0 for v in data[1::width]], samples)))
     return list(map(row._make, zip(*[data[i::width] for i in range(width)])))
 
-
-def iter_rows(layout: Layout, messages: Iterable[Any]) -> Iterable[Any]:
-    for msg in messages:
-        yield from decode(layout, msg, check_finite=False)

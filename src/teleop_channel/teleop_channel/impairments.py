@@ -48,7 +48,6 @@ from collections.abc import Mapping
 from teleop_plants.layouts import Delivery, Sample
 
 LOSS_MODELS = ("none", "bernoulli", "gilbert_elliott")
-DIRECTIONS = ("master_to_slave", "slave_to_master")   # direction index -> name
 
 
 def _probability(name: str, v: float) -> None:
@@ -166,10 +165,6 @@ class ImpairmentProcess:
         self._dup_rng = random.Random(stream_seed(seed, direction, "duplicate"))
         self._bad = False           # Gilbert-Elliott state (starts good)
         self.enabled = params.enabled
-
-    @property
-    def in_bad_state(self) -> bool:
-        return self._bad
 
     def draw(self) -> Fate:
         """The fate of the next sample (call once per sample, in sample order)."""
@@ -401,8 +396,3 @@ def impairment_params(scenario) -> ImpairmentParams:
     """The scenario's ``channel.impairments`` as :class:`ImpairmentParams`."""
     return ImpairmentParams.from_mapping(scenario.values["channel"]["impairments"])
 
-
-def lines_for(scenario) -> tuple[ImpairedLine, ImpairedLine]:
-    """(master -> slave, slave -> master) lines of a scenario, directions 0 and 1."""
-    params = impairment_params(scenario)
-    return (ImpairedLine(scenario.d1, params, 0), ImpairedLine(scenario.d2, params, 1))

@@ -39,8 +39,9 @@ Adopting it in a new command (teleop-report, a new teleop-bag verb, ...)::
         return Exit.OK
 
 The console script calls ``main()`` and exits with what it returns. An error class of a
-higher package becomes a known error by subclassing :class:`BadInput` or :class:`RunFailed`
-(``teleop_bringup.bag_reader.BagError`` does), or by :func:`register_error`.
+higher package becomes a known error by subclassing :class:`BadInput` or :class:`RunFailed`,
+or, if it belongs to its own package, by :func:`register_error` (``BagError`` of the bag
+readers is registered so).
 """
 from __future__ import annotations
 
