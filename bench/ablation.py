@@ -36,7 +36,7 @@ LAUNCH_CORE = "teleop_bringup/teleop_bringup/launch.py"
 LAUNCH_PARAMS = "teleop_bringup/teleop_bringup/launch_params.py"
 NODE_PARAMS = "teleop_channel/teleop_channel/node_params.py"
 CONFIG = "teleop_scenario/teleop_scenario/config.py"
-TOOLS = "teleop_channel/teleop_channel/node_tools.py"
+SCHEDULING = "teleop_channel/teleop_channel/scheduling.py"
 WIRE = "teleop_channel/teleop_channel/wire.py"
 
 # name: (what is undone, environment, {file under src/: [(regex, replacement)]}, sections)
@@ -51,10 +51,10 @@ VARIANTS_14 = {
     "dds_above_loops": ("Fast DDS threads at SCHED_FIFO 25, above the loops",
                         {"TELEOP_DDS_PRIORITY": "25"}, {}, ("realtime", "loaded")),
     "switch_5ms": ("interpreter switch interval 5 ms (Python's default) instead of 0.5 ms",
-                   {}, {TOOLS: [(r"sys\.setswitchinterval\(0\.0005\)",
+                   {}, {SCHEDULING: [(r"sys\.setswitchinterval\(0\.0005\)",
                                  "sys.setswitchinterval(0.005)")]}, ("realtime", "loaded")),
     "release_at_20": ("release thread at the loops' priority", {}, {
-        TOOLS: [(r"= 20, 19, 10, 5", "= 20, 20, 10, 5")]}, ("realtime",)),
+        SCHEDULING: [(r"= 20, 19, 10, 5", "= 20, 20, 10, 5")]}, ("realtime",)),
     "relay_rows": ("relay forwards lock-step batches row by row", {}, {
         RELAY: [(r'self\.mode == "lockstep" and self\._forward_batch\(d, msg\)', "False")]},
         ("lockstep",)),
@@ -84,10 +84,10 @@ VARIANTS_14 = {
         ("lockstep", "realtime")),
     "spin_50us": ("(a candidate, not undone) the last 50 us before each deadline and "
                   "release a busy wait (REALTIME_SPIN)", {}, {
-        TOOLS: [(r"^REALTIME_SPIN = 0\.0$", "REALTIME_SPIN = 0.00005")]}, ("realtime", "loaded")),
+        SCHEDULING: [(r"^REALTIME_SPIN = 0\.0$", "REALTIME_SPIN = 0.00005")]}, ("realtime", "loaded")),
     "spin_100us": ("(a candidate, not undone) the last 100 us before each deadline and "
                    "release a busy wait (REALTIME_SPIN)", {}, {
-        TOOLS: [(r"^REALTIME_SPIN = 0\.0$", "REALTIME_SPIN = 0.0001")]}, ("realtime", "loaded")),
+        SCHEDULING: [(r"^REALTIME_SPIN = 0\.0$", "REALTIME_SPIN = 0.0001")]}, ("realtime", "loaded")),
     "python_yaml": ("scenario YAML read and written with the pure-Python PyYAML", {}, {
         CONFIG: [(r'getattr\(yaml, "CSafeLoader", yaml\.SafeLoader\)', "yaml.SafeLoader")],
         LAUNCH_PARAMS: [(r'getattr\(yaml, "CSafeDumper", yaml\.SafeDumper\)',

@@ -1,6 +1,6 @@
 """The machine's floor for a 1 kHz loop: a lone SCHED_FIFO thread that sleeps to absolute
 deadlines and does nothing else (no ROS, no other thread), with the settings of the
-system's stepping loop (the same priority, timer slack and sleep, node_tools).
+system's stepping loop (the same priority, timer slack and sleep, scheduling).
 
 ``python bench/rt_floor.py SECONDS OUT.npy``: saves each period's lateness (s: start time
 minus deadline) for SECONDS; the benchmark turns them into periods exactly as it does the
@@ -21,7 +21,7 @@ def main(argv: list[str]) -> int:
         return 2
     seconds, out = float(argv[0]), argv[1]
     import numpy as np
-    from teleop_channel.node_tools import LOOP_PRIORITY, realtime_thread, sleep_until
+    from teleop_channel.scheduling import LOOP_PRIORITY, realtime_thread, sleep_until
     how = realtime_thread(LOOP_PRIORITY)
     n = int(round(seconds / DT))
     late = np.zeros(n)

@@ -8,7 +8,7 @@ import sys
 import pytest
 
 from teleop_bringup import child_sched
-from teleop_channel.node_tools import sched_policy
+from teleop_channel.proc_stats import sched_policy
 
 PY = sys.executable
 
@@ -29,7 +29,7 @@ def test_an_unknown_policy_is_refused_naming_the_variable():
                                               ("other", "SCHED_OTHER")])
 def test_a_child_started_with_the_preexec_runs_under_the_policy(policy, expected):
     before = sched_policy()
-    code = "from teleop_channel.node_tools import sched_policy; print(sched_policy())"
+    code = "from teleop_channel.proc_stats import sched_policy; print(sched_policy())"
     out = subprocess.run([PY, "-c", code], capture_output=True, text=True, check=True,
                          preexec_fn=child_sched.preexec(policy, lambda: None))
     assert out.stdout.strip() == expected

@@ -24,7 +24,7 @@ import pytest
 
 from helpers import wait_for
 from teleop_channel.dds_profile import DDS_PRIORITY
-from teleop_channel.node_tools import (IO_PRIORITY, LOOP_PRIORITY, RECORDER_PRIORITY,
+from teleop_channel.scheduling import (IO_PRIORITY, LOOP_PRIORITY, RECORDER_PRIORITY,
                                        RECORDER_WRITER_NICE, RELEASE_PRIORITY,
                                        realtime_permitted)
 

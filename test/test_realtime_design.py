@@ -14,7 +14,7 @@ import pytest
 from teleop_channel import codec, dds_profile
 from teleop_channel.guard import SampleGuard
 from teleop_channel.impairments import ImpairedLine
-from teleop_channel.node_tools import private_subscription, take_all
+from teleop_channel.rclpy_private import private_subscription, take_all
 from teleop_channel.wire import wire_decode, wire_encode, wire_encode_rows, wire_parse
 from teleop_control import registry
 from teleop_plants import layouts
@@ -193,7 +193,7 @@ def test_the_stations_start_together_however_late_one_matches(ros_context):
 def test_a_warning_per_dropped_message_is_throttled_by_the_node():
     """rclpy's own throttle costs milliseconds a call (inspect); the nodes' costs a clock
     read, and lets one warning per key and period through."""
-    from teleop_channel.node_tools import throttled_warning
+    from teleop_channel.node_log import throttled_warning
 
     class Logger:
         def __init__(self):
@@ -217,7 +217,7 @@ def test_deferred_lines_reach_an_rclpy_logger_in_order(ros_context):
     """Warnings, infos and errors handed over by a real-time thread are logged by flush(),
     in order, through a real rclpy logger (which refuses one call site of two severities)."""
     from rclpy.node import Node
-    from teleop_channel.node_tools import DeferredLog
+    from teleop_channel.node_log import DeferredLog
     node = Node("test_deferred_log", context=ros_context)
     try:
         log = DeferredLog(node.get_logger())

@@ -1,6 +1,6 @@
 """A launched node's output as the launcher reads it: control lines, its error, its tail.
 
-A node writes two machine-readable lines to its standard output (node_tools.control_line):
+A node writes two machine-readable lines to its standard output (run_loop.control_line):
 ``PROGRESS k steps`` (the progress bar) and ``DIVERGED t`` (where a plant diverged). The rest
 is text: a line ``teleop-...: error: ...`` is the node's one-line error, warnings and errors
 are echoed, and the last 40 lines are kept for the report of a failed node.

@@ -20,7 +20,7 @@ Real-time mode is not touched: its loops and Fast DDS threads are SCHED_FIFO, an
 other threads keep the normal policy. ``TELEOP_LOCKSTEP_SCHED=other`` leaves lock-step
 nodes with the launcher's own policy, normally SCHED_OTHER (comparisons,
 ``bench/ablation.py``). Each node says the policy it ran under in its summary
-(``node_tools.sched_policy``). ROS-free.
+(``proc_stats.sched_policy``). ROS-free.
 """
 from __future__ import annotations
 

@@ -32,7 +32,7 @@ from datetime import datetime
 from pathlib import Path
 
 from teleop_channel import dds_profile, topics
-from teleop_channel.node_tools import (RECORDER_PRIORITY, RECORDER_PRIORITY_ENV,
+from teleop_channel.scheduling import (RECORDER_PRIORITY, RECORDER_PRIORITY_ENV,
                                        realtime_permitted)
 from teleop_scenario.cli import (ArgumentParser, BadInput, Exit, add_scenario_arguments,
                                  command, scenario_from_args)
@@ -202,7 +202,7 @@ class Launcher:
         the plant loops' sends also take stalled both loops for up to 100 ms under load, and
         a starved writing thread fell behind the publishers' history and lost messages.
         The station and relay nodes raise their other threads themselves
-        (teleop_channel.node_tools)."""
+        (teleop_channel.scheduling)."""
         env = dict(env)
         if name == "recorder" and self.mode == "realtime":
             env.setdefault(RECORDER_PRIORITY_ENV, str(RECORDER_PRIORITY))

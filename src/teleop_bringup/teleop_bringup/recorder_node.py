@@ -46,9 +46,9 @@ line on stderr saying how much was recorded and that the partial bag is recovera
 
 Environment: ``TELEOP_RECORDER_PRIORITY=N`` (N > 0): ``main()`` gives its Fast DDS
 threads SCHED_FIFO priority N, if permitted, and the thread that writes the bag normal
-scheduling at nice -10 (node_tools.nice_thread: ahead of normal load, but off the
+scheduling at nice -10 (scheduling.nice_thread: ahead of normal load, but off the
 kernel's real-time budget, whose throttling stalled the plant loops); teleop-launch sets
-it in real-time mode (see teleop_channel.node_tools).
+it in real-time mode (see teleop_channel.scheduling).
 
 Throughput: ``main()`` does not spin an executor per message: it waits on the
 subscriptions and takes everything queued on each (``record_pending``), and
@@ -324,7 +324,7 @@ class RecorderNode(DescribedNode):
             run_id, entries = record_tap.decode(data)
         except record_tap.TapDecodeError as exc:
             self._tap_errors += 1
-            from teleop_channel.node_tools import throttled_warning
+            from teleop_channel.node_log import throttled_warning
             throttled_warning(self.get_logger(), (id(self), "tap", topic),
                               "%s: dropped a record-tap message: %s" % (topic, exc))
             return
@@ -371,7 +371,7 @@ class RecorderNode(DescribedNode):
             self._view.offer(topic, data, log_time)
         except Exception as exc:
             self._view_errors += 1
-            from teleop_channel.node_tools import throttled_warning
+            from teleop_channel.node_log import throttled_warning
             throttled_warning(self.get_logger(), (id(self), "view", topic),
                               "view: %s: message not in the view: %s" % (topic, exc))
 
@@ -464,7 +464,7 @@ class RecorderNode(DescribedNode):
             size = path.stat().st_size
         except OSError:
             size = 0
-        from teleop_channel.node_tools import cpu_seconds, peak_rss_kb, sched_policy
+        from teleop_channel.proc_stats import cpu_seconds, peak_rss_kb, sched_policy
         summary = {
             "bag": str(path),
             "received": counts,
@@ -517,7 +517,7 @@ def main(args: Optional[list[str]] = None) -> int:
     """Console entry point ``teleop-recorder``: 0 once the bag is finished (a SIGINT or
     SIGTERM is how a recording ends), 2 on a bad parameter, 1 if the bag could not be
     written (the one-line error says how much was kept)."""
-    from teleop_channel.node_tools import node_help, wants_help
+    from teleop_channel.run_loop import node_help, wants_help
     if wants_help(args):
         return node_help(PROG, "The MCAP recorder node (bag_path and topics are required).",
                          RECORDER_PARAMS, scenario=False)
@@ -544,9 +544,9 @@ def main(args: Optional[list[str]] = None) -> int:
         executor.add_node(node)
         priority = _env_priority()
         if priority > 0:
-            from teleop_channel.node_tools import nice_thread, realtime_process
+            from teleop_channel.scheduling import nice_thread, realtime_process
             # every thread SCHED_FIFO but this one, which writes the bag: normal, nice -10,
-            # off the kernel's real-time budget (teleop_channel.node_tools)
+            # off the kernel's real-time budget (teleop_channel.scheduling)
             node.scheduling = (f"{realtime_process(priority, include_main=False)}; "
                                f"writer {nice_thread()}")
         # Record from the subscriptions directly (record_pending); spin the executor for

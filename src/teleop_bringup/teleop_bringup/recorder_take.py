@@ -4,7 +4,7 @@ One executor wake-up per message costs several times the recording itself (the r
 executor rebuilds its wait set each time), so the recorder takes every message already
 queued at each wake-up (``SubscriptionTaker.take_pending``), and its ``main()`` waits on
 the subscriptions alone (``SubscriptionTaker.wait``: one rcl wait set, made once,
-teleop_channel.node_tools.SubscriptionWaiter) instead
+teleop_channel.rclpy_private.SubscriptionWaiter) instead
 of spinning the executor, which also polls the node's services and rebuilds its wait set
 in Python.
 """
@@ -72,6 +72,6 @@ class SubscriptionTaker:
     def wait(self, timeout_sec: float) -> None:
         """Wait up to ``timeout_sec`` for a message on any of the subscriptions."""
         if self._waiter is None:
-            from teleop_channel.node_tools import SubscriptionWaiter
+            from teleop_channel.rclpy_private import SubscriptionWaiter
             self._waiter = SubscriptionWaiter(self._context, [s for _, s, _ in self._entries])
         self._waiter.wait(timeout_sec)

@@ -1,11 +1,14 @@
 """The single-process reference simulator.
 
-It wires the same :class:`MasterStation`, :class:`SlaveStation`, channel lines and
-:class:`Inbox` that the distributed nodes use, in the same order, so a lock-step run of the
-nodes must reproduce it bit for bit. Per step k: the master takes the slave sample delivered
-by k and steps; its sample goes into the T1 line; then the slave does the same with the T2
-line. (The order inside a step is immaterial: each side only sees samples at least one
-step old.)
+It drives the same data path the distributed nodes run: a
+:class:`~teleop_channel.station_core.StationCore` per side (guard, inbox, watchdog,
+station, counters, divergence) and a :class:`~teleop_channel.relay_core.RelayCore` per
+direction (guard, delay line, impairments), so a lock-step run of the nodes must reproduce
+it bit for bit. Per step k: the master steps with the slave sample delivered by k; its
+sample goes through the T1 direction to the slave's core; then the slave does the same
+through T2. (The order inside a step is immaterial: each side only sees samples at least
+one step old.) The cores are handed decoded rows here (StationCore.deliver,
+RelayCore.send), the nodes serialized messages: the same admission after the wire's checks.
 
 The lines are :class:`~teleop_channel.impairments.ImpairedLine` (directions 0 and 1, the
 scenario's ``channel.impairments``), which is exactly a DelayLine while every impairment is
@@ -24,11 +27,9 @@ from collections.abc import Callable, Iterable
 
 import numpy as np
 
-from teleop_channel.delay import Inbox
-from teleop_channel.impairments import ImpairedLine, impairment_params
-from teleop_channel.watchdog import Watchdog
+from teleop_channel.relay_core import RelayCore
+from teleop_channel.station_core import StationCore
 from teleop_master.arm_station import make_master_station
-from teleop_plants.plant import diverging
 from teleop_slave.arm_station import make_slave_station
 
 from teleop_scenario.config import Scenario
@@ -99,52 +100,33 @@ def run_reference(scenario: Scenario, steps: int | None = None,
     step order; ``keep=False`` keeps no trajectory (``RunResult.trajectory`` is None)."""
     n = scenario.steps if steps is None else steps
     # the stations the scenario declares: 1-DOF plants, or n-joint arms (teleop_scenario.arm)
-    master, slave = make_master_station(scenario), make_slave_station(scenario)
-    diverged = _divergence(master, slave)
-    params = impairment_params(scenario)
-    rest_m, rest_s = master.layouts.rest_master_sample(), master.layouts.rest_slave_sample()
-    to_slave = ImpairedLine(scenario.d1, params, 0, rest_m)
-    to_master = ImpairedLine(scenario.d2, params, 1, rest_s)
-    slave_inbox, master_inbox = Inbox(rest_m), Inbox(rest_s)
-    slave_inbox.extend(to_slave.opening(rest_m))
-    master_inbox.extend(to_master.opening(rest_s))
-    watch = scenario.watchdog_in_lockstep
-    wd_m = Watchdog.for_lockstep(scenario.watchdog_timeout, scenario.dt, scenario.d2)
-    wd_s = Watchdog.for_lockstep(scenario.watchdog_timeout, scenario.dt, scenario.d1)
-    chunks = _Chunks(n, scenario.controller, keep, sinks, getattr(master, "joints", ()))
-    diverged_at = None
+    master = StationCore(make_master_station(scenario), scenario, "master", steps=n)
+    slave = StationCore(make_slave_station(scenario), scenario, "slave", steps=n)
+    to_slave = RelayCore(scenario, 0, lockstep=True)
+    to_master = RelayCore(scenario, 1, lockstep=True)
+    slave.deliver(to_slave.opening_rows())
+    master.deliver(to_master.opening_rows())
+    chunks = _Chunks(n, scenario.controller, keep, sinks, master.station.joints)
     for k in range(n):
-        remote = master_inbox.take(k)
-        m_safe = wd_m.observe(k, remote.k) if watch else False
-        m_sample, m_tel = master.step(k, remote, m_safe)
-        slave_inbox.extend(to_slave.send(m_sample))
-        remote = slave_inbox.take(k)
-        s_safe = wd_s.observe(k, remote.k) if watch else False
-        s_sample, s_tel = slave.step(k, remote, s_safe)
-        master_inbox.extend(to_master.send(s_sample))
+        (m_sample,), (m_tel,) = master.advance(1)
+        slave.deliver(to_slave.send((m_sample,)))
+        (s_sample,), (s_tel,) = slave.advance(1)
+        master.deliver(to_master.send((s_sample,)))
         chunks.add(m_tel, s_tel)
-        if diverged(m_tel, s_tel):
-            diverged_at = m_tel.t
+        if master.diverged_at is not None or slave.diverged_at is not None:
             break
         if progress is not None and k % 1000 == 0:
             progress(k, n)
     trajectory = chunks.trajectory()
     faults = {
-        "master_to_slave": dict(to_slave.counts.as_dict(), rx_stale=slave_inbox.stale),
-        "slave_to_master": dict(to_master.counts.as_dict(), rx_stale=master_inbox.stale),
+        "master_to_slave": dict(to_slave.counts.as_dict(), rx_stale=slave.stale),
+        "slave_to_master": dict(to_master.counts.as_dict(), rx_stale=master.stale),
     }
-    if watch:
-        for side, wd in (("master", wd_m), ("slave", wd_s)):
+    if scenario.watchdog_in_lockstep:
+        for side, core in (("master", master), ("slave", slave)):
+            wd = core.watchdog
             faults[f"{side}_watchdog"] = {
                 "entries": wd.entries, "safe_steps": wd.safe_steps,
                 "transitions": [(int(t.time), t.safe) for t in wd.transitions]}
+    diverged_at = master.diverged_at if master.diverged_at is not None else slave.diverged_at
     return RunResult(trajectory, diverged_at is not None, diverged_at, faults)
-
-
-def _divergence(master, slave) -> Callable:
-    """The stop criterion on a step's telemetry: |state| or |torque| > 1e3 or not finite
-    (every joint's, for arms: the stations' ``watched`` fields)."""
-    if not hasattr(master, "watched"):
-        return lambda m, s: diverging(m.x_m, m.v_m, s.x_s, s.v_s, m.tau_m, s.tau_s)
-    wm, ws = master.watched, slave.watched
-    return lambda m, s: diverging(*(getattr(m, f) for f in wm), *(getattr(s, f) for f in ws))

@@ -1,7 +1,7 @@
 """The Fast DDS 2.14 XML profile teleop-launch gives its nodes.
 
 1. Writers' heartbeat period (both modes). A node ends by waiting until every reliable
-   reader acknowledged what it published (node_tools.wait_acked), and a reader
+   reader acknowledged what it published (run_loop.wait_acked), and a reader
    acknowledges when a heartbeat asks: Fast DDS's default period is 3 s, so a lock-step
    launch waited 0-3 s (1.5 s on average) at its end for nothing. HEARTBEAT_S = 50 ms
    (``<data_writer>`` default profile, ``times/heartbeatPeriod``): a lost sample is also
@@ -51,7 +51,7 @@ from __future__ import annotations
 from pathlib import Path
 
 SCHED_FIFO = 1                 # Linux's value, as Fast DDS passes it to pthread_setschedparam
-DDS_PRIORITY = 15              # every Fast DDS thread (node_tools.LOOP_PRIORITY is 20)
+DDS_PRIORITY = 15              # every Fast DDS thread (scheduling.LOOP_PRIORITY is 20)
 PROFILE_ENV = ("FASTRTPS_DEFAULT_PROFILES_FILE", "FASTDDS_DEFAULT_PROFILES_FILE")
 PRIORITY_ENV = "TELEOP_DDS_PRIORITY"   # another priority, or 0: no thread settings
 PROFILE_SWITCH_ENV = "TELEOP_DDS_PROFILE"  # 0: no profile at all (comparisons)

@@ -1,11 +1,17 @@
 """teleop-channel: the delay-injecting relay between master and slave.
 
-lock-step mode: each sample is forwarded at once, stamped by :class:`ImpairedLine` with the
-step it is delivered at (k + D1 towards the slave, k + D2 towards the master, plus any
-jitter; a lost sample becomes a tick); the channel opens with one tick per direction
-covering steps 0 .. D - 1. With every impairment off the line is exactly a DelayLine.
+The node only moves data: each direction's data path is a
+:class:`~teleop_channel.relay_core.RelayCore` (admission, delay line or release queue,
+impairments, encoding); the node declares the parameters, makes the publishers and the
+subscriptions, runs the executor callbacks and the release thread, and logs.
+
+lock-step mode: each sample is forwarded at once, stamped by
+:class:`~teleop_channel.impairments.ImpairedLine` with the step it is delivered at (k + D1
+towards the slave, k + D2 towards the master, plus any jitter; a lost sample becomes a
+tick); the channel opens with one tick per direction covering steps 0 .. D - 1. With every
+impairment off the line is exactly a DelayLine.
 real-time mode: each sample is released T after it was sent (:class:`ReleaseQueue`) by a
-real-time thread (node_tools.realtime_thread) that takes the samples from the subscriptions
+real-time thread (scheduling.realtime_thread) that takes the samples from the subscriptions
 itself (no other Python thread runs in the process meanwhile), waits until the next
 release time (an arrival wakes it) and publishes everything due then, one message per
 direction;
@@ -17,7 +23,6 @@ indices are dropped and counted); the counters go to ``/teleop/channel/telemetry
 """
 from __future__ import annotations
 
-import operator
 import sys
 import threading
 import time
@@ -27,22 +32,22 @@ from rclpy.node import Node
 from teleop_scenario.cli import Exit, command
 from teleop_scenario.ros_params import declare_scenario
 
-from teleop_scenario.arm import layouts_for
 from teleop_plants import layouts
 
 from . import codec, topics
-from .guard import SampleGuard
-from .impairments import ImpairedLine, RealtimeImpairer, impairment_params
+from .node_log import DeferredLog
 from .node_params import RELAY_PARAMS, declare
-from .node_tools import (IO_PRIORITY, REALTIME_SPIN, RELEASE_PRIORITY, SubscriptionWaiter,
-                         destroy_private, foreign_warning, gate_open, owns_process,
-                         cpu_seconds, peak_rss_kb, private_subscription, realtime_process,
-                         realtime_thread, run_node, sched_policy, sleep_until, take_all,
-                         throttled_warning, wait_acked, DeferredLog, write_summary)
 from .parameters import DescribedNode
-from .release import ReleaseQueue
-from .station_node import MODES, codec_msg_type, create_tap
-from .wire import wire_checked, wire_encode, wire_encode_rows, wire_own
+from .proc_stats import cpu_seconds, peak_rss_kb, sched_policy, write_summary
+from .rclpy_private import (SubscriptionWaiter, destroy_private, private_subscription,
+                            take_all)
+from .relay_core import RelayCore
+from .run_loop import gate_open, owns_process, run_node, wait_acked
+from .scheduling import (IO_PRIORITY, REALTIME_SPIN, RELEASE_PRIORITY, realtime_process,
+                         realtime_thread, sleep_until)
+from .station_core import MODES
+from .station_node import codec_msg_type, create_tap
+from .wire import wire_encode_rows, wire_own
 
 
 # The release thread waits on the subscriptions until this long before a release, then
@@ -59,40 +64,30 @@ RELEASE_WAKES_ON_ARRIVAL = False
 
 
 class Direction:
-    """One direction of the channel: its topics, layouts, delay and counters."""
+    """One direction of the channel as the node wires it: its topics, publisher,
+    subscription and record tap around its :class:`RelayCore`."""
 
-    def __init__(self, node: Node, index: int, name: str, in_topic: str, out_topic: str,
-                 in_layout: layouts.Layout, out_layout: layouts.Layout, rest, delay: float,
-                 steps: int, qos, scenario, lockstep: bool, tap: bool = False,
-                 run_id: str = ""):
-        self.name, self.in_topic, self.out_topic = name, in_topic, out_topic
-        self.in_layout, self.out_layout, self.rest = in_layout, out_layout, rest
-        params = impairment_params(scenario)
-        self.line = ImpairedLine(steps, params, index, rest)
-        self.impairer = RealtimeImpairer(params, index, scenario.dt, delay)
-        self.guard = SampleGuard(sequential=lockstep, max_ahead=int(round(1.0 / scenario.dt)))
-        self.queue = ReleaseQueue(delay)
-        if lockstep:
+    def __init__(self, node: Node, core: RelayCore, in_topic: str, out_topic: str,
+                 tap: bool = False):
+        self.core, self.name = core, core.name
+        self.in_topic, self.out_topic = in_topic, out_topic
+        sc = node.scenario
+        width = core.out_layout.width
+        if core.lockstep:
             # a delivery message holds about one incoming batch: at most the lookahead D rows
-            depth = topics.history_depth(topics.message_bytes(max(1, int(steps)),
-                                                              out_layout.width))
+            depth = topics.history_depth(topics.message_bytes(max(1, int(core.delay_steps)),
+                                                              width))
         else:
             # real time: one sample per message, RECORDER_SLACK_S of them for a reader behind
-            depth = topics.realtime_depth(1.0 / scenario.dt,
-                                          topics.message_bytes(1, out_layout.width))
+            depth = topics.realtime_depth(1.0 / sc.dt, topics.message_bytes(1, width))
         self.pub = node.create_publisher(codec_msg_type(), out_topic, topics.teleop_qos(depth))
         # real time: the recorder records the deliveries from batched copies (record_tap)
         self.pub_tap = self.tap = None
-        if tap and not lockstep:
+        if tap and not core.lockstep:
             self.pub_tap, self.tap = create_tap(
-                node, out_topic, topics.message_bytes(1, out_layout.width), 1.0 / scenario.dt,
-                run_id)
+                node, out_topic, topics.message_bytes(1, width), 1.0 / sc.dt, core.run_id)
         self.sub = None
-        self.received = 0      # samples
-        self.forwarded = 0     # samples
         self.sent = 0          # messages
-        self.rejected = 0      # malformed messages (the guard counts refused indices)
-        self.last_k = -1
         self.ready = False     # real time: the station's ready message arrived
 
     def publish(self, data: bytes) -> None:
@@ -101,16 +96,6 @@ class Direction:
         self.sent += 1
         if self.tap is not None:
             self.tap.add(data)
-
-    @property
-    def counts(self):
-        return self.line.counts if self.lockstep else self.impairer.counts
-
-    def stats(self) -> tuple[float, ...]:
-        c = self.counts
-        return (float(self.received), float(self.forwarded), float(c.lost),
-                float(c.jittered), float(c.reordered), float(c.duplicated),
-                float(self.rejected + self.guard.rejected))
 
 
 class RelayNode(DescribedNode):
@@ -128,27 +113,21 @@ class RelayNode(DescribedNode):
         telemetry_topic = declare(self, RELAY_PARAMS, "telemetry_topic")
         self.summary_path = declare(self, RELAY_PARAMS, "summary_path")
         self.run_id = declare(self, RELAY_PARAMS, "run_id")
-        self.foreign = 0          # messages of another run (another run id), dropped
         self.realtime_spin = REALTIME_SPIN
         self.scheduling: dict = {}
         self.steps = sc.steps
         qos = topics.teleop_qos()
-        values = sc.values["channel"]
         lockstep = self.mode == "lockstep"
         tap = declare(self, RELAY_PARAMS, "record_tap")
-        lay = layouts_for(sc)   # the controller's sample layouts (per joint for arms)
+        # the release thread never calls rclpy's logger (node_log.DeferredLog)
+        self.log = DeferredLog(self.get_logger())
+        ends = ((p["master_in_topic"], p["slave_out_topic"]),
+                (p["slave_in_topic"], p["master_out_topic"]))
         self.dirs = [
-            Direction(self, 0, "master_to_slave", p["master_in_topic"], p["slave_out_topic"],
-                      lay.master_sample, lay.master_delivery,
-                      lay.rest_master_sample(), values["T1"], sc.d1, qos, sc, lockstep,
-                      tap, self.run_id),
-            Direction(self, 1, "slave_to_master", p["slave_in_topic"], p["master_out_topic"],
-                      lay.slave_sample, lay.slave_delivery,
-                      lay.rest_slave_sample(), values["T2"], sc.d2, qos, sc, lockstep,
-                      tap, self.run_id),
-        ]
-        for d in self.dirs:
-            d.lockstep = lockstep
+            Direction(self, RelayCore(sc, i, lockstep=lockstep, run_id=self.run_id,
+                                      log=self.log, topic=in_topic),
+                      in_topic, out_topic, tap)
+            for i, (in_topic, out_topic) in enumerate(ends)]
         self.telemetry_topic = telemetry_topic
         self.pub_tel = self.create_publisher(codec_msg_type(), telemetry_topic, qos)
         self.telemetry_sent = 0
@@ -158,18 +137,20 @@ class RelayNode(DescribedNode):
             d.sub = self.create_subscription(codec_msg_type(), d.in_topic,
                                              lambda msg, d=d: self._on_sample(d, msg), qos,
                                              raw=True)
-            if self.mode == "realtime":     # the release thread takes them (node_tools)
+            if self.mode == "realtime":     # the release thread takes them (rclpy_private)
                 private_subscription(self, d.sub)
         self.done = False
         self.exit_code = Exit.OK
         self._open = False
         self._finished = False
-        self._qlock = threading.Lock()      # the release queues
         self._thread: threading.Thread | None = None
         self._gate_timer = self.create_timer(0.01, self._check_gate)
-        # the release thread never calls rclpy's logger (node_tools.DeferredLog)
-        self.log = DeferredLog(self.get_logger())
         self._log_timer = self.create_timer(0.1, self.log.flush)
+
+    @property
+    def foreign(self) -> int:
+        """Messages of another run (another run id) dropped, both directions."""
+        return sum(d.core.foreign for d in self.dirs)
 
     def _check_gate(self) -> None:
         # the stations and the recorders on the deliveries (with a record tap, the
@@ -185,14 +166,14 @@ class RelayNode(DescribedNode):
         self._gate_timer.cancel()
         if self.mode == "lockstep":
             for d in self.dirs:
-                d.pub.publish(wire_encode_rows(d.out_layout, d.line.opening(d.rest), self.run_id))
+                d.pub.publish(d.core.opening())
                 d.sent += 1
         else:
             # real time: an empty delivery message to each station opens the run; both
             # stations start their loops when it arrives (station_node._check_gate), so
             # their step indices are a few ms apart however long each one's discovery took
             for d in self.dirs:
-                d.publish(wire_encode(d.out_layout, (), 0, self.run_id))
+                d.publish(d.core.ready_message())
             if owns_process():      # not when sharing a process (in-process runs, tests)
                 self.scheduling["process"] = realtime_process(IO_PRIORITY)
             self._thread = threading.Thread(target=self._release_loop, daemon=True,
@@ -207,114 +188,44 @@ class RelayNode(DescribedNode):
         for d in self.dirs:
             for raw, arrival in take_all(d.sub):
                 try:
-                    own = wire_own(raw, self.run_id, lambda t, d=d: self._on_foreign(d, t))
+                    own = wire_own(raw, self.run_id, d.core.on_foreign)
                 except codec.DecodeError:
                     own = None
                 if own is not None:
                     d.ready = True
-                    self._queue(d, self._admit(d, raw), arrival)   # rows: none in it
+                    d.core.queue(d.core.admit(raw), arrival)   # rows: none in it
         return all(d.ready for d in self.dirs)
 
     def destroy_node(self):
         destroy_private(self)
         return super().destroy_node()
 
-    def _on_foreign(self, d: Direction, theirs: str) -> None:
-        self.foreign += 1
-        foreign_warning(self.log, d.in_topic, theirs, self.run_id)
+    def _all_sent(self) -> bool:
+        return all(x.core.last_k >= self.steps - 1 for x in self.dirs)
 
     def _on_sample(self, d: Direction, msg) -> None:
         """Executor callback: lock-step forwarding (in real time only if an executor took
         a message of a private subscription, which rclpy 7.1 never does)."""
-        if self.mode == "lockstep" and self._forward_batch(d, msg):
-            return
-        admitted = self._admit(d, msg)
         if self.mode == "lockstep":
-            rows = [row for s in admitted for row in d.line.send(s)]
-            if rows:
-                d.pub.publish(wire_encode_rows(d.out_layout, rows, self.run_id))
+            out, n = d.core.forward(msg)
+            if out is not None:
+                d.pub.publish(out)
                 d.sent += 1
-                d.forwarded += sum(1 for r in rows if r.valid)
+            self._count_for_telemetry(n)
+            if self._all_sent():
+                self.done = True
         else:
-            self._queue(d, admitted, time.time())
-        self._count_for_telemetry(len(admitted))
-        if all(x.last_k >= self.steps - 1 for x in self.dirs) and self.mode == "lockstep":
-            self.done = True
-
-    def _forward_batch(self, d: Direction, msg) -> bool:
-        """Lock-step with every impairment off: forward a batch of consecutive samples
-        with array operations instead of row by row: the same checks (codec), the same
-        bytes out and the same counters as _admit + ImpairedLine.send + wire_encode_rows,
-        at a tenth of the cost (the relay is on the critical path of every round). False,
-        with nothing done, for anything else (the row-by-row path then handles it)."""
-        if d.line.enabled:
-            return False
-        try:
-            checked = wire_checked(d.in_layout, msg, self.run_id,
-                                   lambda theirs: self._on_foreign(d, theirs))
-            if checked is None:         # another run's message: dropped and counted
-                return True
-            data, n = checked
-        except codec.DecodeError:
-            return False
-        w = d.in_layout.width
-        ks = data[0::w]
-        # consecutive: integers (checked) strictly increasing over a span of n - 1
-        if n == 0 or ks[-1] - ks[0] != n - 1 or not all(map(operator.lt, ks, ks[1:])):
-            return False
-        if not d.guard.admit_run(ks[0], n):
-            return False
-        steps = d.line.send_run(int(ks[0]), n)
-        if steps is None:       # the guard and the line always agree on the order
-            raise RuntimeError(f"{d.name}: delay line out of step with the guard")
-        out = codec.delivered_flat(data, n, w, steps)
-        d.received += n
-        d.last_k = max(d.last_k, int(ks[-1]))
-        d.pub.publish(wire_encode(d.out_layout, out, n, self.run_id))
-        d.sent += 1
-        d.forwarded += n
-        self._count_for_telemetry(n)
-        if all(x.last_k >= self.steps - 1 for x in self.dirs):
-            self.done = True
-        return True
-
-    def _admit(self, d: Direction, msg) -> list:
-        """The samples of a serialized message that pass the codec and the guard."""
-        try:
-            checked = wire_checked(d.in_layout, msg, self.run_id,
-                                   lambda theirs: self._on_foreign(d, theirs))
-            if checked is None:
-                return []
-            samples = codec.rows_from_flat(d.in_layout, *checked)
-        except codec.DecodeError as err:
-            d.rejected += 1
-            throttled_warning(self.log, (id(self), d.in_topic, "decode"),
-                              f"{d.in_topic}: dropped a message: {err}")
-            return []
-        admitted = [s for s in samples if d.guard.admit(s)]
-        if len(admitted) != len(samples):
-            throttled_warning(self.log, (id(self), d.in_topic, "rows"), lambda: (
-                f"{d.in_topic}: dropped {len(samples) - len(admitted)} sample(s): stale, "
-                f"duplicate or out-of-sequence step index"))
-        d.received += len(admitted)
-        if admitted:
-            d.last_k = max(d.last_k, int(admitted[-1].k))
-        return admitted
-
-    def _queue(self, d: Direction, admitted, arrival: float) -> None:
-        """Real time: queue each admitted sample (and its impaired copies) for release."""
-        with self._qlock:
-            for s in admitted:
-                for extra in d.impairer.decide(s).extra_delays:
-                    d.queue.push(s, arrival, extra)
+            admitted = d.core.admit(msg)
+            d.core.queue(admitted, time.time())
+            self._count_for_telemetry(len(admitted))
 
     def _take_samples(self) -> None:
         """Real time, in the release thread: every sample queued on both subscriptions;
         arrival = the DDS reception time."""
         for d in self.dirs:
             for raw, arrival in take_all(d.sub):
-                admitted = self._admit(d, raw)
-                self._queue(d, admitted, arrival)
+                admitted = d.core.admit(raw)
+                d.core.queue(admitted, arrival)
                 self._count_for_telemetry(len(admitted))
 
     def _release_loop(self) -> None:
@@ -342,10 +253,8 @@ class RelayNode(DescribedNode):
         while not self.done:
             self._release_due(time.time())
             self._take_samples()
-            with self._qlock:
-                nexts = [t for t in (d.queue.next_release() for d in self.dirs)
-                         if t is not None]
-            if not nexts and all(x.last_k >= self.steps - 1 for x in self.dirs):
+            nexts = [t for t in (d.core.next_release() for d in self.dirs) if t is not None]
+            if not nexts and self._all_sent():
                 self.done = True
                 return
             if waiter is None:
@@ -363,14 +272,9 @@ class RelayNode(DescribedNode):
 
     def _release_due(self, now: float) -> None:
         for d in self.dirs:
-            with self._qlock:
-                due = d.queue.pop_due(now)
-            if due:
-                rows = [layouts.Delivery(-1, True, s) for s in due]
-                d.publish(wire_encode_rows(d.out_layout, rows, self.run_id))
-                d.forwarded += len(due)
-                for s in due:
-                    d.impairer.released(s.k)
+            out, _ = d.core.release(now)
+            if out is not None:
+                d.publish(out)
 
     def _count_for_telemetry(self, n: int) -> None:
         self._received_since_telemetry += n
@@ -380,7 +284,7 @@ class RelayNode(DescribedNode):
 
     def _publish_telemetry(self) -> None:
         """The counters as one ChannelTelemetry row (the recorder keeps them with the run)."""
-        m, s = self.dirs
+        m, s = (d.core for d in self.dirs)
         row = layouts.ChannelTelemetry(float(m.last_k), float(s.last_k), *m.stats(),
                                        *s.stats())
         with self._tel_lock:
@@ -411,12 +315,13 @@ class RelayNode(DescribedNode):
         return {"node": self.get_name(), "mode": self.mode,
                 "sent": {**{d.out_topic: d.sent for d in self.dirs},
                          self.telemetry_topic: self.telemetry_sent},
-                "forwarded": {d.name: d.forwarded for d in self.dirs},
+                "forwarded": {d.name: d.core.forwarded for d in self.dirs},
                 "tap": {d.out_topic: None if d.tap is None else {
                     "messages": d.tap.messages, "batches": d.tap.batches} for d in self.dirs},
-                "impairments": {d.name: d.counts.as_dict() for d in self.dirs},
-                "guard": {d.name: dict(d.guard.counts) for d in self.dirs},
-                "rejected": sum(d.rejected for d in self.dirs), "exit_code": self.exit_code,
+                "impairments": {d.name: d.core.counts.as_dict() for d in self.dirs},
+                "guard": {d.name: dict(d.core.guard.counts) for d in self.dirs},
+                "rejected": sum(d.core.rejected for d in self.dirs),
+                "exit_code": self.exit_code,
                 "run_id": self.run_id, "foreign": self.foreign, "peak_rss_kb": peak_rss_kb(),
                 "cpu_s": cpu_seconds(), "sched": sched_policy(),
                 **({"scheduling": dict(self.scheduling)} if self.scheduling else {})}

@@ -4,7 +4,7 @@ from __future__ import annotations
 import sys
 
 from teleop_channel.node_params import MASTER_TOPICS, STATION_PARAMS
-from teleop_channel.node_tools import run_node
+from teleop_channel.run_loop import run_node
 from teleop_channel.station_node import StationNode
 from teleop_scenario.cli import command
 
@@ -17,7 +17,7 @@ class MasterNode(StationNode):
     def __init__(self, **kwargs):
         super().__init__("teleop_master",
                          make_station=make_master_station,
-                         default_topics=DEFAULT_TOPICS, watched=("x_m", "v_m", "tau_m"),
+                         default_topics=DEFAULT_TOPICS,
                          side="master", **kwargs)
 
 

@@ -44,6 +44,9 @@ class MasterParams:
 class MasterStation:
     """Steps the master side; ``step(k, remote)`` must be called for k = 0, 1, 2, ..."""
 
+    watched = ("x_m", "v_m", "tau_m")     # telemetry fields whose divergence stops the run
+    joints: tuple[str, ...] = ()      # a 1-DOF station: no named joints
+
     def __init__(self, params: MasterParams, initial: PlantState = PlantState(),
                  hand: ExternalForce | None = None):
         """``hand(t, x, v)`` replaces the operator model (tests apply force steps with it)."""

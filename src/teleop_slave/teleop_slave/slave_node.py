@@ -4,7 +4,7 @@ from __future__ import annotations
 import sys
 
 from teleop_channel.node_params import SLAVE_TOPICS, STATION_PARAMS
-from teleop_channel.node_tools import run_node
+from teleop_channel.run_loop import run_node
 from teleop_channel.station_node import StationNode
 from teleop_scenario.cli import command
 
@@ -17,7 +17,7 @@ class SlaveNode(StationNode):
     def __init__(self, **kwargs):
         super().__init__("teleop_slave",
                          make_station=make_slave_station,
-                         default_topics=DEFAULT_TOPICS, watched=("x_s", "v_s", "tau_s"),
+                         default_topics=DEFAULT_TOPICS,
                          side="slave", **kwargs)
 
 

@@ -43,6 +43,9 @@ class SlaveParams:
 class SlaveStation:
     """Steps the slave side; ``step(k, remote)`` must be called for k = 0, 1, 2, ..."""
 
+    watched = ("x_s", "v_s", "tau_s")     # telemetry fields whose divergence stops the run
+    joints: tuple[str, ...] = ()      # a 1-DOF station: no named joints
+
     def __init__(self, params: SlaveParams, initial: PlantState = PlantState()):
         self.p = params
         self.state = initial
