@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import pytest
 
-from teleop_bringup.faults import run_lockstep_async
+from teleop_bringup.faults import control_difference, run_lockstep_async
 from teleop_bringup.sim import run_reference
 from teleop_bringup.trajectory import Trajectory, columns_equal
 from teleop_channel.guard import DeliveryGuard, SampleGuard
@@ -90,8 +90,12 @@ def test_async_lockstep_with_guards_reproduces_the_reference(name, seed):
     master, slave, _ = run_async(sc, seed)
     ref = run_reference(sc).trajectory
     got = Trajectory.from_rows(master.rows, slave.rows)
-    assert columns_equal(got.master, ref.master) == 0.0
-    assert columns_equal(got.slave, ref.slave) == 0.0
+    # the receivers' counters (rx_stale) count when deliveries arrive, which the schedule
+    # decides; every other column is the reference's, and without impairments all are
+    assert control_difference(got, ref) == 0.0
+    if name == "perfect":
+        assert columns_equal(got.master, ref.master) == 0.0
+        assert columns_equal(got.slave, ref.slave) == 0.0
     for side in (master, slave):   # only what the channel itself made stale or duplicate
         assert side.guard.counts["late"] == side.guard.counts["future"] == 0
         assert side.guard.counts["lag"] == side.guard.counts["order"] == 0
@@ -106,8 +110,9 @@ def test_garbage_into_a_running_system_is_dropped_and_the_result_is_exact(seed):
     assert sum(injected.values()) > 100 and all(injected.values())
     ref = run_reference(sc).trajectory
     got = Trajectory.from_rows(master.rows, slave.rows)
-    assert columns_equal(got.master, ref.master) == 0.0
-    assert columns_equal(got.slave, ref.slave) == 0.0
+    assert control_difference(got, ref) == 0.0
+    # the garbage refused is counted in the telemetry, as the nodes count it
+    assert max(got.master["rx_rejected"]) > 0 and max(got.slave["rx_rejected"]) > 0
     by_kind: dict[str, set] = {}
     for (kind, how), n in master.garbage_outcomes.items():
         assert len(how) == 1 and how[0] != "ADMITTED", (kind, how)   # rejected, once

@@ -179,7 +179,7 @@ def test_the_stations_start_together_however_late_one_matches(ros_context):
         assert master.loop_t0 is not None and slave.loop_t0 is not None
         assert abs(master.loop_t0 - slave.loop_t0) < 0.2
         assert min(master.k, slave.k) >= 300
-        refused = [n.guard.counts[r] for n in (master, slave) for r in ("future", "late")]
+        refused = [n.core.guard.counts[r] for n in (master, slave) for r in ("future", "late")]
         assert refused == [0, 0, 0, 0]
     finally:
         for n in nodes:

@@ -6,9 +6,10 @@ markers of docs/faults.md.
 
 The rows run on the pure parts (seeded, so the numbers are reproducible): the reference
 simulator with :class:`~teleop_channel.impairments.ImpairedLine` for channel impairments and
-the lock-step watchdog, an asynchronous lock-step schedule (:func:`run_lockstep_async`, the
-nodes' data path: codec, guards, Inbox, stations, relay, in a random interleaving) for
-malformed input, and :mod:`teleop_bringup.bag_recover` on a bag cut as SIGKILL leaves it.
+the lock-step watchdog, an asynchronous lock-step schedule (:func:`run_lockstep_async`: the
+nodes' own data path, :class:`~teleop_channel.station_core.StationCore` and
+:class:`~teleop_channel.relay_core.RelayCore` on serialized messages, in a random
+interleaving) for malformed input, and :mod:`teleop_bringup.bag_recover` on a bag cut as SIGKILL leaves it.
 """
 from __future__ import annotations
 
@@ -22,122 +23,143 @@ from collections.abc import Callable
 import numpy as np
 
 from teleop_channel import codec
-from teleop_plants import layouts
-from teleop_channel.delay import Inbox
-from teleop_channel.guard import SampleGuard, lockstep_guard
+from teleop_channel.relay_core import RelayCore
+from teleop_channel.station_core import StationCore
 from teleop_control import registry
-from teleop_channel.impairments import ImpairedLine, impairment_params
+from teleop_master.arm_station import make_master_station
 from teleop_plants.layouts import Delivery
-from teleop_master.station import MasterStation, master_params
 from teleop_scenario.config import Scenario, load_scenario
-from teleop_slave.station import SlaveStation, slave_params
+from teleop_slave.arm_station import make_slave_station
 from .fault_row import FaultRow
 
 
 
 # ---- the nodes' lock-step data path on an asynchronous schedule -------------------------
 GARBAGE_KINDS = ("layout", "nan", "length", "late", "future", "lag", "duplicate", "negative")
+# the receivers' counters in the telemetry: when they count depends on the schedule
+RECEIVER_FIELDS = ("rx_rejected", "rx_stale")
 
 
 class Side:
-    """A plant node's data path: decode, guard, inbox, step as far as ready, publish."""
+    """A plant node's data path (its :class:`StationCore`, as the node drives it) and the
+    telemetry rows it computed."""
 
-    def __init__(self, station, rest, layout, guard):
-        self.station, self.inbox, self.layout, self.guard = station, Inbox(rest), layout, guard
-        self.k, self.rows, self.decode_errors = 0, [], {}
+    def __init__(self, core: StationCore):
+        self.core, self.rows = core, []
+        self.garbage_outcomes: dict = {}
 
-    def receive(self, msg) -> None:
-        try:
-            deliveries = codec.decode(self.layout, msg)
-        except codec.DecodeError as err:
-            self.decode_errors[str(err)] = self.decode_errors.get(str(err), 0) + 1
-            return
-        self.inbox.extend(self.guard.filter(deliveries, self.k))
+    @property
+    def guard(self):
+        """The core's delivery guard."""
+        return self.core.guard
 
-    def advance(self, n: int, cap: int) -> list:
-        out = []
-        while self.k < n and self.inbox.ready(self.k) and len(out) < cap:
-            sample, tel = self.station.step(self.k, self.inbox.take(self.k))
-            out.append(sample)
-            self.rows.append(tel)
-            self.k += 1
-        return out
+    @property
+    def decode_errors(self) -> int:
+        """Messages the wire's checks refused."""
+        return self.core.decode_errors
+
+    @property
+    def k(self) -> int:
+        """The next step to compute."""
+        return self.core.k
+
+    def advance(self, cap: int) -> list:
+        """At most ``cap`` steps, as the node computes them; the samples."""
+        samples, rows = self.core.advance(cap)
+        self.rows += rows
+        return samples
 
 
-def garbage(kind: str, layout, side: Side):
-    """A message of one kind of garbage for ``side``'s input (encoded like the relay's), or
-    None where that kind cannot be made yet (too early in the run)."""
-    d_in, g = side.guard.delay, side.guard
-    k = side.k
+def _serialized(msg) -> bytes:
+    """``msg`` as a publisher puts it on the wire (the nodes take serialized bytes)."""
+    from rclpy.serialization import serialize_message
+    return serialize_message(msg)
+
+
+def garbage(kind: str, side: Side) -> bytes | None:
+    """A serialized message of one kind of garbage for ``side``'s input, or None where that
+    kind cannot be made yet (too early in the run)."""
+    core, g = side.core, side.guard
+    d_in, k = g.delay, side.k
+    lay = core.layouts
+    layout = core.delivery_layout
+    if layout is lay.master_delivery:
+        row, other, other_row = (lay.rest_master_sample(), lay.slave_delivery,
+                                 lay.rest_slave_sample())
+    else:
+        row, other, other_row = (lay.rest_slave_sample(), lay.master_delivery,
+                                 lay.rest_master_sample())
     top = max(g.last_deliver, k)      # a delivery step the guard would still take
-    row = layouts.rest_master_sample() if layout is layouts.MASTER_DELIVERY \
-        else layouts.rest_slave_sample()
 
     def one(dk, sample_k, **kw):
         return codec.encode(layout, [Delivery(dk, True, row._replace(k=float(sample_k), **kw))])
     if kind == "layout":
-        other = layouts.SLAVE_DELIVERY if layout is layouts.MASTER_DELIVERY \
-            else layouts.MASTER_DELIVERY
-        other_row = layouts.rest_slave_sample() if other is layouts.SLAVE_DELIVERY \
-            else layouts.rest_master_sample()
-        return codec.encode(other, [Delivery(top, True, other_row._replace(k=0.0))])
-    if kind == "nan":
-        return one(top, 0, t=math.nan)
-    if kind == "length":
+        msg = codec.encode(other, [Delivery(top, True, other_row._replace(k=0.0))])
+    elif kind == "nan":
+        msg = one(top, 0, t=math.nan)
+    elif kind == "length":
         msg = one(top, 0)
         msg.data = msg.data[:-1]
-        return msg
-    if kind == "negative":
-        return one(top, -7)
-    if kind == "future":
-        return one(10 ** 9 + d_in, 1e9)
-    if kind == "late":          # consistent lag, for a step already computed
-        return one(k - 1, k - 1 - d_in) if k - 1 - d_in >= 0 else None
-    if kind == "lag":           # stamped far later than its sample allows
+    elif kind == "negative":
+        msg = one(top, -7)
+    elif kind == "future":
+        msg = one(10 ** 9 + d_in, 1e9)
+    elif kind == "late":        # consistent lag, for a step already computed
+        msg = one(k - 1, k - 1 - d_in) if k - 1 - d_in >= 0 else None
+    elif kind == "lag":         # stamped far later than its sample allows
         j = top - (d_in + g.max_extra + 1)
-        return one(top, j) if j >= 0 else None
-    if kind == "duplicate":     # a valid-looking copy of the newest admitted sample
-        return one(top, g.newest) if g.newest >= 0 else None
-    raise AssertionError(kind)
+        msg = one(top, j) if j >= 0 else None
+    elif kind == "duplicate":   # a valid-looking copy of the newest admitted sample
+        msg = one(top, g.newest) if g.newest >= 0 else None
+    else:
+        raise AssertionError(kind)
+    return None if msg is None else _serialized(msg)
+
+
+def _inject(rng: random.Random, master: Side, slave: Side, injected: dict,
+            outcomes: dict) -> None:
+    """One garbage message into a random station's input; what rejected it, counted."""
+    target = master if rng.random() < 0.5 else slave
+    kind = rng.choice(GARBAGE_KINDS)
+    raw = garbage(kind, target)
+    if raw is None:
+        return
+    injected[kind] += 1
+    g = target.guard
+    counts, errors, accepted = dict(g.counts), target.decode_errors, g.accepted
+    target.core.admit(raw)
+    outcome = [r for r in counts if g.counts[r] != counts[r]]
+    if target.decode_errors != errors:
+        outcome.append("codec")
+    if g.accepted != accepted:
+        outcome.append("ADMITTED")
+    outcomes[(kind, tuple(outcome))] = outcomes.get((kind, tuple(outcome)), 0) + 1
 
 
 def run_lockstep_async(sc: Scenario, seed: int, garbage_rate: float = 0.0):
-    """Master, slave and relay as the nodes run them, in a random interleaving (``seed``)
-    over in-order transports, with garbage messages (one of GARBAGE_KINDS) injected into a
-    station's input before a fraction ``garbage_rate`` of the actions. Returns (master side,
-    slave side, injected counts per kind); ``side.garbage_outcomes`` maps (kind, what
-    rejected it) to a count: "codec" (a DecodeError) or a guard reason; "ADMITTED" would
-    mean a garbage delivery reached an Inbox."""
+    """Master, slave and relay as the nodes run them (their cores, on serialized
+    messages), in a random interleaving (``seed``) over in-order transports, with garbage
+    messages (one of GARBAGE_KINDS) injected into a station's input before a fraction
+    ``garbage_rate`` of the actions. Returns (master side, slave side, injected counts per
+    kind); ``side.garbage_outcomes`` maps (kind, what rejected it) to a count: "codec" (a
+    DecodeError) or a guard reason; "ADMITTED" would mean a garbage delivery reached an
+    Inbox."""
     rng = random.Random(seed)
     n = sc.steps
-    p = impairment_params(sc)
-    to_slave = ImpairedLine(sc.d1, p, 0, layouts.rest_master_sample())
-    to_master = ImpairedLine(sc.d2, p, 1, layouts.rest_slave_sample())
-    master = Side(MasterStation(master_params(sc)), layouts.rest_slave_sample(),
-                  layouts.SLAVE_DELIVERY, lockstep_guard(sc.d2, sc.d1, p.max_extra_steps))
-    slave = Side(SlaveStation(slave_params(sc)), layouts.rest_master_sample(),
-                 layouts.MASTER_DELIVERY, lockstep_guard(sc.d1, sc.d2, p.max_extra_steps))
-    relay_in = {"m": SampleGuard(sequential=True), "s": SampleGuard(sequential=True)}
+    master = Side(StationCore(make_master_station(sc), sc, "master"))
+    slave = Side(StationCore(make_slave_station(sc), sc, "slave"))
+    to_slave, to_master = RelayCore(sc, 0, lockstep=True), RelayCore(sc, 1, lockstep=True)
     q_to_master, q_to_slave = deque(), deque()   # in-order transport (reliable QoS)
-    q_to_slave.append(codec.encode(layouts.MASTER_DELIVERY,
-                                   to_slave.opening(layouts.rest_master_sample())))
-    q_to_master.append(codec.encode(layouts.SLAVE_DELIVERY,
-                                    to_master.opening(layouts.rest_slave_sample())))
+    q_to_slave.append(to_slave.opening())
+    q_to_master.append(to_master.opening())
     injected = {kind: 0 for kind in GARBAGE_KINDS}
     outcomes: dict = {}                  # (kind, (what rejected it, ...)) -> count
 
-    def relay(side_key, samples, line, queue, layout):
-        # samples go out encoded and come back decoded, as through a topic
-        msg = codec.encode(layouts.MASTER_SAMPLE if side_key == "m" else layouts.SLAVE_SAMPLE,
-                           samples)
-        got = codec.decode(layouts.MASTER_SAMPLE if side_key == "m" else layouts.SLAVE_SAMPLE,
-                           msg)
-        out = []
-        for s in got:
-            if relay_in[side_key].admit(s):
-                out += line.send(s)
-        if out:
-            queue.append(codec.encode(layout, out))
+    def relay(side: Side, cap: int, direction: RelayCore, queue: deque) -> None:
+        # the samples go out serialized and are forwarded as the relay node does
+        out, _ = direction.forward(side.core.encode_samples(side.advance(cap)))
+        if out is not None:
+            queue.append(out)
 
     while master.k < n or slave.k < n:
         choices = []
@@ -145,39 +167,36 @@ def run_lockstep_async(sc: Scenario, seed: int, garbage_rate: float = 0.0):
             choices.append("to_master")
         if q_to_slave:
             choices.append("to_slave")
-        if master.inbox.ready(master.k) and master.k < n:
+        if master.core.inbox.ready(master.k) and master.k < n:
             choices.append("master")
-        if slave.inbox.ready(slave.k) and slave.k < n:
+        if slave.core.inbox.ready(slave.k) and slave.k < n:
             choices.append("slave")
         assert choices, "deadlock"
         what = rng.choice(choices)
         if rng.random() < garbage_rate:
-            target = master if rng.random() < 0.5 else slave
-            kind = rng.choice(GARBAGE_KINDS)
-            msg = garbage(kind, target.layout, target)
-            if msg is not None:
-                injected[kind] += 1
-                counts, errors = dict(target.guard.counts), sum(target.decode_errors.values())
-                accepted = target.guard.accepted
-                target.receive(msg)
-                outcome = [r for r in counts if target.guard.counts[r] != counts[r]]
-                if sum(target.decode_errors.values()) != errors:
-                    outcome.append("codec")
-                if target.guard.accepted != accepted:
-                    outcome.append("ADMITTED")
-                outcomes[(kind, tuple(outcome))] = outcomes.get((kind, tuple(outcome)), 0) + 1
+            _inject(rng, master, slave, injected, outcomes)
         if what == "to_master":
-            master.receive(q_to_master.popleft())
+            master.core.admit(q_to_master.popleft())
         elif what == "to_slave":
-            slave.receive(q_to_slave.popleft())
+            slave.core.admit(q_to_slave.popleft())
         elif what == "master":
-            out = master.advance(n, rng.randint(1, 2 * sc.d2))
-            relay("m", out, to_slave, q_to_slave, layouts.MASTER_DELIVERY)
+            relay(master, rng.randint(1, 2 * sc.d2), to_slave, q_to_slave)
         else:
-            out = slave.advance(n, rng.randint(1, 2 * sc.d1))
-            relay("s", out, to_master, q_to_master, layouts.SLAVE_DELIVERY)
+            relay(slave, rng.randint(1, 2 * sc.d1), to_master, q_to_master)
     master.garbage_outcomes = slave.garbage_outcomes = outcomes
     return master, slave, injected
+
+
+def control_difference(got, ref) -> float:
+    """The largest difference of two trajectories' columns but the receivers' counters
+    (RECEIVER_FIELDS: their values at a step depend on when deliveries arrived)."""
+    from .trajectory import columns_equal
+    return max(columns_equal(got.master, ref.master,
+                             [f for f in got.master.keys() & ref.master.keys()
+                              if f not in RECEIVER_FIELDS]),
+               columns_equal(got.slave, ref.slave,
+                             [f for f in got.slave.keys() & ref.slave.keys()
+                              if f not in RECEIVER_FIELDS]))
 
 
 
@@ -345,7 +364,7 @@ def malformed_input() -> FaultRow:
         "channel.T1=0.004", "channel.T2=0.007", *_imp(jitter_steps=2, duplicate_p=0.1,
                                                        seed=6)])
     from .sim import run_reference
-    from .trajectory import Trajectory, columns_equal
+    from .trajectory import Trajectory
     master, slave, injected = run_lockstep_async(sc, 7, garbage_rate=0.3)
     ref = run_reference(sc).trajectory
     got = Trajectory.from_rows(master.rows, slave.rows)
@@ -359,8 +378,7 @@ def malformed_input() -> FaultRow:
           "guard_rejections": guard, "outcomes": {f"{k}: {'+'.join(h) or 'nothing'}": n
                                                   for (k, h), n in outcomes.items()},
           "rejected_once": all(len(h) == 1 and h[0] != "ADMITTED" for _, h in outcomes),
-          "max_diff": max(columns_equal(got.master, ref.master),
-                          columns_equal(got.slave, ref.slave)),
+          "max_diff": control_difference(got, ref),
           "steps": len(got)}
     total = sum(injected.values())
     return FaultRow(

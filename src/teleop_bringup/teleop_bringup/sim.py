@@ -109,9 +109,9 @@ def run_reference(scenario: Scenario, steps: int | None = None,
     chunks = _Chunks(n, scenario.controller, keep, sinks, master.station.joints)
     for k in range(n):
         (m_sample,), (m_tel,) = master.advance(1)
-        slave.deliver(to_slave.send((m_sample,)))
+        slave.deliver(_within(to_slave.send((m_sample,)), n))
         (s_sample,), (s_tel,) = slave.advance(1)
-        master.deliver(to_master.send((s_sample,)))
+        master.deliver(_within(to_master.send((s_sample,)), n))
         chunks.add(m_tel, s_tel)
         if master.diverged_at is not None or slave.diverged_at is not None:
             break
@@ -130,3 +130,12 @@ def run_reference(scenario: Scenario, steps: int | None = None,
                 "transitions": [(int(t.time), t.safe) for t in wd.transitions]}
     diverged_at = master.diverged_at if master.diverged_at is not None else slave.diverged_at
     return RunResult(trajectory, diverged_at is not None, diverged_at, faults)
+
+
+def _within(deliveries: list, n: int) -> list:
+    """The deliveries stamped for a step of the run (< ``n``): what the channel delivers
+    before the run ends (none of the others could change a step; the receivers' counts,
+    RunResult.faults, are of what was delivered)."""
+    if deliveries and deliveries[-1].deliver_k >= n:
+        return [d for d in deliveries if d.deliver_k < n]
+    return deliveries
