@@ -26,7 +26,7 @@ import threading
 import time
 from collections.abc import Callable
 from operator import attrgetter
-from typing import Any, Protocol
+from typing import Any, Protocol, runtime_checkable
 
 from teleop_plants.plant import diverging
 
@@ -42,6 +42,7 @@ MODES = ("lockstep", "realtime")
 SIDES = ("master", "slave")
 
 
+@runtime_checkable
 class Station(Protocol):
     """What a station offers its core (teleop_master/teleop_slave, 1-DOF or arm).
 
