@@ -32,6 +32,7 @@ from _common import ROOT, machine  # noqa: E402
 BASELINE_REV = "22cc1ee"      # the code before issue 14's work (issue 7's: 584e922^)
 STATION = "teleop_channel/teleop_channel/station_node.py"
 RELAY = "teleop_channel/teleop_channel/relay_node.py"
+RELAY_CORE = "teleop_channel/teleop_channel/relay_core.py"
 LAUNCH_CORE = "teleop_bringup/teleop_bringup/launch.py"
 LAUNCH_PARAMS = "teleop_bringup/teleop_bringup/launch_params.py"
 NODE_PARAMS = "teleop_channel/teleop_channel/node_params.py"
@@ -56,7 +57,7 @@ VARIANTS_14 = {
     "release_at_20": ("release thread at the loops' priority", {}, {
         SCHEDULING: [(r"= 20, 19, 10, 5", "= 20, 20, 10, 5")]}, ("realtime",)),
     "relay_rows": ("relay forwards lock-step batches row by row", {}, {
-        RELAY: [(r'self\.mode == "lockstep" and self\._forward_batch\(d, msg\)', "False")]},
+        RELAY_CORE: [(r"fast = self\._forward_run\(\*checked\)", "fast = None")]},
         ("lockstep",)),
     "quiet_drain": ("recorder drains until 0.3 s without a message (no expected counts)", {}, {
         LAUNCH_PARAMS: [(r'"expected_path": str\(run_dir / "expected.json"\)',

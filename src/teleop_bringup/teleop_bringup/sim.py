@@ -7,8 +7,8 @@ direction (guard, delay line, impairments), so a lock-step run of the nodes must
 it bit for bit. Per step k: the master steps with the slave sample delivered by k; its
 sample goes through the T1 direction to the slave's core; then the slave does the same
 through T2. (The order inside a step is immaterial: each side only sees samples at least
-one step old.) The cores are handed decoded rows here (StationCore.deliver,
-RelayCore.send), the nodes serialized messages: the same admission after the wire's checks.
+one step old.) The cores are handed rows here (RelayCore.send, StationCore.deliver: the
+channel's own deliveries, which need no receiver's guard), the nodes serialized messages.
 
 The lines are :class:`~teleop_channel.impairments.ImpairedLine` (directions 0 and 1, the
 scenario's ``channel.impairments``), which is exactly a DelayLine while every impairment is
@@ -109,9 +109,9 @@ def run_reference(scenario: Scenario, steps: int | None = None,
     chunks = _Chunks(n, scenario.controller, keep, sinks, master.station.joints)
     for k in range(n):
         (m_sample,), (m_tel,) = master.advance(1)
-        slave.deliver(_within(to_slave.send((m_sample,)), n))
+        slave.deliver(to_slave.send((m_sample,)))
         (s_sample,), (s_tel,) = slave.advance(1)
-        master.deliver(_within(to_master.send((s_sample,)), n))
+        master.deliver(to_master.send((s_sample,)))
         chunks.add(m_tel, s_tel)
         if master.diverged_at is not None or slave.diverged_at is not None:
             break
@@ -131,11 +131,3 @@ def run_reference(scenario: Scenario, steps: int | None = None,
     diverged_at = master.diverged_at if master.diverged_at is not None else slave.diverged_at
     return RunResult(trajectory, diverged_at is not None, diverged_at, faults)
 
-
-def _within(deliveries: list, n: int) -> list:
-    """The deliveries stamped for a step of the run (< ``n``): what the channel delivers
-    before the run ends (none of the others could change a step; the receivers' counts,
-    RunResult.faults, are of what was delivered)."""
-    if deliveries and deliveries[-1].deliver_k >= n:
-        return [d for d in deliveries if d.deliver_k < n]
-    return deliveries

@@ -101,20 +101,24 @@ class RelayCore:
         foreign_warning(self.log, self.topic, theirs, self.run_id)
 
     # -- admission ----------------------------------------------------------------------
-    def admit(self, raw) -> list:
-        """The samples of a serialized message that pass the wire's checks and the guard
-        (refusals counted and warned about)."""
+    def _checked(self, raw):
+        """(flat values, rows) of a serialized sample message after the wire's checks;
+        None (counted) for another run's or a malformed message."""
         try:
-            checked = wire_checked(self.in_layout, raw, self.run_id, self.on_foreign)
-            if checked is None:
-                return []
-            samples = codec.rows_from_flat(self.in_layout, *checked)
+            return wire_checked(self.in_layout, raw, self.run_id, self.on_foreign)
         except codec.DecodeError as err:
             self.rejected += 1
             throttled_warning(self.log, (id(self), "decode"),
                               f"{self.topic}: dropped a message: {err}")
+            return None
+
+    def admit(self, raw) -> list:
+        """The samples of a serialized message that pass the wire's checks and the guard
+        (refusals counted and warned about)."""
+        checked = self._checked(raw)
+        if checked is None:
             return []
-        return self._guarded(samples)
+        return self._guarded(codec.rows_from_flat(self.in_layout, *checked))
 
     def _guarded(self, samples) -> list:
         admitted = [s for s in samples if self.guard.admit(s)]
@@ -150,25 +154,21 @@ class RelayCore:
     def forward(self, raw) -> tuple[bytes | None, int]:
         """Lock-step: (the serialized delivery message, or None if there is nothing to
         deliver; how many samples were admitted) for a serialized sample message."""
-        fast = self._forward_run(raw)
+        checked = self._checked(raw)
+        if checked is None:
+            return None, 0
+        fast = self._forward_run(*checked)
         if fast is not None:
             return fast
-        admitted = self.admit(raw)
+        admitted = self._guarded(codec.rows_from_flat(self.in_layout, *checked))
         rows = self._stamped(admitted)
         return (wire_encode_rows(self.out_layout, rows, self.run_id) if rows else None,
                 len(admitted))
 
-    def _forward_run(self, raw) -> tuple[bytes | None, int] | None:
+    def _forward_run(self, data, n: int) -> tuple[bytes, int] | None:
         """With every impairment off, a batch of consecutive samples at once (module
         doc); None, with nothing done, for anything else (then row by row)."""
         if self.line.enabled:
-            return None
-        try:
-            checked = wire_checked(self.in_layout, raw, self.run_id, self.on_foreign)
-            if checked is None:         # another run's message: dropped and counted
-                return None, 0
-            data, n = checked
-        except codec.DecodeError:
             return None
         w = self.in_layout.width
         ks = data[0::w]

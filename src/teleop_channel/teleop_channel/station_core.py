@@ -8,10 +8,11 @@ A :class:`StationCore` owns one side's receiver and stepping: the deliveries' ad
 the receiver's counters in the telemetry rows and the divergence check. It publishes
 nothing: the caller moves what it returns.
 
-* lock-step: :meth:`StationCore.admit` (serialized bytes) or :meth:`StationCore.deliver`
-  (already decoded deliveries) fill the inbox; :meth:`StationCore.advance` computes every
-  step the inbox covers (at most ``cap``) and returns the samples and telemetry rows. The
-  result depends on the data only, never on how the deliveries were batched.
+* lock-step: :meth:`StationCore.admit` (serialized bytes, checked) or
+  :meth:`StationCore.deliver` (the reference simulator's deliveries) fill the inbox;
+  :meth:`StationCore.advance` computes every step the inbox covers (at most ``cap``) and
+  returns the samples and telemetry rows. The result depends on the data only, never on
+  how the deliveries were batched.
 * real time: :meth:`StationCore.admit` with the arrival time holds the newest sample;
   :meth:`StationCore.start` arms the watchdog on the loop's clock, and the loop calls
   :meth:`StationCore.tick` once per step.
@@ -182,11 +183,13 @@ class StationCore:
                 return self._accept(deliveries, arrival)
             return self._accept(self._filter(deliveries), arrival)
 
-    def deliver(self, deliveries, arrival: float | None = None) -> int:
-        """:meth:`admit` for deliveries already decoded (the reference simulator's
-        channel hands them over as rows): the guard, then the inbox or the held sample."""
-        with self._lock:
-            return self._accept(self._filter(deliveries), arrival)
+    def deliver(self, deliveries) -> int:
+        """Lock-step: deliveries of a channel that cannot be wrong (the reference
+        simulator's own lines, as rows) straight into the inbox, unchecked; the inbox
+        ignores and counts the stale and duplicate samples among them. (The guard would
+        refuse those before the inbox saw their delivery steps: a receiver that must be
+        ready at every step, as the simulator's are, cannot lose one.)"""
+        return self._accept(list(deliveries), None)
 
     def _filter(self, deliveries) -> list:
         """The deliveries the guard admits, row by row; the others counted and warned."""
