@@ -6,9 +6,12 @@ station, counters, divergence) and a :class:`~teleop_channel.relay_core.RelayCor
 direction (guard, delay line, impairments), so a lock-step run of the nodes must reproduce
 it bit for bit. Per step k: the master steps with the slave sample delivered by k; its
 sample goes through the T1 direction to the slave's core; then the slave does the same
-through T2. (The order inside a step is immaterial: each side only sees samples at least
-one step old.) The cores are handed rows here (RelayCore.send, StationCore.deliver: the
-channel's own deliveries, which need no receiver's guard), the nodes serialized messages.
+through T2. Each side computes every step its inbox covers before the other one runs (up
+to D steps ahead, as the nodes do; each side only sees samples at least D steps old, so
+the schedule is immaterial); the rows are paired step by step for the sinks, and the run
+ends with the first step that diverged, on either side. The cores are handed rows here
+(RelayCore.send, StationCore.deliver: the channel's own deliveries, which need no
+receiver's guard), the nodes serialized messages.
 
 The lines are :class:`~teleop_channel.impairments.ImpairedLine` (directions 0 and 1, the
 scenario's ``channel.impairments``), which is exactly a DelayLine while every impairment is
@@ -22,6 +25,7 @@ into the run's preallocated trajectory (about 8 bytes per field a step); with
 """
 from __future__ import annotations
 
+from collections import deque
 from dataclasses import dataclass, field
 from collections.abc import Callable, Iterable
 
@@ -45,6 +49,7 @@ class RunResult:
     diverged_at: float | None     # s
     # what the channel and the receivers did: per direction the ImpairmentCounts and the
     # receiver's stale count; per side the watchdog's entries, safe steps and transitions
+    # (of every step computed: in a run that diverged, up to D steps past the divergence)
     faults: dict = field(default_factory=dict)   # (the per-step safe state: telemetry `safe`)
 
 
@@ -107,16 +112,28 @@ def run_reference(scenario: Scenario, steps: int | None = None,
     slave.deliver(to_slave.opening_rows())
     master.deliver(to_master.opening_rows())
     chunks = _Chunks(n, scenario.controller, keep, sinks, master.station.joints)
-    for k in range(n):
-        (m_sample,), (m_tel,) = master.advance(1)
-        slave.deliver(to_slave.send((m_sample,)))
-        (s_sample,), (s_tel,) = slave.advance(1)
-        master.deliver(to_master.send((s_sample,)))
-        chunks.add(m_tel, s_tel)
-        if master.diverged_at is not None or slave.diverged_at is not None:
-            break
-        if progress is not None and k % 1000 == 0:
-            progress(k, n)
+    rows: dict = {"master": deque(), "slave": deque()}     # computed, not yet paired
+    k, end = 0, n
+    while k < end:
+        moved = False
+        for core, line, peer in ((master, to_slave, slave), (slave, to_master, master)):
+            samples, tel = core.advance()
+            rows[core.side].extend(tel)
+            if samples:
+                moved = True
+                peer.deliver(line.send(samples))
+        if not moved:       # a delay line always covers the next D steps
+            raise RuntimeError(f"lock-step stalled at step {k}")
+        # the run ends with the first step that diverged, on either side
+        hit = min((c for c in (master, slave) if c.diverged_at is not None),
+                  key=lambda c: c.k, default=None)
+        end = n if hit is None else hit.k
+        ready = min(len(rows["master"]), len(rows["slave"]), end - k)
+        for _ in range(ready):
+            chunks.add(rows["master"].popleft(), rows["slave"].popleft())
+            if progress is not None and k % 1000 == 0 and (hit is None or k < end - 1):
+                progress(k, n)
+            k += 1
     trajectory = chunks.trajectory()
     faults = {
         "master_to_slave": dict(to_slave.counts.as_dict(), rx_stale=slave.stale),
@@ -128,6 +145,6 @@ def run_reference(scenario: Scenario, steps: int | None = None,
             faults[f"{side}_watchdog"] = {
                 "entries": wd.entries, "safe_steps": wd.safe_steps,
                 "transitions": [(int(t.time), t.safe) for t in wd.transitions]}
-    diverged_at = master.diverged_at if master.diverged_at is not None else slave.diverged_at
-    return RunResult(trajectory, diverged_at is not None, diverged_at, faults)
+    diverged_at = None if hit is None else hit.diverged_at
+    return RunResult(trajectory, hit is not None, diverged_at, faults)
 
