@@ -37,6 +37,9 @@ class MasterStation:
     joints: tuple[str, ...] = ()
     watched = ("x_m", "v_m", "tau_m")     # telemetry fields whose divergence stops the run
 
+    watched = ("x_m", "v_m", "tau_m")     # telemetry fields whose divergence stops the run
+    joints: tuple[str, ...] = ()      # a 1-DOF station: no named joints
+
     def __init__(self, params: MasterParams, initial: PlantState = PlantState(),
                  hand: ExternalForce | None = None):
         self.p = params

@@ -35,6 +35,9 @@ class SlaveStation:
     joints: tuple[str, ...] = ()
     watched = ("x_s", "v_s", "tau_s")     # telemetry fields whose divergence stops the run
 
+    watched = ("x_s", "v_s", "tau_s")     # telemetry fields whose divergence stops the run
+    joints: tuple[str, ...] = ()      # a 1-DOF station: no named joints
+
     def __init__(self, params: SlaveParams, initial: PlantState = PlantState()):
         self.p = params
         self.state = initial
