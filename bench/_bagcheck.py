@@ -8,9 +8,9 @@ import sys
 
 
 def bit_exact(bag: str, duration: float) -> bool:
-    from teleop_bringup.bag_reader import read_trajectory
-    from teleop_bringup.sim import run_reference
-    from teleop_bringup.trajectory import columns_equal
+    from teleop_runs.bag.reader import read_trajectory
+    from teleop_runs.sim import run_reference
+    from teleop_runs.trajectory import columns_equal
     from teleop_scenario.config import load_scenario
     ref = run_reference(load_scenario(duration=duration)).trajectory
     got = read_trajectory(bag)
@@ -20,7 +20,7 @@ def bit_exact(bag: str, duration: float) -> bool:
 
 def rt_arrays(bag: str, out: str) -> None:
     import numpy as np
-    from teleop_bringup.bag_reader import read_trajectory
+    from teleop_runs.bag.reader import read_trajectory
     t = read_trajectory(bag)
     np.savez(out, master_lateness=t.master["lateness"], slave_lateness=t.slave["lateness"],
              master_remote_delay=t.master["remote_delay"],

@@ -36,9 +36,9 @@ def _children_cpu() -> float:
 def bag_span(path: Path) -> tuple[float, float, int]:
     """(first, last) receive time in s and the count of the recorded (raw) messages, from
     the bag's summary: the chunks of the per-sample view (log times on the run's time axis,
-    teleop_bringup.view) left out."""
+    teleop_bringup.view.builder) left out."""
     from mcap.reader import make_reader
-    from teleop_bringup.view import is_view_topic
+    from teleop_bringup.view.builder import is_view_topic
     with open(path, "rb") as fh:
         summary = make_reader(fh).get_summary()
     view = {cid for cid, ch in summary.channels.items() if is_view_topic(ch.topic)}
@@ -60,8 +60,8 @@ def launcher_timings(stderr: str, head: str = "timings: ") -> dict:
 
 
 def bit_exact(bag: Path, reference) -> bool:
-    from teleop_bringup.bag_reader import read_trajectory
-    from teleop_bringup.trajectory import columns_equal
+    from teleop_runs.bag.reader import read_trajectory
+    from teleop_runs.trajectory import columns_equal
     got = read_trajectory(bag)
     return (len(got) == len(reference) and columns_equal(got.master, reference.master) == 0.0
             and columns_equal(got.slave, reference.slave) == 0.0)
@@ -75,7 +75,7 @@ def bit_exact_with(tree: Path, bag: Path, duration: float) -> bool | None:
 
 
 def reference_trajectory(duration: float = DURATION, config: str | None = None):
-    from teleop_bringup.sim import run_reference
+    from teleop_runs.sim import run_reference
     from teleop_scenario.config import load_scenario
     return run_reference(load_scenario(config, duration=duration)).trajectory
 
@@ -88,7 +88,7 @@ def one_run(duration: float = DURATION, env_extra: dict | None = None, tree=None
         env = ros_env(env_extra, tree)
         cpu0 = _children_cpu()
         t0 = time.time()
-        cmd = [PY, "-m", "teleop_bringup.launch", "--quiet", "--mode", "lockstep",
+        cmd = [PY, "-m", "teleop_bringup.launch.cli", "--quiet", "--mode", "lockstep",
                "--duration", f"{duration:g}", "--bag", str(bag), *args]
         cmd += ["--config", config] if config else []
         if tree is None:

@@ -33,7 +33,7 @@ READBACK_BOUND_MB = 200.0
 FLAT_FACTOR = 2.0
 NODE_MODULES = {"teleop_master.master_node": "master", "teleop_slave.slave_node": "slave",
                 "teleop_channel.relay_node": "channel",
-                "teleop_bringup.recorder_node": "recorder"}
+                "teleop_bringup.recorder.node": "recorder"}
 
 READBACK = """
 import json, resource, sys, time
@@ -42,12 +42,12 @@ import mcap.reader, numpy
 from teleop_scenario.config import load_scenario
 sc = load_scenario(duration=float(sys.argv[2]))
 try:
-    from teleop_bringup.readback import read_back
+    from teleop_bringup.launch.readback import read_back
     t0 = time.perf_counter()       # the read-back itself, imports excluded
     steps = read_back(Path(sys.argv[1]), sc, "lockstep").steps
 except ImportError:          # a tree without read_back: what its launcher did
-    from teleop_bringup.bag_reader import read_trajectory
-    from teleop_bringup.metrics import compute_metrics
+    from teleop_runs.bag.reader import read_trajectory
+    from teleop_runs.metrics.one_dof import compute_metrics
     t0 = time.perf_counter()
     traj = read_trajectory(sys.argv[1])
     compute_metrics(traj.table(), sc)
@@ -109,7 +109,7 @@ def _peak_run(cmd: list[str], env: dict, timeout: float, poll: bool = False):
 
 def sim(duration: float, env: dict) -> dict:
     rc, err, own, _, wall = _peak_run(
-        ["teleop_bringup.sim_cli", "--duration", f"{duration:g}"],
+        ["teleop_runs.sim_cli", "--duration", f"{duration:g}"],
         env, timeout=60 + duration)
     if rc != 0:
         raise RuntimeError(f"teleop-sim --duration {duration:g}: status {rc}: {err[-800:]}")
@@ -120,7 +120,7 @@ def launch(duration: float, env: dict) -> dict:
     with tempfile.TemporaryDirectory(prefix="bench-memory-") as tmp:
         bag = Path(tmp) / "run.mcap"
         rc, err, own, nodes, wall = _peak_run(
-            ["teleop_bringup.launch", "--quiet", "--duration", f"{duration:g}",
+            ["teleop_bringup.launch.cli", "--quiet", "--duration", f"{duration:g}",
              "--bag", str(bag)], env, timeout=300 + duration, poll=True)
         if rc != 0:
             raise RuntimeError(f"teleop-launch --duration {duration:g}: status {rc}: "

@@ -134,7 +134,7 @@ def system_run(seconds: float = SECONDS, env_extra=None, tree=None, load: str | 
                                      f"{seconds + 2:g}", str(stamps)], env=ros_env(),
                                     stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
         with steal_meter() as steal, udp_meter() as udp:
-            proc = subprocess.run([PY, "-m", "teleop_bringup.launch", "--quiet", "--mode",
+            proc = subprocess.run([PY, "-m", "teleop_bringup.launch.cli", "--quiet", "--mode",
                                    "realtime", "--duration", f"{seconds:g}", "--bag", str(bag)],
                                   env=env, capture_output=True, text=True,
                                   timeout=seconds + 240)

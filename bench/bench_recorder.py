@@ -38,7 +38,7 @@ def one_rate(rate: float, seconds: float = SECONDS, env_extra=None, tree=None,
         load_env = dds_profile.profile_environment(ros_env(env_extra), profile)
         bag, summary = Path(tmp) / "rec.mcap", Path(tmp) / "rec.json"
         rec = subprocess.Popen(
-            [PY, "-m", "teleop_bringup.recorder_node", "--ros-args",
+            [PY, "-m", "teleop_bringup.recorder.node", "--ros-args",
              "-p", f"bag_path:={bag}", "-p", f"topics:=[{','.join(topics.ALL_TOPICS)}]",
              "-p", f"summary_path:={summary}"] + ([] if view is None else
                                                      ["-p", f"view:={view}"]),
@@ -92,7 +92,7 @@ def sweep(rates=RATES, seconds=SECONDS, env_extra=None, tree=None, view=None) ->
     return {"rows": rows, "best": best}
 
 
-# the recorder without and with the per-sample view (teleop_bringup.view), measured in turn
+# the recorder without and with the per-sample view (teleop_bringup.view.builder), measured in turn
 VIEW_VARIANTS = {"current": ({}, None, "none"), "view_on": ({}, None, "auto")}
 
 

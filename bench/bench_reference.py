@@ -1,6 +1,6 @@
 """Reference simulator: steps per second on the 50 s paper scenario (one process, no ROS).
 
-Both stations, both delay lines and both inboxes stepped in one loop (teleop_bringup.sim),
+Both stations, both delay lines and both inboxes stepped in one loop (teleop_runs.sim),
 exactly the code the distributed nodes run; the baseline for the distributed figures.
 """
 from __future__ import annotations
@@ -13,7 +13,7 @@ DURATION = 50.0
 
 
 def run(repeats: int = 5, duration: float = DURATION) -> dict:
-    from teleop_bringup.sim import run_reference
+    from teleop_runs.sim import run_reference
     from teleop_scenario.config import load_scenario
     sc = load_scenario(duration=duration)
     run_reference(sc, steps=2000)                         # warm-up (imports, caches)

@@ -30,7 +30,7 @@ CONCURRENCY = (1, 2, 4)
 
 
 def _launch_cmd(duration: float, bag: Path) -> list[str]:
-    return [PY, "-m", "teleop_bringup.launch", "--quiet", "--mode", "lockstep", "--duration",
+    return [PY, "-m", "teleop_bringup.launch.cli", "--quiet", "--mode", "lockstep", "--duration",
             f"{duration:g}", "--bag", str(bag), "--timings"]
 
 
@@ -48,7 +48,7 @@ def length_run(duration: float) -> dict:
 
 def _free_domain_env() -> dict:
     """A launch's environment without ROS_DOMAIN_ID: each launcher takes a free domain of
-    its own (teleop_bringup.domain's locks; TELEOP_DOMAIN_RANGE narrows the ids), never one
+    its own (teleop_bringup.launch.domain's locks; TELEOP_DOMAIN_RANGE narrows the ids), never one
     another run on this machine holds."""
     env = ros_env()
     env.pop("ROS_DOMAIN_ID", None)

@@ -31,11 +31,11 @@ def _session_domain_id():
     if override:
         return int(override)
     # the first id from 1 + pid % 100 on that no teleop run holds (the launchers' lock
-    # files, teleop_bringup.domain), held for the whole session: test sessions running side
+    # files, teleop_bringup.launch.domain), held for the whole session: test sessions running side
     # by side never share a domain (a launch inside the session then reports the domain as
     # shared, which it is, with this session)
     global _DOMAIN_LOCK
-    from teleop_bringup import domain
+    from teleop_bringup.launch import domain
     start = os.getpid() % 100
     for i in range(100):
         d = 1 + (start + i) % 100

@@ -1,8 +1,9 @@
 """The package layering, derived from the source: plants and bag -> control -> scenario ->
-channel -> master/slave -> bringup -> analysis. No import points upward or sideways between
-the two stations, no module-level import circle, teleop_bag is a library of its own (no
-teleop package, no ROS runtime), and each package.xml declares exactly the teleop packages
-(and the third-party ones) that the package's modules import."""
+channel -> master/slave -> runs -> bringup -> analysis. No import points upward or sideways
+between the two stations, no module-level import circle, teleop_bag is a library of its own
+(no teleop package, no ROS runtime), teleop_runs is ROS-free, every module of teleop_bringup
+sits in a concern subpackage, and each package.xml declares exactly the teleop packages (and
+the third-party ones) that the package's modules import."""
 
 from __future__ import annotations
 
@@ -15,8 +16,8 @@ import pytest
 
 SRC = Path(__file__).resolve().parents[1] / "src"
 LAYERS = {"teleop_plants": 0, "teleop_bag": 0, "teleop_control": 1, "teleop_scenario": 2,
-          "teleop_channel": 3, "teleop_master": 4, "teleop_slave": 4, "teleop_bringup": 5,
-          "teleop_analysis": 6}
+          "teleop_channel": 3, "teleop_master": 4, "teleop_slave": 4, "teleop_runs": 5,
+          "teleop_bringup": 6, "teleop_analysis": 7}
 # import name -> rosdep key of the package.xml
 THIRD_PARTY = {"numpy": "python3-numpy", "yaml": "python3-yaml", "matplotlib": "python3-matplotlib",
                "mcap": "python3-mcap", "mcap_ros2": "python3-mcap-ros2-support",
@@ -100,6 +101,33 @@ def test_teleop_bag_imports_no_teleop_package():
                                             and top not in BAG_THIRD_PARTY):
                 bad.append(f"{mod} imports {name}")
     assert not bad, "\n".join(sorted(bad))
+
+
+ROS_RUNTIME = ("rclpy", "std_msgs", "sensor_msgs", "geometry_msgs", "rosgraph_msgs",
+               "builtin_interfaces", "rosidl_runtime_py", "rcl_interfaces")
+
+
+def test_teleop_runs_is_ros_free():
+    """A run as data needs no ROS: no module of teleop_runs imports the ROS runtime, directly
+    or through the packages below it (checked in a fresh interpreter)."""
+    import subprocess
+    direct = sorted(f"{mod} imports {name}" for mod, imports in GRAPH.items()
+                    if MODULES[mod][0] == "teleop_runs"
+                    for name in imports if _top(name) in ROS_RUNTIME)
+    assert not direct, "\n".join(direct)
+    mods = sorted(m for m, (pkg, _) in MODULES.items() if pkg == "teleop_runs")
+    code = (f"import importlib, sys\nfor m in {mods!r}: importlib.import_module(m)\n"
+            f"print(sorted({{n.split('.')[0] for n in sys.modules}} & set({ROS_RUNTIME!r})))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         timeout=120, check=True).stdout.strip()
+    assert out == "[]", f"importing teleop_runs loads {out}"
+
+
+def test_every_bringup_module_sits_in_a_concern_subpackage():
+    loose = sorted(str(p.relative_to(SRC)) for p in (SRC / "teleop_bringup" /
+                                                     "teleop_bringup").glob("*.py")
+                   if p.name != "__init__.py")
+    assert not loose, f"modules outside recorder/, launch/, view/, faults/: {loose}"
 
 
 def test_no_import_circle():

@@ -1,4 +1,4 @@
-"""The arm metrics read block by block (teleop_bringup.arm_metrics): the block-streamed result
+"""The arm metrics read block by block (teleop_runs.metrics.arm): the block-streamed result
 equals the whole-array one, whatever the pieces fed, and the accumulator's memory is bounded
 by its block, not by the run's length."""
 
@@ -9,10 +9,10 @@ from pathlib import Path
 
 import pytest
 
-from teleop_bringup.arm_metrics import (ArmMetricsAccumulator, compute_arm_metrics,
+from teleop_runs.metrics.arm import (ArmMetricsAccumulator, compute_arm_metrics,
                                         whole_run_arm_metrics)
-from teleop_bringup.metrics import MetricsAccumulator
-from teleop_bringup.sim import run_reference
+from teleop_runs.metrics.one_dof import MetricsAccumulator
+from teleop_runs.sim import run_reference
 from teleop_scenario.config import load_scenario
 
 CONFIG = str(Path(__file__).resolve().parents[1] / "config" / "planar2.yaml")

@@ -1,4 +1,4 @@
-"""The view of arm bags (teleop_bringup.arm_view): a tiny 2-joint bag built from a reference
+"""The view of arm bags (teleop_bringup.view.arm): a tiny 2-joint bag built from a reference
 run of config/planar2.yaml, read back by rosbags and mcap-ros2: JointStates carrying both
 joints by name, the tips as PointStamped, the tip forces as WrenchStamped equal to J^-T tau;
 the encoder's bytes equal rclpy's; without the link lengths no tip forces; `teleop-bag view
@@ -16,12 +16,12 @@ import pytest
 
 from teleop_analysis.bag import cli as bag_cli
 from teleop_bag import cdr
-from teleop_bringup.arm_metrics import tip_forces
-from teleop_bringup.arm_view import ArmView
+from teleop_runs.metrics.arm import tip_forces
+from teleop_bringup.view.arm import ArmView
 from teleop_bag.writer import Ros2McapWriter
-from teleop_bringup.sim import run_reference
-from teleop_bringup.view import view_topics
-from teleop_bringup.view_recording import METADATA_NAME, ViewRecorder
+from teleop_runs.sim import run_reference
+from teleop_bringup.view.builder import view_topics
+from teleop_bringup.view.recording import METADATA_NAME, ViewRecorder
 from teleop_channel import topics
 from teleop_channel.wire import wire_encode
 from teleop_scenario.arm import layouts_for
@@ -216,9 +216,9 @@ def test_bag_view_of_an_arm_bag_with_its_config(run, tmp_path, capsys):
 def test_launch_of_the_arms_records_and_serves_the_arm_view(tmp_path):
     from test_view_launch import JOINT_STATES, foxglove_client, free_port
     from rosbags.typesys import Stores, get_typestore
-    from teleop_bringup.bag_reader import read_trajectory
+    from teleop_runs.bag.reader import read_trajectory
     bag, port = tmp_path / "arms.mcap", free_port()
-    proc = subprocess.Popen([PY, "-m", "teleop_bringup.launch", "--config", CONFIG,
+    proc = subprocess.Popen([PY, "-m", "teleop_bringup.launch.cli", "--config", CONFIG,
                              "--duration", "3", "--quiet", "--bag", str(bag), "--foxglove",
                              f"127.0.0.1:{port}", "--set", *SHORT],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)

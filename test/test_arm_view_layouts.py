@@ -11,9 +11,9 @@ from pathlib import Path
 
 import numpy as np
 
-from teleop_bringup import arm_view_layouts
-from teleop_bringup.arm_view import ArmView, arm_view_topics
-from teleop_bringup.view import view_rows
+from teleop_bringup.view import arm_layouts as arm_view_layouts
+from teleop_bringup.view.arm import ArmView, arm_view_topics
+from teleop_bringup.view.builder import view_rows
 from teleop_scenario.arm import layouts_for
 from teleop_scenario.config import load_scenario
 
@@ -26,7 +26,7 @@ LAYOUTS = layouts_for(SC)
 def test_committed_arm_layouts_are_generated_ones():
     for name, text in arm_view_layouts.render().items():
         assert (DOCS / name).read_text(encoding="utf-8") == text, \
-            f"docs/{name} is stale: python -m teleop_bringup.arm_view_layouts"
+            f"docs/{name} is stale: python -m teleop_bringup.view.arm_layouts"
 
 
 def _decoded(topic: str):

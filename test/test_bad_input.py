@@ -17,9 +17,9 @@ import pytest
 
 from helpers import wait_for
 from teleop_analysis.bag import cli as bag_cli
-from teleop_bringup import sim_cli
-from teleop_bringup.launch_params import parse_node_params
-from teleop_bringup.readback import Histogram, ReadBack
+from teleop_runs import sim_cli
+from teleop_bringup.launch.params import parse_node_params
+from teleop_bringup.launch.readback import Histogram, ReadBack
 from teleop_scenario.cli import BadInput
 
 PY = sys.executable
@@ -60,7 +60,7 @@ def test_a_binary_or_non_utf8_config_is_one_line(content, tmp_path, capsys):
     assert sim_cli.main(["--config", str(path)]) == 2
     err = capsys.readouterr().err
     assert "not a text file" in one_error_line(err, "teleop-sim")
-    proc = run("teleop_bringup.launch", "--config", path, "--bag", tmp_path / "x.mcap")
+    proc = run("teleop_bringup.launch.cli", "--config", path, "--bag", tmp_path / "x.mcap")
     assert proc.returncode == 2
     assert "not a text file" in one_error_line(proc.stderr, "teleop-launch")
     assert not (tmp_path / "x.mcap").exists()
@@ -78,28 +78,28 @@ def test_csv_destination_is_checked_before_the_run(capsys):
 
 def test_bag_below_a_file_is_refused_before_the_run(tmp_path):
     (tmp_path / "afile").write_text("x")
-    proc = run("teleop_bringup.launch", "--bag", tmp_path / "afile" / "run.mcap")
+    proc = run("teleop_bringup.launch.cli", "--bag", tmp_path / "afile" / "run.mcap")
     assert proc.returncode == 2
     assert "cannot create a file in" in one_error_line(proc.stderr, "teleop-launch") or \
         "is not a directory" in proc.stderr
-    proc = run("teleop_bringup.launch", "--bag", tmp_path / "afile" / "sub" / "run.mcap")
+    proc = run("teleop_bringup.launch.cli", "--bag", tmp_path / "afile" / "sub" / "run.mcap")
     assert proc.returncode == 2
     assert "cannot create its folder" in one_error_line(proc.stderr, "teleop-launch")
 
 
 def test_bag_on_a_read_only_mount_is_refused_before_the_run():
     with tmpfs("1m", "ro") as ro:
-        proc = run("teleop_bringup.launch", "--bag", ro / "run.mcap")
+        proc = run("teleop_bringup.launch.cli", "--bag", ro / "run.mcap")
         assert proc.returncode == 2
         assert "Read-only file system" in one_error_line(proc.stderr, "teleop-launch")
-        proc = run("teleop_bringup.launch", "--bag", ro / "sub" / "run.mcap")
+        proc = run("teleop_bringup.launch.cli", "--bag", ro / "sub" / "run.mcap")
         assert proc.returncode == 2
         assert "Read-only file system" in one_error_line(proc.stderr, "teleop-launch")
 
 
 @pytest.mark.slow
 def test_bag_without_the_mcap_suffix_is_recorded_as_such(tmp_path):
-    proc = run("teleop_bringup.launch", "--quiet", "--duration", "1", "--bag", tmp_path / "X")
+    proc = run("teleop_bringup.launch.cli", "--quiet", "--duration", "1", "--bag", tmp_path / "X")
     assert proc.returncode == 0, proc.stderr
     assert (tmp_path / "X.mcap").is_file() and not (tmp_path / "X").exists()
     assert f"bag: {tmp_path / 'X.mcap'}" in proc.stdout
@@ -126,7 +126,7 @@ def test_node_params_are_checked_and_converted():
 
 
 def test_a_bad_node_param_is_refused_before_any_node_starts(tmp_path):
-    proc = run("teleop_bringup.launch", "--node-param", "master:stall_timeout=abc", "--bag",
+    proc = run("teleop_bringup.launch.cli", "--node-param", "master:stall_timeout=abc", "--bag",
                tmp_path / "x.mcap")
     assert proc.returncode == 2
     assert one_error_line(proc.stderr, "teleop-launch") == (
@@ -150,7 +150,7 @@ def test_a_full_disk_stops_the_run_with_what_was_kept(tmp_path):
     from teleop_bag.recover import bag_health, recover
     with tmpfs("1m") as disk:
         bag = disk / "run.mcap"
-        proc = run("teleop_bringup.launch", "--quiet", "--duration", "30", "--bag", bag,
+        proc = run("teleop_bringup.launch.cli", "--quiet", "--duration", "30", "--bag", bag,
                    timeout=180)
         assert proc.returncode == 1, proc.stderr
         line = one_error_line(proc.stderr, "teleop-launch")
@@ -224,7 +224,7 @@ def _catches_sigterm(proc) -> bool:
 
 
 def test_sigterm_ends_teleop_sim_with_143():
-    rc, out, err = _term_after([PY, "-m", "teleop_bringup.sim_cli", "--duration", "3600"],
+    rc, out, err = _term_after([PY, "-m", "teleop_runs.sim_cli", "--duration", "3600"],
                                lambda p: _catches_sigterm(p) and (time.sleep(0.5) or True))
     assert rc == 143
     assert err.strip().splitlines()[-1] == "teleop-sim: terminated"
@@ -239,10 +239,10 @@ def test_sigterm_ends_a_node_with_143():
 
 @pytest.mark.slow
 def test_sigterm_ends_a_launch_with_143_and_a_finished_bag(tmp_path):
-    from teleop_bringup.bag_reader import message_counts
+    from teleop_runs.bag.reader import message_counts
     bag = tmp_path / "rt.mcap"
     rc, out, err = _term_after(
-        [PY, "-m", "teleop_bringup.launch", "--quiet", "--mode", "realtime", "--duration", "30",
+        [PY, "-m", "teleop_bringup.launch.cli", "--quiet", "--mode", "realtime", "--duration", "30",
          "--bag", str(bag)], lambda p: bag.exists() and bag.stat().st_size > 20000)
     assert rc == 143, err
     assert "terminated; stopping the nodes and finishing the bag" in err
@@ -279,11 +279,11 @@ def test_late_steps_are_counted_and_warned_about():
 
 
 def test_the_launchers_parameter_tables_are_what_the_nodes_declare():
-    """--node-param is checked against teleop_bringup.launch_params.PARAMS: the very names and
+    """--node-param is checked against teleop_bringup.launch.params.PARAMS: the very names and
     defaults the nodes declare (and each has a descriptor's description)."""
     sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tools"))
     from interface_doc import node_parameters
-    from teleop_bringup.launch_params import NODES, PARAMS
+    from teleop_bringup.launch.params import NODES, PARAMS
     from teleop_channel.parameters import NODE_PARAMETERS
     declared = node_parameters()
     for name, (_module, ros_name) in NODES.items():

@@ -8,11 +8,11 @@ import pytest
 
 from teleop_analysis.bag import cli as bag_cli
 from teleop_analysis.bag.export import topic_file_stem
-from teleop_bringup import sim_cli
-from teleop_bringup.bag_reader import read_trajectory
-from teleop_bringup.inprocess import run_inprocess
-from teleop_bringup.metrics import compute_metrics
-from teleop_bringup.trajectory import csv_columns, read_csv
+from teleop_runs import sim_cli
+from teleop_runs.bag.reader import read_trajectory
+from teleop_bringup.launch.inprocess import run_inprocess
+from teleop_runs.metrics.one_dof import compute_metrics
+from teleop_runs.trajectory import csv_columns, read_csv
 from teleop_channel import topics
 from teleop_control import registry
 
@@ -223,7 +223,7 @@ def test_recover_writes_a_finished_copy(bag, tmp_path, capsys):
     rc, out, err = run_cli(capsys, "info", out_bag)
     assert rc == 0, err
     assert "finished" in out
-    from teleop_bringup.bag_reader import read_rows
+    from teleop_runs.bag.reader import read_rows
     recovered = read_rows(out_bag)
     full = read_rows(bag)
     for topic, rows in recovered.items():     # a prefix of what the whole bag holds

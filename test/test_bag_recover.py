@@ -14,7 +14,7 @@ from mcap.reader import make_reader  # noqa: E402
 from rclpy.serialization import serialize_message  # noqa: E402
 from rosbags.highlevel import AnyReader  # noqa: E402
 
-from teleop_bringup.bag_reader import read_rows  # noqa: E402
+from teleop_runs.bag.reader import read_rows  # noqa: E402
 from teleop_bag.errors import BagRecoverError  # noqa: E402
 from teleop_bag.metadata import qos_profiles_yaml  # noqa: E402
 from teleop_bag.recover import bag_health, recover  # noqa: E402
@@ -203,9 +203,9 @@ def test_refusals(bag, tmp_path):
 
 
 def test_a_real_run_cut_in_half_recovers_the_first_half_exactly(tmp_path):
-    from teleop_bringup.bag_reader import read_trajectory
-    from teleop_bringup.inprocess import run_inprocess
-    from teleop_bringup.sim import run_reference
+    from teleop_runs.bag.reader import read_trajectory
+    from teleop_bringup.launch.inprocess import run_inprocess
+    from teleop_runs.sim import run_reference
     from teleop_scenario.config import load_scenario
     # 3 s: a few of the recorder's 512 KiB chunks
     sc = load_scenario(duration=3.0, overrides=["channel.T1=0.004", "channel.T2=0.007"])
@@ -213,7 +213,7 @@ def test_a_real_run_cut_in_half_recovers_the_first_half_exactly(tmp_path):
     size = run.bag.stat().st_size
     src = cut(run.bag, size // 2, tmp_path / "half.mcap")
     h = bag_health(src)
-    from teleop_bringup.bag_reader import message_counts     # the view's messages included
+    from teleop_runs.bag.reader import message_counts     # the view's messages included
     assert not h.finished and 0 < h.messages < sum(message_counts(run.bag).values())
     recover(src, tmp_path / "fixed.mcap")
     got = read_trajectory(tmp_path / "fixed.mcap")

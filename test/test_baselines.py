@@ -10,11 +10,11 @@ import math
 import numpy as np
 import pytest
 
-from teleop_bringup.bag_reader import read_trajectory
-from teleop_bringup.inprocess import run_inprocess
-from teleop_bringup.sim import run_reference
-from teleop_bringup.sim_cli import main as sim_main
-from teleop_bringup.trajectory import columns_equal
+from teleop_runs.bag.reader import read_trajectory
+from teleop_bringup.launch.inprocess import run_inprocess
+from teleop_runs.sim import run_reference
+from teleop_runs.sim_cli import main as sim_main
+from teleop_runs.trajectory import columns_equal
 from teleop_control import pd, tdpa, wave
 from teleop_scenario.config import ConfigError, load_scenario
 

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import pytest
 
-from teleop_bringup.sim_cli import main as sim_main
+from teleop_runs.sim_cli import main as sim_main
 
 PINS = json.loads((Path(__file__).parent / "data" / "reference_csv_sha256.json").read_text())
 

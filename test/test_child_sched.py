@@ -1,4 +1,4 @@
-"""teleop_bringup.child_sched: the lock-step nodes' scheduling policy."""
+"""teleop_bringup.launch.child_sched: the lock-step nodes' scheduling policy."""
 from __future__ import annotations
 
 import os
@@ -7,7 +7,7 @@ import sys
 
 import pytest
 
-from teleop_bringup import child_sched
+from teleop_bringup.launch import child_sched
 from teleop_channel.proc_stats import sched_policy
 
 PY = sys.executable
@@ -44,7 +44,7 @@ def test_no_policy_leaves_the_preexec_as_it_was():
 
 def test_launch_refuses_a_bad_policy_with_one_line(tmp_path):
     env = {**os.environ, "TELEOP_LOCKSTEP_SCHED": "idle"}
-    proc = subprocess.run([PY, "-m", "teleop_bringup.launch", "--quiet", "--bag",
+    proc = subprocess.run([PY, "-m", "teleop_bringup.launch.cli", "--quiet", "--bag",
                            str(tmp_path / "x.mcap")], capture_output=True, text=True,
                           env=env, timeout=60)
     assert proc.returncode == 2

@@ -56,7 +56,8 @@ def test_scenario_options_are_written_once():
 def _parsers():
     from teleop_analysis import stability_cli
     from teleop_analysis.bag import cli as bag_cli
-    from teleop_bringup import launch, sim_cli
+    from teleop_bringup.launch import cli as launch
+    from teleop_runs import sim_cli
     bag = bag_cli.build_parser()
     sub = next(a for a in bag._actions if isinstance(a, argparse._SubParsersAction))
     return {"teleop-sim": sim_cli.build_parser(), "teleop-launch": launch.build_parser(),
@@ -126,7 +127,7 @@ def test_known_errors_are_one_line_and_their_status(error, status, text, capsys)
 
 
 def test_bag_error_is_a_known_error(capsys):
-    from teleop_bringup.bag_reader import BagError
+    from teleop_runs.bag.reader import BagError
 
     @cli.command("teleop-x")
     def main():
@@ -183,9 +184,9 @@ def test_check_output_path(tmp_path):
 
 
 @pytest.mark.parametrize("module", [
-    "teleop_bringup.sim_cli", "teleop_bringup.launch", "teleop_analysis.stability_cli",
+    "teleop_runs.sim_cli", "teleop_bringup.launch.cli", "teleop_analysis.stability_cli",
     "teleop_analysis.bag.cli", "teleop_master.master_node", "teleop_slave.slave_node",
-    "teleop_channel.relay_node", "teleop_bringup.recorder_node"])
+    "teleop_channel.relay_node", "teleop_bringup.recorder.node"])
 def test_every_command_has_help(module):
     proc = subprocess.run([sys.executable, "-m", module, "--help"], capture_output=True,
                           text=True, timeout=60)

@@ -12,7 +12,7 @@ import pytest
 import yaml
 
 import teleop_control
-from teleop_bringup.sim import run_reference
+from teleop_runs.sim import run_reference
 from teleop_control import pd, registry, wave
 from teleop_scenario.config import load_scenario, read_yaml
 

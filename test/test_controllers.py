@@ -8,10 +8,10 @@ import sys
 
 import pytest
 
-from teleop_bringup.bag_reader import read_trajectory
-from teleop_bringup.inprocess import run_inprocess
-from teleop_bringup.sim import run_reference
-from teleop_bringup.trajectory import columns_equal
+from teleop_runs.bag.reader import read_trajectory
+from teleop_bringup.launch.inprocess import run_inprocess
+from teleop_runs.sim import run_reference
+from teleop_runs.trajectory import columns_equal
 from teleop_control import registry
 from teleop_scenario.config import SCHEMA, load_scenario
 
@@ -47,10 +47,10 @@ def test_pd_lockstep_in_process_is_bit_exact(tmp_path):
 def test_pd_launch_csv_equals_teleop_sim(tmp_path):
     args = ["--controller", "pd", "--duration", "2"]
     bag, sim_csv, bag_csv = tmp_path / "pd.mcap", tmp_path / "sim.csv", tmp_path / "bag.csv"
-    run = subprocess.run([PY, "-m", "teleop_bringup.launch", *args, "--quiet", "--bag", str(bag)],
+    run = subprocess.run([PY, "-m", "teleop_bringup.launch.cli", *args, "--quiet", "--bag", str(bag)],
                          capture_output=True, text=True, timeout=120)
     assert run.returncode == 0, run.stderr
-    subprocess.run([PY, "-m", "teleop_bringup.sim_cli", *args, "--csv", str(sim_csv)],
+    subprocess.run([PY, "-m", "teleop_runs.sim_cli", *args, "--csv", str(sim_csv)],
                    check=True, capture_output=True)
     subprocess.run([PY, "-m", "teleop_analysis.bag.cli", "export", str(bag), "--csv",
                     str(bag_csv)], check=True, capture_output=True)
@@ -63,14 +63,14 @@ def test_pd_launch_csv_equals_teleop_sim(tmp_path):
     (["--controller", "nope"], "invalid choice: 'nope'"),
 ])
 def test_bad_controller_input_is_refused_exit_2(argv, message):
-    run = subprocess.run([PY, "-m", "teleop_bringup.sim_cli", *argv, "--duration", "0.1"],
+    run = subprocess.run([PY, "-m", "teleop_runs.sim_cli", *argv, "--duration", "0.1"],
                          capture_output=True, text=True)
     assert run.returncode == 2
     assert message in run.stderr.strip().splitlines()[-1], run.stderr
 
 
 def test_sim_help_lists_every_registered_controller():
-    out = subprocess.run([PY, "-m", "teleop_bringup.sim_cli", "--help"], capture_output=True,
+    out = subprocess.run([PY, "-m", "teleop_runs.sim_cli", "--help"], capture_output=True,
                          text=True, check=True).stdout
     for name in registry.names():
         assert name in out

@@ -1,7 +1,7 @@
 """A run that diverges before every side's telemetry is in the bag (Table 2's over case on
 config/planar2.yaml: the slave at ~0.76 s, before the master's first telemetry batch): the
 launcher ends with one line saying when and which quantity, exit 1; the bag's divergence
-is found again by teleop_bringup.divergence, and njoint_report records it as measured."""
+is found again by teleop_runs.divergence, and njoint_report records it as measured."""
 
 from __future__ import annotations
 
@@ -11,7 +11,7 @@ from pathlib import Path
 
 import pytest
 
-from teleop_bringup.divergence import Divergence, describe, find
+from teleop_runs.divergence import Divergence, describe, find
 from teleop_scenario.config import load_scenario
 
 PY = sys.executable
@@ -21,7 +21,7 @@ CONFIG = str(Path(__file__).resolve().parents[1] / "config" / "planar2.yaml")
 @pytest.fixture(scope="module")
 def over_bag(tmp_path_factory):
     bag = tmp_path_factory.mktemp("over") / "over.mcap"
-    run = subprocess.run([PY, "-m", "teleop_bringup.launch", "--config", CONFIG, "--case",
+    run = subprocess.run([PY, "-m", "teleop_bringup.launch.cli", "--config", CONFIG, "--case",
                           "over", "--controller", "smc", "--duration", "1.2", "--quiet",
                           "--bag", str(bag)], capture_output=True, text=True, timeout=180)
     return bag, run

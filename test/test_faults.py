@@ -3,7 +3,9 @@ from __future__ import annotations
 
 import pytest
 
-from teleop_bringup import fault_matrix, faults
+from teleop_bringup.faults import matrix as fault_matrix
+
+from teleop_bringup.faults import pure as faults
 
 
 @pytest.fixture(scope="module")

@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import pytest
 
-from teleop_bringup import faults_live
+from teleop_bringup.faults import live as faults_live
 
 
 @pytest.mark.slow

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from teleop_scenario.config import load_scenario
-from teleop_bringup.sim import run_reference
+from teleop_runs.sim import run_reference
 from teleop_channel.delay import DelayLine, Inbox
 from teleop_plants.layouts import MasterSample, SlaveSample, rest_slave_sample
 from teleop_master.station import MasterStation, master_params

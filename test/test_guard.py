@@ -6,9 +6,9 @@ from __future__ import annotations
 
 import pytest
 
-from teleop_bringup.faults import control_difference, run_lockstep_async
-from teleop_bringup.sim import run_reference
-from teleop_bringup.trajectory import Trajectory, columns_equal
+from teleop_bringup.faults.pure import control_difference, run_lockstep_async
+from teleop_runs.sim import run_reference
+from teleop_runs.trajectory import Trajectory, columns_equal
 from teleop_channel.guard import DeliveryGuard, SampleGuard
 from teleop_plants.layouts import Delivery, MasterSample
 from teleop_scenario.config import load_scenario

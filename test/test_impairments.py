@@ -11,8 +11,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from teleop_bringup.sim import run_reference
-from teleop_bringup.trajectory import Trajectory, columns_equal
+from teleop_runs.sim import run_reference
+from teleop_runs.trajectory import Trajectory, columns_equal
 from teleop_channel.delay import DelayLine, Inbox
 from teleop_channel.impairments import (ImpairedLine, ImpairmentParams, ImpairmentProcess,
                                         LossParams, RealtimeImpairer, stream_seed)

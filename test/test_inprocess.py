@@ -4,10 +4,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from teleop_bringup.bag_reader import read_trajectory
-from teleop_bringup.inprocess import run_inprocess
-from teleop_bringup.sim import run_reference
-from teleop_bringup.trajectory import columns_equal
+from teleop_runs.bag.reader import read_trajectory
+from teleop_bringup.launch.inprocess import run_inprocess
+from teleop_runs.sim import run_reference
+from teleop_runs.trajectory import columns_equal
 from teleop_scenario.config import load_scenario
 
 

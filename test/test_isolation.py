@@ -11,7 +11,7 @@ import pytest
 from rclpy.serialization import deserialize_message, serialize_message
 from std_msgs.msg import Float64MultiArray
 
-from teleop_bringup import domain as domains
+from teleop_bringup.launch import domain as domains
 from teleop_channel import codec, topics
 from teleop_channel.wire import wire_encode_rows, wire_parse, wire_run_id
 from teleop_control import registry
@@ -86,10 +86,10 @@ def _foreign_node(ctx, run_id="f0f0f0f0", period=0.002):
 
 @pytest.mark.slow
 def test_nodes_drop_and_count_another_runs_messages(tmp_path):
-    from teleop_bringup.bag_reader import read_trajectory
-    from teleop_bringup.inprocess import run_inprocess
-    from teleop_bringup.sim import run_reference
-    from teleop_bringup.trajectory import columns_equal
+    from teleop_runs.bag.reader import read_trajectory
+    from teleop_bringup.launch.inprocess import run_inprocess
+    from teleop_runs.sim import run_reference
+    from teleop_runs.trajectory import columns_equal
     sc = load_scenario(duration=2.0)
     extra: list = []
     run = run_inprocess(sc, tmp_path / "run.mcap", run_id="0123456789abcdef",
@@ -148,13 +148,13 @@ def test_a_user_domain_in_use_is_shared_and_said_so(tmp_path):
 
 # ---- two launches on the same domain at once -------------------------------------------------
 def _launch(args, env, bag):
-    return subprocess.Popen([PY, "-m", "teleop_bringup.launch", "--quiet", *args, "--bag",
+    return subprocess.Popen([PY, "-m", "teleop_bringup.launch.cli", "--quiet", *args, "--bag",
                              str(bag)], env=env, stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, text=True)
 
 
 def _sim_csv(args, path):
-    subprocess.run([PY, "-m", "teleop_bringup.sim_cli", *args, "--csv", str(path)],
+    subprocess.run([PY, "-m", "teleop_runs.sim_cli", *args, "--csv", str(path)],
                    check=True, capture_output=True)
     return path.read_bytes()
 

@@ -12,14 +12,14 @@ import numpy as np
 import pytest
 
 from helpers import wait_for
-from teleop_bringup.bag_reader import message_counts, read_rows, read_trajectory
+from teleop_runs.bag.reader import message_counts, read_rows, read_trajectory
 from teleop_channel import topics
 
 PY = sys.executable
 
 
 def launch(*args, **kw):
-    return subprocess.Popen([PY, "-m", "teleop_bringup.launch", "--quiet", *args],
+    return subprocess.Popen([PY, "-m", "teleop_bringup.launch.cli", "--quiet", *args],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                             start_new_session=True, **kw)
 
@@ -67,7 +67,7 @@ def test_launch_end_to_end_is_lossless_and_bit_exact(tmp_path):
     assert "tracking RMS" in out
     # exported CSV against teleop-sim's for the same arguments: the same bytes
     sim_csv, bag_csv = tmp_path / "sim.csv", tmp_path / "bag.csv"
-    subprocess.run([PY, "-m", "teleop_bringup.sim_cli", *args, "--csv", str(sim_csv)],
+    subprocess.run([PY, "-m", "teleop_runs.sim_cli", *args, "--csv", str(sim_csv)],
                    check=True, capture_output=True)
     subprocess.run([PY, "-m", "teleop_analysis.bag.cli", "export", str(bag), "--csv",
                     str(bag_csv)], check=True, capture_output=True)
@@ -78,7 +78,7 @@ def test_a_run_id_that_looks_like_a_number_runs(tmp_path):
     """16 hex digits can look like a double to rcl's params parser (224049504813e113): the
     master refused such a run id with exit 2 before the recorder had made the bag (a
     fresh-clone CI run). Through the real Launcher and nodes, lossless, the id in the bag."""
-    from teleop_bringup.launch import Launcher
+    from teleop_bringup.launch.cli import Launcher
     from teleop_scenario.config import load_scenario
     bag = tmp_path / "run.mcap"
     launcher = Launcher(load_scenario(None, duration=0.3), "lockstep", bag, 120.0, quiet=True)
@@ -91,13 +91,13 @@ def test_a_run_id_that_looks_like_a_number_runs(tmp_path):
     assert {"master", "slave", "channel", "recorder", "launcher", "all"} == set(res.cpu)
     assert all(v > 0 for v in res.cpu.values())
     assert res.cpu["all"] == sum(v for k, v in res.cpu.items() if k != "all")
-    # lock-step nodes run under SCHED_BATCH (teleop_bringup.child_sched), each says so
+    # lock-step nodes run under SCHED_BATCH (teleop_bringup.launch.child_sched), each says so
     assert {n: s.get("sched") for n, s in res.summaries.items()} == dict.fromkeys(
         ("master", "slave", "channel", "recorder"), "SCHED_BATCH")
 
 
 def test_a_failed_launch_says_why_when_no_bag_is_left():
-    from teleop_bringup.launch import LaunchResult
+    from teleop_bringup.launch.cli import LaunchResult
     res = LaunchResult(2, Path("x.mcap"), error="node 'master' (teleop_master) refused its "
                                                 "parameters: bad parameter: run_id")
     note = res.no_bag(FileNotFoundError("x.mcap: no such\nfile"))

@@ -4,7 +4,7 @@ from __future__ import annotations
 import subprocess
 import sys
 
-from teleop_bringup.child_output import Child, pump, split_line
+from teleop_bringup.launch.child_output import Child, pump, split_line
 
 
 def test_a_control_line_alone():
@@ -51,7 +51,7 @@ def test_the_pump_reads_to_the_end_whatever_comes():
 def test_a_finished_runs_problems_are_one_line_each(tmp_path):
     """launch_checks.run_problems: another run on the domain, refused deliveries (real time
     only), lost and extra messages; a clean run has none; summaries read back."""
-    from teleop_bringup.launch_checks import read_summaries, run_problems
+    from teleop_bringup.launch.checks import read_summaries, run_problems
     (tmp_path / "master.json").write_text('{"foreign": {"/a": 2, "/b": 1}}')
     (tmp_path / "slave.json").write_text("not json")
     summaries = read_summaries(tmp_path)

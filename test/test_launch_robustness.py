@@ -7,9 +7,9 @@ import sys
 
 import pytest
 
-from teleop_bringup.bag_reader import read_trajectory
-from teleop_bringup.sim import run_reference
-from teleop_bringup.trajectory import columns_equal
+from teleop_runs.bag.reader import read_trajectory
+from teleop_runs.sim import run_reference
+from teleop_runs.trajectory import columns_equal
 from teleop_scenario.config import load_scenario
 
 PY = sys.executable
@@ -30,7 +30,7 @@ def test_two_runs_at_once_on_different_domains_do_not_cross_talk(tmp_path, ros_d
     procs = {}
     for name, (case, controller, domain) in runs.items():
         procs[name] = subprocess.Popen(
-            [PY, "-m", "teleop_bringup.launch", "--quiet", "--duration", "2", "--case", case,
+            [PY, "-m", "teleop_bringup.launch.cli", "--quiet", "--duration", "2", "--case", case,
              "--controller", controller, "--bag", str(tmp_path / f"{name}.mcap")],
             env=_env(domain), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     outs = {name: p.communicate(timeout=180) for name, p in procs.items()}

@@ -10,8 +10,8 @@ from pathlib import Path
 import pytest
 
 from teleop_bag.writer import DEFAULT_CHUNK_SIZE
-from teleop_bringup import launch_timings
-from teleop_bringup.launch_params import RECORDER_PARAMS
+from teleop_bringup.launch import timings as launch_timings
+from teleop_bringup.launch.params import RECORDER_PARAMS
 
 HEAVY = ("numpy", "mujoco", "mcap.writer")
 
@@ -26,9 +26,9 @@ def _imported(module: str, call: str = "") -> set[str]:
 
 def test_the_launcher_starts_the_nodes_before_it_imports_numpy_or_mcap():
     call = ("from teleop_scenario.config import load_scenario\n"
-            "teleop_bringup.launch.build_parser()\n"
+            "teleop_bringup.launch.cli.build_parser()\n"
             "load_scenario(None)")
-    assert _imported("teleop_bringup.launch", call) == set()
+    assert _imported("teleop_bringup.launch.cli", call) == set()
 
 
 @pytest.mark.parametrize("module", ["teleop_master.master_node", "teleop_slave.slave_node",

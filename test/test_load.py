@@ -89,7 +89,7 @@ def test_realtime_run_under_cpu_load_loses_nothing(tmp_path):
     hogs = [subprocess.Popen([PY, "-c", "while True: pass"]) for _ in range(os.cpu_count() or 1)]
     bag = tmp_path / "loaded.mcap"
     try:
-        proc = subprocess.Popen([PY, "-m", "teleop_bringup.launch", "--quiet", "--mode",
+        proc = subprocess.Popen([PY, "-m", "teleop_bringup.launch.cli", "--quiet", "--mode",
                                  "realtime", "--duration", f"{LOAD_SECONDS:g}", "--bag",
                                  str(bag)], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                                 text=True)

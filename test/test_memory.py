@@ -8,13 +8,13 @@ import math
 import numpy as np
 import pytest
 
-from teleop_bringup import sim as sim_module
-from teleop_bringup.bag_arrays import TrajectoryStream, iter_trajectory, read_trajectory
-from teleop_bringup.bag_files import BagError
-from teleop_bringup.metrics import MetricsAccumulator, compute_metrics
-from teleop_bringup.readback import read_back
-from teleop_bringup.sim import run_reference
-from teleop_bringup.trajectory import CsvWriter, columns_equal
+from teleop_runs import sim as sim_module
+from teleop_runs.bag.arrays import TrajectoryStream, iter_trajectory, read_trajectory
+from teleop_runs.bag.files import BagError
+from teleop_runs.metrics.one_dof import MetricsAccumulator, compute_metrics
+from teleop_bringup.launch.readback import read_back
+from teleop_runs.sim import run_reference
+from teleop_runs.trajectory import CsvWriter, columns_equal
 from teleop_channel import topics
 from teleop_scenario.config import load_scenario
 
@@ -33,7 +33,7 @@ def scenario():
 
 @pytest.fixture(scope="module")
 def bag(tmp_path_factory, scenario):
-    from teleop_bringup.inprocess import run_inprocess
+    from teleop_bringup.launch.inprocess import run_inprocess
     path = tmp_path_factory.mktemp("mem") / "run.mcap"
     run = run_inprocess(scenario, path, run_id="00aa")
     assert run.received == run.sent
@@ -58,7 +58,7 @@ def test_streamed_simulation_equals_the_kept_one(scenario, tmp_path, monkeypatch
 
 @pytest.mark.parametrize("block", [64, 1000, 65536])
 def test_metrics_do_not_depend_on_the_pieces(scenario, monkeypatch, block):
-    import teleop_bringup.metrics as metrics
+    import teleop_runs.metrics.one_dof as metrics
     traj = run_reference(scenario).trajectory
     monkeypatch.setattr(metrics, "BLOCK", block)
     cols = traj.table()
@@ -73,7 +73,7 @@ def test_metrics_do_not_depend_on_the_pieces(scenario, monkeypatch, block):
 def test_metrics_in_blocks_agree_with_the_whole_run_formulas(scenario):
     """Blocks much smaller than the run: the same numbers as numpy over the whole arrays
     (to rounding), including the tracking error that needs the delayed master."""
-    import teleop_bringup.metrics as metrics
+    import teleop_runs.metrics.one_dof as metrics
     traj = run_reference(scenario).trajectory
     cols = traj.table()
     old_block = metrics.BLOCK

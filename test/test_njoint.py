@@ -12,11 +12,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from teleop_bringup.bag_reader import read_trajectory
-from teleop_bringup.inprocess import run_inprocess
-from teleop_bringup.metrics import compute_metrics
-from teleop_bringup.sim import run_reference
-from teleop_bringup.trajectory import columns_equal
+from teleop_runs.bag.reader import read_trajectory
+from teleop_bringup.launch.inprocess import run_inprocess
+from teleop_runs.metrics.one_dof import compute_metrics
+from teleop_runs.sim import run_reference
+from teleop_runs.trajectory import columns_equal
 from teleop_scenario.arm import layouts_for
 from teleop_scenario.kinds import ARM, ONE_DOF, kind
 from teleop_scenario.config import ConfigError, Scenario, load_scenario
@@ -70,7 +70,7 @@ def test_bad_arm_scenarios_are_refused_in_one_line(override, message):
     with pytest.raises(ConfigError, match=None) as err:
         load_scenario(CONFIG, overrides=[override])
     assert message in str(err.value) and "\n" not in str(err.value)
-    run = subprocess.run([PY, "-m", "teleop_bringup.sim_cli", "--config", CONFIG, "--set",
+    run = subprocess.run([PY, "-m", "teleop_runs.sim_cli", "--config", CONFIG, "--set",
                           override], capture_output=True, text=True, timeout=60)
     assert run.returncode == 2 and message in run.stderr
     assert len(run.stderr.strip().splitlines()) == 1
@@ -100,10 +100,10 @@ def test_lockstep_in_process_is_bit_exact_with_contact(controller, tmp_path):
 def test_launch_csv_equals_teleop_sim_bytes(tmp_path):
     args = ["--config", CONFIG, "--duration", "4"] + [a for s in SHORT for a in ("--set", s)]
     bag, sim_csv, bag_csv = tmp_path / "arm.mcap", tmp_path / "sim.csv", tmp_path / "bag.csv"
-    run = subprocess.run([PY, "-m", "teleop_bringup.launch", *args, "--quiet", "--bag",
+    run = subprocess.run([PY, "-m", "teleop_bringup.launch.cli", *args, "--quiet", "--bag",
                           str(bag)], capture_output=True, text=True, timeout=180)
     assert run.returncode == 0, run.stdout + run.stderr
-    sim = subprocess.run([PY, "-m", "teleop_bringup.sim_cli", *args, "--csv", str(sim_csv)],
+    sim = subprocess.run([PY, "-m", "teleop_runs.sim_cli", *args, "--csv", str(sim_csv)],
                          check=True, capture_output=True, text=True)
     assert "tip force" in sim.stdout                 # the arm metrics' summary
     subprocess.run([PY, "-m", "teleop_analysis.bag.cli", "export", str(bag), "--csv",
@@ -150,9 +150,9 @@ def test_realtime_run_of_the_arms(tmp_path):
     `make bench`; this test holds under any load."""
     import re
 
-    from teleop_bringup.launch_params import LATE_WARN
+    from teleop_bringup.launch.params import LATE_WARN
     bag = tmp_path / "rt.mcap"
-    run = subprocess.run([PY, "-m", "teleop_bringup.launch", "--quiet", "--config", CONFIG,
+    run = subprocess.run([PY, "-m", "teleop_bringup.launch.cli", "--quiet", "--config", CONFIG,
                           "--mode", "realtime", "--duration", "3", "--bag", str(bag)],
                          capture_output=True, text=True, timeout=180)
     assert run.returncode == 0, run.stdout + run.stderr

@@ -15,9 +15,9 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from teleop_bringup.bag_reader import read_trajectory
-from teleop_bringup.inprocess import run_inprocess
-from teleop_bringup.sim import run_reference
+from teleop_runs.bag.reader import read_trajectory
+from teleop_bringup.launch.inprocess import run_inprocess
+from teleop_runs.sim import run_reference
 from teleop_control import pd
 from teleop_control.tdpa import MasterTDPA, SlaveTDPA
 from teleop_control.tdpa import master_arm as MasterArmTDPA, slave_arm as SlaveArmTDPA
@@ -167,10 +167,10 @@ def test_launch_csv_equals_teleop_sim_bytes(controller, tmp_path):
     args = ["--config", CONFIG, "--controller", controller, "--duration", "4"]
     args += [a for s in SHORT for a in ("--set", s)]
     bag, sim_csv, bag_csv = tmp_path / "arm.mcap", tmp_path / "sim.csv", tmp_path / "bag.csv"
-    run = subprocess.run([PY, "-m", "teleop_bringup.launch", *args, "--quiet", "--bag",
+    run = subprocess.run([PY, "-m", "teleop_bringup.launch.cli", *args, "--quiet", "--bag",
                           str(bag)], capture_output=True, text=True, timeout=240)
     assert run.returncode == 0, run.stdout + run.stderr
-    subprocess.run([PY, "-m", "teleop_bringup.sim_cli", *args, "--csv", str(sim_csv)],
+    subprocess.run([PY, "-m", "teleop_runs.sim_cli", *args, "--csv", str(sim_csv)],
                    check=True, capture_output=True, text=True)
     subprocess.run([PY, "-m", "teleop_analysis.bag.cli", "export", str(bag), "--csv",
                     str(bag_csv)], check=True, capture_output=True)
@@ -235,7 +235,7 @@ def test_bad_arm_sections_are_refused_in_one_line(controller, override, message)
     with pytest.raises(ConfigError) as err:
         load_scenario(CONFIG, controller=controller, overrides=[override])
     assert message in str(err.value) and "\n" not in str(err.value)
-    run = subprocess.run([PY, "-m", "teleop_bringup.sim_cli", "--config", CONFIG,
+    run = subprocess.run([PY, "-m", "teleop_runs.sim_cli", "--config", CONFIG,
                           "--controller", controller, "--set", override],
                          capture_output=True, text=True, timeout=60)
     assert run.returncode == 2 and message in run.stderr, run.stderr
@@ -262,7 +262,7 @@ def test_pd_arm_condition_refuses_in_one_line():
     bad = ["channel.T1=0.1", "pd.damping_check=refuse"]
     with pytest.raises(ConfigError, match="pd: damping condition fails at the round trip"):
         load_scenario(CONFIG, controller="pd", overrides=bad)
-    run = subprocess.run([PY, "-m", "teleop_bringup.sim_cli", "--config", CONFIG,
+    run = subprocess.run([PY, "-m", "teleop_runs.sim_cli", "--config", CONFIG,
                           "--controller", "pd", *[a for o in bad for a in ("--set", o)]],
                          capture_output=True, text=True, timeout=60)
     assert run.returncode == 2 and "joint elbow" in run.stderr

@@ -11,7 +11,7 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter
 
 from helpers import wait_for
-from teleop_bringup.recorder_node import RecorderNode
+from teleop_bringup.recorder.node import RecorderNode
 from teleop_channel.relay_node import RelayNode
 from teleop_master.master_node import MasterNode
 from teleop_slave.slave_node import SlaveNode
@@ -79,7 +79,7 @@ def test_rcl_reads_the_params_file_back_as_written(tmp_path):
     it, 1 launch in about 1,300 (a fresh-clone CI run)."""
     import yaml
 
-    from teleop_bringup.launch_params import write_params
+    from teleop_bringup.launch.params import write_params
     from teleop_scenario.config import load_scenario
     run_id = "224049504813e113"
     path = tmp_path / "params.yaml"

@@ -150,7 +150,7 @@ def test_the_stations_start_together_however_late_one_matches(ros_context):
     indices (every delivery then refused as 'future' or 'late' for the whole run)."""
     from rclpy.executors import SingleThreadedExecutor
     from rclpy.parameter import Parameter
-    from teleop_bringup.inprocess import scenario_parameters
+    from teleop_bringup.launch.inprocess import scenario_parameters
     from teleop_channel.relay_node import RelayNode
     from teleop_master.master_node import MasterNode
     from teleop_scenario.config import load_scenario
@@ -236,7 +236,7 @@ def test_a_run_whose_deliveries_were_refused_is_not_a_clean_one():
     """A real-time run in which a station refused most deliveries for their step index
     (the sides' step clocks apart) fails with one line; duplicates and a few late ones
     (an impaired channel, a link stall) do not."""
-    from teleop_bringup.launch_checks import refusal_problems
+    from teleop_bringup.launch.checks import refusal_problems
     ok = {"master": {"guard": {"late": 40, "duplicate": 900, "stale": 50}},
           "slave": {"guard": {"future": 0}}}
     assert refusal_problems(ok, 1000) == []

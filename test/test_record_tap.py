@@ -70,7 +70,7 @@ def test_writer_batches_every_n_and_on_flush():
 def test_recorder_records_a_topic_from_its_tap(tmp_path, ros_context, wait_for):
     """The bag holds each copy under its own topic, byte for byte, with its publish time;
     another run's tap batches are dropped and counted; a malformed one is counted."""
-    from teleop_bringup.recorder_node import RecorderNode
+    from teleop_bringup.recorder.node import RecorderNode
     topic, bag = "/test_tap/master/to_channel", tmp_path / "tap.mcap"
     rows = [[layouts.MasterSample(k, 0.001 * k, 0.1, 0.2, 0.3, 0.4, 1.7e9)] for k in range(120)]
     wire = [wire_encode_rows(layouts.MASTER_SAMPLE, r, "run1") for r in rows]
@@ -119,7 +119,7 @@ def test_recorder_records_a_topic_from_its_tap(tmp_path, ros_context, wait_for):
 
 
 def test_taps_must_be_recorded_topics(tmp_path, ros_context):
-    from teleop_bringup.recorder_node import RecorderNode
+    from teleop_bringup.recorder.node import RecorderNode
     with pytest.raises(ValueError, match="'taps' names topic"):
         RecorderNode(context=ros_context, parameter_overrides=[
             Parameter("bag_path", value=str(tmp_path / "b.mcap")),

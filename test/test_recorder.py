@@ -1,4 +1,4 @@
-"""Tests of the MCAP recorder (teleop_bag.writer + teleop_bringup.recorder_node)."""
+"""Tests of the MCAP recorder (teleop_bag.writer + teleop_bringup.recorder.node)."""
 
 import os
 
@@ -29,7 +29,7 @@ from std_msgs.msg import Float64MultiArray, MultiArrayDimension  # noqa: E402
 from teleop_bag.definitions import message_definition, type_hash  # noqa: E402
 from teleop_bag.errors import MessageDefinitionNotFoundError  # noqa: E402
 from teleop_bag.writer import Ros2McapWriter  # noqa: E402
-from teleop_bringup.recorder_node import RecorderNode  # noqa: E402
+from teleop_bringup.recorder.node import RecorderNode  # noqa: E402
 
 REPO = Path(__file__).resolve().parents[1]
 TYPE = "std_msgs/msg/Float64MultiArray"
@@ -306,7 +306,7 @@ def test_bad_parameters(tmp_path, ros_context):
 
 
 # ---------------------------------------------------------------------------
-# (b) subprocess: python -m teleop_bringup.recorder_node, stopped by a signal
+# (b) subprocess: python -m teleop_bringup.recorder.node, stopped by a signal
 # ---------------------------------------------------------------------------
 
 def _subprocess_env():
@@ -362,7 +362,7 @@ def test_subprocess_signal_finishes_bag(tmp_path, ros_context, signum):
     bag = tmp_path / "sub.mcap"
     summary_path = tmp_path / "sub.json"
     count = 200
-    cmd = [sys.executable, "-m", "teleop_bringup.recorder_node", "--ros-args",
+    cmd = [sys.executable, "-m", "teleop_bringup.recorder.node", "--ros-args",
            "-p", "bag_path:=%s" % bag,
            "-p", "topics:=[%s]" % ",".join(topics),
            "-p", "summary_path:=%s" % summary_path,

@@ -5,7 +5,7 @@ import os
 
 import pytest
 
-from teleop_bringup.rt_budget import (RtBudget, kernel_rt_limit, near_limit, rt_ticks,
+from teleop_bringup.launch.rt_budget import (RtBudget, kernel_rt_limit, near_limit, rt_ticks,
                                       throttle_hint)
 
 HZ = os.sysconf("SC_CLK_TCK")

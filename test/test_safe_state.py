@@ -135,7 +135,7 @@ def test_simulator_applies_the_watchdog_in_lockstep_when_asked():
             "channel.impairments.loss.p_good_to_bad=0.0005",
             "channel.impairments.loss.p_bad_to_good=0.002",
             "channel.impairments.seed=4"]
-    from teleop_bringup.sim import run_reference
+    from teleop_runs.sim import run_reference
     res = run_reference(load_scenario(duration=20.0, overrides=sets))
     f = res.faults
     assert f["slave_watchdog"]["entries"] >= 1 and f["master_watchdog"]["entries"] >= 1

@@ -7,8 +7,8 @@ import sys
 import numpy as np
 import pytest
 
-from teleop_bringup import sim_cli
-from teleop_bringup.trajectory import read_csv
+from teleop_runs import sim_cli
+from teleop_runs.trajectory import read_csv
 
 REQUIRED = ["t", "x_d", "x_m", "v_m", "x_s", "v_s", "f_h", "f_h_hat", "f_e", "f_e_hat",
             "tau_m", "tau_s", "s_m", "s_s"]
@@ -93,7 +93,7 @@ def test_invalid_file_is_refused(text, message, tmp_path, capsys):
 
 
 def test_console_script_exit_status_is_2():
-    proc = subprocess.run([sys.executable, "-m", "teleop_bringup.sim_cli", "--set", "dt=-1"],
+    proc = subprocess.run([sys.executable, "-m", "teleop_runs.sim_cli", "--set", "dt=-1"],
                           capture_output=True, text=True)
     assert proc.returncode == 2
     assert proc.stderr.strip() == "teleop-sim: error: dt = -1: must be > 0"

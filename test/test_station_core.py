@@ -8,8 +8,8 @@ from collections import namedtuple
 
 import pytest
 
-from teleop_bringup.sim import run_reference
-from teleop_bringup.trajectory import Trajectory, columns_equal
+from teleop_runs.sim import run_reference
+from teleop_runs.trajectory import Trajectory, columns_equal
 from teleop_channel.relay_core import RelayCore
 from teleop_channel.station_core import Station, StationCore
 from teleop_channel.wire import wire_encode_rows

@@ -61,7 +61,7 @@ def hosts():
 
 ORDER = ("master", "recorder", "slave", "channel")   # the master's host comes up first
 WHERE = {"recorder": "b", "master": "a", "slave": "b", "channel": "b"}
-MODULES = {"recorder": "teleop_bringup.recorder_node", "master": "teleop_master.master_node",
+MODULES = {"recorder": "teleop_bringup.recorder.node", "master": "teleop_master.master_node",
            "slave": "teleop_slave.slave_node", "channel": "teleop_channel.relay_node"}
 HEAD_START = 2.0       # s between starting the master's host and the other one
 ATTEMPTS = 3           # discovery that never completes is retried (see docs/two_hosts.md)
@@ -74,7 +74,7 @@ class NotDiscovered(Exception):
 
 def run_once(hosts, sc, run_dir: Path) -> dict:
     """One distributed run across the two hosts; the nodes' summaries and the veth deltas."""
-    from teleop_bringup.launch import write_params
+    from teleop_bringup.launch.cli import write_params
     run_dir.mkdir()
     bag = run_dir / "run.mcap"
     params = run_dir / "params.yaml"
@@ -132,9 +132,9 @@ def run_once(hosts, sc, run_dir: Path) -> dict:
 
 
 def test_master_and_slave_on_two_hosts_reproduce_the_reference(hosts, tmp_path):
-    from teleop_bringup.bag_reader import message_counts, read_trajectory
-    from teleop_bringup.sim import run_reference
-    from teleop_bringup.trajectory import columns_equal
+    from teleop_runs.bag.reader import message_counts, read_trajectory
+    from teleop_runs.sim import run_reference
+    from teleop_runs.trajectory import columns_equal
     from teleop_scenario.config import load_scenario
 
     sc = load_scenario(duration=1.5, case="under", controller="smc",
@@ -152,7 +152,7 @@ def test_master_and_slave_on_two_hosts_reproduce_the_reference(hosts, tmp_path):
     print(f"attempts: {attempt}")
     bag, sent = run["bag"], run["sent"]
     assert run["received"] == sent, "the recorder lost messages"
-    from teleop_bringup.view import is_view_topic
+    from teleop_bringup.view.builder import is_view_topic
     counts = message_counts(bag)
     assert {t: n for t, n in counts.items() if not is_view_topic(t)} == sent
     assert {n for t, n in counts.items() if is_view_topic(t)} == {sc.steps}   # the view

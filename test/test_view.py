@@ -1,4 +1,4 @@
-"""The per-sample view (teleop_bringup.view, teleop_bag.cdr and .batch, view_recording) and
+"""The per-sample view (teleop_bringup.view.builder, teleop_bag.cdr and .batch, view_recording) and
 ``teleop-bag view`` on bags written here from a reference run: bytes against rclpy's
 serializer, one message per step, stamps, values bit-equal to the telemetry rows, readable
 by rosbags (standard definitions), mcap-ros2 and a linear scan."""
@@ -13,10 +13,10 @@ from teleop_analysis.bag import cli as bag_cli
 from teleop_bag import cdr
 from teleop_bag.definitions import message_definition
 from teleop_bag.writer import Ros2McapWriter
-from teleop_bringup.sim import run_reference
-from teleop_bringup.view import (CLOCK_TOPIC, VIEW_TOPICS, ViewBuilder, sim_stamps,
+from teleop_runs.sim import run_reference
+from teleop_bringup.view.builder import (CLOCK_TOPIC, VIEW_TOPICS, ViewBuilder, sim_stamps,
                                  view_rows, view_topic)
-from teleop_bringup.view_recording import METADATA_NAME, ViewRecorder
+from teleop_bringup.view.recording import METADATA_NAME, ViewRecorder
 from teleop_channel import topics
 from teleop_control import registry
 from teleop_plants import layouts

@@ -16,8 +16,8 @@ import numpy as np
 import pytest
 
 from teleop_analysis.bag import cli as bag_cli
-from teleop_bringup.bag_reader import read_rows
-from teleop_bringup.view import VIEW_TOPICS, view_topic
+from teleop_runs.bag.reader import read_rows
+from teleop_bringup.view.builder import VIEW_TOPICS, view_topic
 from teleop_channel import topics
 
 PY = sys.executable
@@ -28,7 +28,7 @@ JOINT_STATES = "/teleop/view/master/joint_states"
 
 
 def launch(*args):
-    return subprocess.run([PY, "-m", "teleop_bringup.launch", "--quiet", "--duration",
+    return subprocess.run([PY, "-m", "teleop_bringup.launch.cli", "--quiet", "--duration",
                            str(DURATION), *args], capture_output=True, text=True,
                           timeout=180)
 
@@ -176,7 +176,7 @@ async def foxglove_client(port: int, proc, timeout: float = 90.0):
 def live_run(tmp_path, mode: str, duration: str):
     """A launch with --foxglove and a client subscribed during it."""
     bag, port = tmp_path / f"live_{mode}.mcap", free_port()
-    proc = subprocess.Popen([PY, "-m", "teleop_bringup.launch", "--quiet", "--duration",
+    proc = subprocess.Popen([PY, "-m", "teleop_bringup.launch.cli", "--quiet", "--duration",
                              duration, "--mode", mode, "--bag", str(bag),
                              "--foxglove", f"127.0.0.1:{port}"],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)

@@ -1,5 +1,5 @@
 """docs/foxglove_layout.json and docs/plotjuggler_layout.xml: up to date with
-teleop_bringup.view_layouts, and every curve names a field the view messages have."""
+teleop_bringup.view.layouts, and every curve names a field the view messages have."""
 from __future__ import annotations
 
 import json
@@ -9,8 +9,8 @@ from pathlib import Path
 
 import numpy as np
 
-from teleop_bringup import view_layouts
-from teleop_bringup.view import view_rows, view_topic
+from teleop_bringup.view import layouts as view_layouts
+from teleop_bringup.view.builder import view_rows, view_topic
 from teleop_control import registry
 
 PAPER = registry.get("smc").layouts
@@ -21,7 +21,7 @@ DOCS = Path(__file__).resolve().parents[1] / "docs"
 def test_committed_layouts_are_generated_ones():
     for name, text in view_layouts.render().items():
         assert (DOCS / name).read_text(encoding="utf-8") == text, \
-            f"docs/{name} is stale: python -m teleop_bringup.view_layouts"
+            f"docs/{name} is stale: python -m teleop_bringup.view.layouts"
 
 
 def _decoded(topic: str):

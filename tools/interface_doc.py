@@ -57,7 +57,7 @@ def node_parameters() -> dict[str, dict[str, object]]:
     """Each node's declared parameters that are not scenario keys, with their defaults."""
     import rclpy
     from rclpy.parameter import Parameter
-    from teleop_bringup.recorder_node import RecorderNode
+    from teleop_bringup.recorder.node import RecorderNode
     from teleop_channel.relay_node import RelayNode
     from teleop_master.master_node import MasterNode
     from teleop_scenario.config import flat_keys

@@ -10,13 +10,14 @@
   <!-- python3-mcap: no rosdep key; installed from PyPI by the top-level pyproject.toml -->
   <!-- python3-mcap-ros2-support: no rosdep key; installed from PyPI by the top-level pyproject.toml -->
 
-  <exec_depend>teleop_plants</exec_depend>
   <exec_depend>teleop_bag</exec_depend>
+  <exec_depend>teleop_plants</exec_depend>
   <exec_depend>teleop_control</exec_depend>
   <exec_depend>teleop_scenario</exec_depend>
   <exec_depend>teleop_channel</exec_depend>
   <exec_depend>teleop_master</exec_depend>
   <exec_depend>teleop_slave</exec_depend>
+  <exec_depend>teleop_runs</exec_depend>
   <exec_depend>teleop_bringup</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
   <exec_depend>python3-mcap</exec_depend>

@@ -9,17 +9,16 @@
 
   <!-- python3-mcap: no rosdep key; installed from PyPI by the top-level pyproject.toml -->
 
-  <exec_depend>teleop_plants</exec_depend>
   <exec_depend>teleop_bag</exec_depend>
+  <exec_depend>teleop_plants</exec_depend>
   <exec_depend>teleop_control</exec_depend>
   <exec_depend>teleop_scenario</exec_depend>
   <exec_depend>teleop_channel</exec_depend>
   <exec_depend>teleop_master</exec_depend>
   <exec_depend>teleop_slave</exec_depend>
+  <exec_depend>teleop_runs</exec_depend>
   <exec_depend>python3-foxglove-sdk</exec_depend>
-  <exec_depend>python3-matplotlib</exec_depend>
   <exec_depend>python3-mcap</exec_depend>
-  <exec_depend>python3-mcap-ros2-support</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>rclpy</exec_depend>

@@ -48,7 +48,7 @@ class Run:
     bit_exact: bool | None = None
     note: str = ""
     diverged_at: float | None = None
-    divergence: object = None      # teleop_bringup.divergence.Divergence: no run to read back
+    divergence: object = None      # teleop_runs.divergence.Divergence: no run to read back
 
     @property
     def name(self) -> str:
@@ -91,11 +91,11 @@ def plan_runs(duration: float | None = None, overrides=()) -> list[Run]:
 
 def launch(run: Run, bags: Path, echo) -> Run:
     """One lock-step run through the Launcher; metrics, columns and the bit-exact check."""
-    from teleop_bringup.bag_reader import read_trajectory
-    from teleop_bringup.launch import Launcher
-    from teleop_bringup.metrics import compute_metrics
-    from teleop_bringup.sim import run_reference
-    from teleop_bringup.trajectory import columns_equal
+    from teleop_runs.bag.reader import read_trajectory
+    from teleop_bringup.launch.cli import Launcher
+    from teleop_runs.metrics.one_dof import compute_metrics
+    from teleop_runs.sim import run_reference
+    from teleop_runs.trajectory import columns_equal
     sc = run.scenario
     bag = bags / f"{run.name}.mcap"
     for stale in (bag, bag.with_suffix(".log")):
@@ -117,7 +117,7 @@ def launch(run: Run, bags: Path, echo) -> Run:
         traj = read_trajectory(bag)
     except Exception as err:          # no readable trajectory: reported as such
         if run.diverged_at is not None:   # diverged before both sides' telemetry was out
-            from teleop_bringup.divergence import find
+            from teleop_runs.divergence import find
             run.divergence = div = find(bag, run.diverged_at, launcher.run_id)
             run.note = (f"DIVERGED at {run.diverged_at:.3f} s ({div.what}), before the "
                         f"telemetry of both sides was recorded (rows: "
@@ -171,7 +171,7 @@ def fig_paths(runs: list[Run], path: Path, wall) -> None:
 
 
 def fig_forces(runs: list[Run], path: Path) -> None:
-    from teleop_bringup.arm_metrics import contact_mask, tip_forces
+    from teleop_runs.metrics.arm import contact_mask, tip_forces
     plt = _plt()
     fig, axes = plt.subplots(len(runs), 2, figsize=(12, 3.2 * len(runs)), squeeze=False,
                              constrained_layout=True)
@@ -395,7 +395,7 @@ def _markdown(runs, base, figures, stab_lines, stab, word, rows, wall, max_delay
 
 def _probe(controller: str, case: str, overrides: list[str], seconds: float = 3.0) -> str:
     """Whether the reference run of a case diverges within ``seconds`` with ``overrides``."""
-    from teleop_bringup.sim import run_reference
+    from teleop_runs.sim import run_reference
     from teleop_scenario.config import default_config_path, load_scenario
     sc = load_scenario(default_config_path(CONFIG), controller=controller, case=case,
                        duration=seconds, overrides=overrides)

@@ -21,7 +21,7 @@ form). Otherwise the two-port criterion does not apply to the loop; what does ap
 * the ideal form per joint (F̂ = F: the closed loop is the diagonal targets, decoupled
   whatever M(q)): the paper's idealised statement, independent of the robot;
 * :func:`max_delay_time_domain`: bisection of the largest delay T1 = T2 = T (whole
-  samples) for which the full nonlinear run (teleop_bringup.sim, MuJoCo contact and all)
+  samples) for which the full nonlinear run (teleop_runs.sim, MuJoCo contact and all)
   stays bounded and comes to rest after the release — evidence, not a certificate.
 """
 from __future__ import annotations
@@ -177,8 +177,8 @@ def bounded_run(scenario, delay_steps: int) -> tuple[bool, str]:
     both arms is slower than REST_SPEED over the last REST_WINDOW s. A bounded oscillation
     that keeps contact (the sliding mode's limit cycle) counts as stable; its amplitude, the
     standard deviation of the normal force there, is reported in ``why``."""
-    from teleop_bringup.arm_metrics import contact_mask, tip_forces
-    from teleop_bringup.sim import run_reference
+    from teleop_runs.metrics.arm import contact_mask, tip_forces
+    from teleop_runs.sim import run_reference
     from teleop_plants.joint_layouts import joint_field
     from teleop_scenario.config import scenario_from_values
     values = {k: v for k, v in scenario.values.items()}

@@ -11,7 +11,7 @@ Two tools:
   to compare with :func:`teleop_analysis.hybrid.hybrid_derived` (which never runs this code).
 * :func:`crosscheck` — the closed loop with passive terminations (the operator's
   spring-damper, the unilateral wall) run by the existing reference simulator
-  (``teleop_bringup.sim.run_reference``, nonlinear: saturated sliding term, wall contact) for
+  (``teleop_runs.sim.run_reference``, nonlinear: saturated sliding term, wall contact) for
   configurations on both sides of the Llewellyn boundary, recording whether it stays
   bounded.  Absolute stability is sufficient, not necessary: a configuration that is not
   certified may well run stably; a certified one that diverges would be a bug or a finding.
@@ -237,7 +237,7 @@ def default_configs(config: str | None = None) -> list[tuple[str, str, str, dict
 def run_one(label: str, controller: str, case: str, extra: dict[str, Any], *,
             config: str | None = None, duration: float | None = None,
             points: int = 2000) -> CrossCheckRow:
-    from teleop_bringup.sim import run_reference
+    from teleop_runs.sim import run_reference
     from .llewellyn import check
     from .stability_cli import ScenarioSource
     src = ScenarioSource(config, case, controller,

@@ -1,7 +1,7 @@
 """The nodes' own parameters (besides the scenario keys): name -> default, one place (no ROS).
 
 The station and relay nodes declare their parameters from these tables, the recorder from
-``teleop_bringup.recorder_node.RECORDER_PARAMS`` (the same form), and teleop-launch checks
+``teleop_bringup.recorder.node.RECORDER_PARAMS`` (the same form), and teleop-launch checks
 ``--node-param NODE:NAME=VALUE`` against them before it starts anything (:func:`coerce`):
 an unknown name or a value of the wrong type is a one-line error, exit 2, instead of an
 rclpy traceback in the node. The type of a parameter is the type of its default (rclpy's

@@ -36,7 +36,7 @@ _POLICY_NAMES = {0: "SCHED_OTHER", 1: "SCHED_FIFO", 2: "SCHED_RR", 3: "SCHED_BAT
 
 def sched_policy() -> str:
     """The scheduling policy of this process's main thread by name, e.g. "SCHED_BATCH"
-    (a lock-step launch's nodes: teleop_bringup.child_sched), for the nodes' summaries;
+    (a lock-step launch's nodes: teleop_bringup.launch.child_sched), for the nodes' summaries;
     "unknown" where the system does not say."""
     try:
         value = os.sched_getscheduler(0) & ~0x40000000     # without SCHED_RESET_ON_FORK

@@ -41,7 +41,7 @@ def main(argv: list[str] | None = None) -> int:
         if known_error(err) is not None or os.environ.get("TELEOP_DEBUG"):
             raise
         # a damaged bag the checks did not catch: one line, no traceback
-        from teleop_bringup.bag_reader import BagError
+        from teleop_runs.bag.reader import BagError
         raise BagError(f"{getattr(args, 'bag', '')}: cannot read ({type(err).__name__}: "
                        f"{one_line(err)}) [TELEOP_DEBUG=1 shows the traceback]") from None
 

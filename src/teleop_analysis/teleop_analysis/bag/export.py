@@ -1,7 +1,7 @@
 """teleop-bag export BAG --csv OUT.csv | --csv DIR | --npz FILE: the recorded tables.
 
 The combined CSV (the columns of ``teleop-sim --csv``) is written a piece of the bag at a
-time (constant memory, :func:`teleop_bringup.bag_arrays.iter_trajectory`).
+time (constant memory, :func:`teleop_runs.bag.arrays.iter_trajectory`).
 """
 from __future__ import annotations
 
@@ -10,7 +10,7 @@ import csv
 import sys
 from pathlib import Path
 
-from teleop_bringup.bag_reader import BagError, inspect_bag, read_tables, require_finished
+from teleop_runs.bag.reader import BagError, inspect_bag, read_tables, require_finished
 from teleop_scenario.cli import BadInput, Exit
 
 from .common import PROG, add_bag_argument
@@ -97,8 +97,8 @@ def run(args: argparse.Namespace) -> int:
 
 def write_combined_csv(bag: str, out: str) -> int:
     """The combined table of ``bag`` to ``out``, a piece at a time; the number of rows."""
-    from teleop_bringup.bag_arrays import TrajectoryStream, iter_trajectory, read_trajectory
-    from teleop_bringup.trajectory import CsvWriter
+    from teleop_runs.bag.arrays import TrajectoryStream, iter_trajectory, read_trajectory
+    from teleop_runs.trajectory import CsvWriter
     Path(out).parent.mkdir(parents=True, exist_ok=True)
     stream = TrajectoryStream()
     pieces = iter_trajectory(bag, stream=stream)

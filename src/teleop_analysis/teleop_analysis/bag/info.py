@@ -5,7 +5,7 @@ import argparse
 from datetime import datetime
 from pathlib import Path
 
-from teleop_bringup.bag_reader import BagInfo, first_and_last, inspect_bag, require_finished
+from teleop_runs.bag.reader import BagInfo, first_and_last, inspect_bag, require_finished
 from teleop_scenario.cli import Exit
 
 from . import view

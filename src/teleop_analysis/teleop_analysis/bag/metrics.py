@@ -8,7 +8,7 @@ import argparse
 import json
 import math
 
-from teleop_bringup.bag_reader import require_finished
+from teleop_runs.bag.reader import require_finished
 from teleop_scenario.cli import Exit, add_scenario_arguments
 
 from .common import add_bag_argument, run_diverged, scenario
@@ -18,8 +18,8 @@ HELP = "the run's metrics from a bag"
 
 
 def run(args: argparse.Namespace) -> int:
-    from teleop_bringup.bag_arrays import TrajectoryStream, iter_trajectory, read_trajectory
-    from teleop_bringup.metrics import MetricsAccumulator, compute_metrics
+    from teleop_runs.bag.arrays import TrajectoryStream, iter_trajectory, read_trajectory
+    from teleop_runs.metrics.one_dof import MetricsAccumulator, compute_metrics
     sc = scenario(args)
     require_finished(args.bag)
     acc, last, stream = MetricsAccumulator(sc), None, TrajectoryStream()

@@ -4,7 +4,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from teleop_bringup.bag_reader import read_trajectory, require_finished
+from teleop_runs.bag.reader import read_trajectory, require_finished
 from teleop_scenario.cli import Exit, add_scenario_arguments
 
 from .common import PROG, add_bag_argument, scenario
@@ -14,7 +14,7 @@ HELP = "figure of a recorded run"
 
 
 def run(args: argparse.Namespace) -> int:
-    from teleop_bringup.plotting import plot_run
+    from teleop_runs.plots.one_dof import plot_run
     sc = scenario(args)
     require_finished(args.bag)
     traj = read_trajectory(args.bag)

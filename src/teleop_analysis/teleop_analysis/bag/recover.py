@@ -4,7 +4,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from teleop_bringup.bag_reader import BagError
+from teleop_runs.bag.reader import BagError
 from teleop_scenario.cli import BadInput, Exit
 
 from .common import PROG

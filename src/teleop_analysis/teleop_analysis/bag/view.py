@@ -3,10 +3,10 @@
 For a bag recorded without the view (``teleop-launch --no-view``, or before the view
 existed): NEW_BAG holds every message of OLD_BAG as it was (same bytes, log and publish
 times, channels, QoS and schemas) and the view built from its telemetry exactly as the
-recorder builds it (teleop_bringup.view: same topics, messages, stamps, sim-mode epoch =
+recorder builds it (teleop_bringup.view.builder: same topics, messages, stamps, sim-mode epoch =
 the log time of the bag's first message). View topics already in OLD_BAG are dropped and
 made anew, so the view of a bag recorded with it comes out identical. OLD_BAG is never
-modified. An arm bag's view (teleop_bringup.arm_view) names the joints its telemetry names;
+modified. An arm bag's view (teleop_bringup.view.arm) names the joints its telemetry names;
 its tip forces need the arms' link lengths: ``--config`` (and ``--set``) the run's scenario.
 
 The verb is one module (``add_parser`` / ``run``) of teleop-bag (teleop_analysis.bag.cli).
@@ -17,8 +17,8 @@ import argparse
 import sys
 from pathlib import Path
 
-from teleop_bringup.bag_reader import BagError, require_finished
-from teleop_bringup.view import VIEW_PREFIX, is_view_topic, view_topic
+from teleop_runs.bag.reader import BagError, require_finished
+from teleop_bringup.view.builder import VIEW_PREFIX, is_view_topic, view_topic
 
 __all__ = ["add_parser", "copy_with_view", "describe_topic", "run", "summary_line",
            "time_axes"]
@@ -58,7 +58,7 @@ def run(args: argparse.Namespace) -> int:
         raise BagError(f"-o {dst}: {why}")
     arm = None
     if args.config is not None or args.overrides:
-        from teleop_bringup.arm_view import ArmView
+        from teleop_bringup.view.arm import ArmView
         from teleop_scenario.cli import scenario_from_args
         arm = ArmView.of_scenario(scenario_from_args(args))
     copied, counts, mode, joints = copy_with_view(src, dst, args.time, overwrite=args.force,
@@ -79,11 +79,11 @@ def copy_with_view(src: Path, dst: Path, mode: str = "auto", *, overwrite: bool 
                    arm=None) -> tuple[int, dict[str, int], str, tuple[str, ...]]:
     """Copy ``src`` to ``dst`` with the view; (messages copied, view messages per topic,
     the time mode used, the joints of an arm bag or ()). ``arm``: an arm run's
-    :class:`~teleop_bringup.arm_view.ArmView` (None: found from the telemetry, no tip
+    :class:`~teleop_bringup.view.arm.ArmView` (None: found from the telemetry, no tip
     forces)."""
     from mcap.reader import make_reader
     from teleop_bag.writer import Ros2McapWriter
-    from teleop_bringup.view_recording import METADATA_NAME, ViewRecorder
+    from teleop_bringup.view.recording import METADATA_NAME, ViewRecorder
     with open(src, "rb") as fh:
         reader = make_reader(fh)
         summary = reader.get_summary()
@@ -116,7 +116,7 @@ def copy_with_view(src: Path, dst: Path, mode: str = "auto", *, overwrite: bool 
 def describe_topic(topic: str, info=None) -> str | None:
     """``teleop-bag info``'s line for a view topic (None for others); ``info``: the bag's
     (an arm bag's view topics are described as the arm view's)."""
-    from teleop_bringup.view_recording import METADATA_NAME
+    from teleop_bringup.view.recording import METADATA_NAME
     meta = (info.metadata.get(METADATA_NAME) or {}) if info is not None else {}
     vt = view_topic(topic, arm=bool(meta.get("joints")))
     if vt is None:
@@ -126,7 +126,7 @@ def describe_topic(topic: str, info=None) -> str | None:
 
 def summary_line(info) -> str | None:
     """``teleop-bag info``'s summary of a bag's view (None if it has none)."""
-    from teleop_bringup.view_recording import METADATA_NAME
+    from teleop_bringup.view.recording import METADATA_NAME
     meta = info.metadata.get(METADATA_NAME)
     topics = [t for t in info.topics if is_view_topic(t.topic)]
     if not meta and not topics:

@@ -117,7 +117,7 @@ def _method(st: Study) -> list[str]:
         "## How it was run",
         "",
         f"- **Runs.** {n_runs} lock-step launches of the distributed system "
-        f"(`teleop_bringup.launch.Launcher`: master, slave, channel and recorder processes, "
+        f"(`teleop_bringup.launch.cli.Launcher`: master, slave, channel and recorder processes, "
         f"one MCAP bag each, bit-exact against `teleop-sim`); every metric below is computed "
         f"from the recorded bag's telemetry. The scenario is `config/paper.yaml` as it is "
         f"({sc.duration:g} s: rest until {p.t_rise:g} s, rise to {p.level:g} rad, the wall "
@@ -140,7 +140,7 @@ def _method(st: Study) -> list[str]:
         f"lost (the receiver holds the newest sample it has)."),
         f"- **Max delay.** Bisection of the round trip (T1 = T2, whole samples) between one "
         f"sample each way and 2 s on the full {sc.duration:g} s scenario, with the reference "
-        f"simulator `teleop_bringup.sim.run_reference` instead of launches: it is the same "
+        f"simulator `teleop_runs.sim.run_reference` instead of launches: it is the same "
         f"code and bit-exact against the lock-step system (test_inprocess, test_baselines), "
         f"and about 40× faster than a launch. A run **fails** on divergence (non-finite, "
         f"|state| > 1e3, or |x| > {X_BOUND:g} rad) or when, in the second half of the hold "
@@ -174,7 +174,7 @@ def _definitions() -> list[str]:
         "## Definitions",
         "",
         "- *tracking RMS*: x_s(t) − kp x_m(t − T1) over free motion (no contact, after the "
-        "first delivered sample), `teleop_bringup.metrics`;",
+        "first delivered sample), `teleop_runs.metrics.one_dof`;",
         "- *onsets*: contact onsets (the first touch and every re-contact after a bounce); "
         f"*settling*: from the first onset until f_e stays within ±{SETTLE_BAND:.0%} of its "
         "late-hold mean (— if it never does);",

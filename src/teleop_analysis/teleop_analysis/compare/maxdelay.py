@@ -1,7 +1,7 @@
 """The largest round-trip delay each controller survives, in the time domain, and beside it
 what the theory says (Llewellyn for the linear ones, the damping condition for pd).
 
-The bisection runs the reference simulator (``teleop_bringup.sim.run_reference``), which is
+The bisection runs the reference simulator (``teleop_runs.sim.run_reference``), which is
 bit-exact against the lock-step distributed system (tested) and far faster than a launch,
 on the full scenario (50 s by default). T1 = T2 = n dt; the round trip is 2 n dt. A run fails
 on divergence (or |x| > 10 rad) and on a late-hold contact that is not kept or oscillates
@@ -14,7 +14,7 @@ import math
 from dataclasses import dataclass, field
 from collections.abc import Callable
 
-from teleop_bringup.sim import run_reference
+from teleop_runs.sim import run_reference
 from teleop_control import pd, registry
 
 from .measures import failure_mode

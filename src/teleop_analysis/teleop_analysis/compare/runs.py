@@ -1,4 +1,4 @@
-"""The comparison's run matrix through the distributed system (teleop_bringup.launch).
+"""The comparison's run matrix through the distributed system (teleop_bringup.launch.cli).
 
 Each run is one lock-step launch (master, slave, channel and recorder processes, one MCAP
 bag), bit-exact against teleop-sim; its metrics come from the recorded bag. Round trips are
@@ -88,8 +88,8 @@ def _overlay(cols: dict, scenario) -> dict:
 def launch_run(spec: RunSpec, scenario, bag: Path, keep_bag: bool,
                fraction: Callable[[Callable[[], float]], None] | None = None) -> RunResult:
     """One lock-step launch; the launcher's output goes to BAG.log."""
-    from teleop_bringup.bag_reader import read_trajectory
-    from teleop_bringup.launch import Launcher
+    from teleop_runs.bag.reader import read_trajectory
+    from teleop_bringup.launch.cli import Launcher
     from teleop_scenario.cli import Exit
 
     out = RunResult(spec, scenario)

@@ -1,6 +1,6 @@
 """The report's metrics: pure functions of a run's recorded table (numpy only).
 
-``cols`` is the combined table of :mod:`teleop_bringup.trajectory` (``t``, ``x_m``, ``v_m``,
+``cols`` is the combined table of :mod:`teleop_runs.trajectory` (``t``, ``x_m``, ``v_m``,
 ``x_s``, ``v_s``, ``f_h``, ``f_e``, ...), as read from a bag; :class:`Setting` holds the few
 scenario numbers the metrics need.
 

@@ -1,4 +1,4 @@
-"""Making the plan's runs through :class:`teleop_bringup.launch.Launcher` (lock-step mode).
+"""Making the plan's runs through :class:`teleop_bringup.launch.cli.Launcher` (lock-step mode).
 
 Each run is master, slave, channel and recorder as separate processes, recorded into one MCAP
 bag; its console output goes to BAG.log. The bag is read back at once and reduced to its
@@ -93,7 +93,7 @@ def _label(spec: RunSpec, out: RunOutcome, duration: float) -> str:
 
 def _launch(scenario, bag: Path, progress: Progress, label: str):
     """Run the launcher quietly, its output into BAG.log; (status, LaunchResult, log text)."""
-    from teleop_bringup.launch import Launcher
+    from teleop_bringup.launch.cli import Launcher
 
     d = min(scenario.d1, scenario.d2)
     timeout = 120.0 + scenario.duration * (2.0 + 10.0 / d)
@@ -118,7 +118,7 @@ def launch_run(spec: RunSpec, scenario, bag: Path, progress: Progress,
                keep_traj: bool, reference: Reference | None = None) -> RunOutcome:
     """One run through the Launcher (lock-step), reduced to a :class:`RunOutcome`: its
     metrics (deviations against REFERENCE), and for an excitation run its H1 estimates."""
-    from teleop_bringup.bag_reader import read_trajectory
+    from teleop_runs.bag.reader import read_trajectory
 
     from .transparency import measure
 

@@ -1,0 +1,1 @@
+"""teleop-launch: the nodes and the recorder as processes, and what is read back."""

@@ -1,0 +1,1 @@
+"""The MCAP recorder node and its parts (subscriptions, QoS, drain, parameters)."""

@@ -1,0 +1,27 @@
+<?xml version="1.0"?>
+<?xml-model href="http://download.ros.org/schema/package_format3.xsd" schematypens="http://www.w3.org/2001/XMLSchema"?>
+<package format="3">
+  <name>teleop_runs</name>
+  <version>0.1.0</version>
+  <description>A run as data, ROS-free: reference simulator, runs read back from bags, metrics, plots.</description>
+  <maintainer email="maintainers@example.com">Teleop maintainers</maintainer>
+  <license>Apache-2.0</license>
+
+  <exec_depend>teleop_plants</exec_depend>
+  <exec_depend>teleop_control</exec_depend>
+  <exec_depend>teleop_scenario</exec_depend>
+  <exec_depend>teleop_channel</exec_depend>
+  <exec_depend>teleop_master</exec_depend>
+  <exec_depend>teleop_slave</exec_depend>
+  <exec_depend>python3-matplotlib</exec_depend>
+  <exec_depend>python3-mcap</exec_depend>
+  <exec_depend>python3-mcap-ros2-support</exec_depend>
+  <exec_depend>python3-numpy</exec_depend>
+  <exec_depend>python3-yaml</exec_depend>
+
+  <test_depend>python3-pytest</test_depend>
+
+  <export>
+    <build_type>ament_python</build_type>
+  </export>
+</package>

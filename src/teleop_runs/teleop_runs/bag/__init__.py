@@ -1,0 +1,1 @@
+"""Reading a recorded run back from its MCAP bag (telemetry as arrays, streamed)."""

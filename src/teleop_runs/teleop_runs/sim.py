@@ -1,0 +1,150 @@
+"""The single-process reference simulator.
+
+It drives the same data path the distributed nodes run: a
+:class:`~teleop_channel.station_core.StationCore` per side (guard, inbox, watchdog,
+station, counters, divergence) and a :class:`~teleop_channel.relay_core.RelayCore` per
+direction (guard, delay line, impairments), so a lock-step run of the nodes must reproduce
+it bit for bit. Per step k: the master steps with the slave sample delivered by k; its
+sample goes through the T1 direction to the slave's core; then the slave does the same
+through T2. Each side computes every step its inbox covers before the other one runs (up
+to D steps ahead, as the nodes do; each side only sees samples at least D steps old, so
+the schedule is immaterial); the rows are paired step by step for the sinks, and the run
+ends with the first step that diverged, on either side. The cores are handed rows here
+(RelayCore.send, StationCore.deliver: the channel's own deliveries, which need no
+receiver's guard), the nodes serialized messages.
+
+The lines are :class:`~teleop_channel.impairments.ImpairedLine` (directions 0 and 1, the
+scenario's ``channel.impairments``), which is exactly a DelayLine while every impairment is
+off, so there is one code path. With ``watchdog.in_lockstep`` each side also runs the
+link-loss watchdog on the step clock and steps in its safe state while it fires.
+
+Memory: the telemetry rows of :data:`CHUNK` steps at a time become numpy arrays (a chunk),
+which go to the ``sinks`` (a CSV writer, a metrics accumulator, ...) and, with ``keep``,
+into the run's preallocated trajectory (about 8 bytes per field a step); with
+``keep=False`` a run of any length needs the same memory.
+"""
+from __future__ import annotations
+
+from collections import deque
+from dataclasses import dataclass, field
+from collections.abc import Callable, Iterable
+
+import numpy as np
+
+from teleop_channel.relay_core import RelayCore
+from teleop_channel.station_core import StationCore
+from teleop_master.arm_station import make_master_station
+from teleop_slave.arm_station import make_slave_station
+
+from teleop_scenario.config import Scenario
+from teleop_runs.trajectory import Trajectory, telemetry_layouts
+
+CHUNK = 4096         # steps per chunk handed to the sinks
+
+
+@dataclass
+class RunResult:
+    trajectory: Trajectory | None   # None when run with keep=False
+    diverged: bool
+    diverged_at: float | None     # s
+    # what the channel and the receivers did: per direction the ImpairmentCounts and the
+    # receiver's stale count; per side the watchdog's entries, safe steps and transitions
+    # (of every step computed: in a run that diverged, up to D steps past the divergence)
+    faults: dict = field(default_factory=dict)   # (the per-step safe state: telemetry `safe`)
+
+
+class _Chunks:
+    """Telemetry rows gathered CHUNK steps at a time into arrays, for the sinks and the kept
+    trajectory (preallocated for the whole run)."""
+
+    def __init__(self, n: int, controller: str, keep: bool,
+                 sinks: Iterable[Callable[[Trajectory], None]], joints: tuple[str, ...] = ()):
+        self.sinks, self.controller, self.joints = list(sinks), controller, tuple(joints)
+        mt, st = telemetry_layouts(controller, self.joints)
+        wm, ws = mt.width, st.width
+        self.master = np.empty((n, wm)) if keep else None
+        self.slave = np.empty((n, ws)) if keep else None
+        self.m_rows: list = []
+        self.s_rows: list = []
+        self.done = 0
+
+    def add(self, m_tel, s_tel) -> None:
+        self.m_rows.append(m_tel)
+        self.s_rows.append(s_tel)
+        if len(self.m_rows) >= CHUNK:
+            self.flush()
+
+    def flush(self) -> None:
+        if not self.m_rows:
+            return
+        m, s = np.array(self.m_rows, dtype=float), np.array(self.s_rows, dtype=float)
+        self.m_rows, self.s_rows = [], []
+        a, b = self.done, self.done + len(m)
+        if self.master is not None:
+            self.master[a:b], self.slave[a:b] = m, s
+        self.done = b
+        chunk = Trajectory.from_arrays(m, s, self.controller, self.joints)
+        for sink in self.sinks:
+            sink(chunk)
+
+    def trajectory(self) -> Trajectory | None:
+        self.flush()
+        if self.master is None:
+            return None
+        return Trajectory.from_arrays(self.master[:self.done], self.slave[:self.done],
+                                      self.controller, self.joints)
+
+
+def run_reference(scenario: Scenario, steps: int | None = None,
+                  progress: Callable[[int, int], None] | None = None, *,
+                  sinks: Iterable[Callable[[Trajectory], None]] = (),
+                  keep: bool = True) -> RunResult:
+    """Run the scenario for ``steps`` samples (default: its duration).
+
+    Each chunk of steps goes, as a :class:`Trajectory`, to every callable of ``sinks`` in
+    step order; ``keep=False`` keeps no trajectory (``RunResult.trajectory`` is None)."""
+    n = scenario.steps if steps is None else steps
+    # the stations the scenario declares: 1-DOF plants, or n-joint arms (teleop_scenario.arm)
+    master = StationCore(make_master_station(scenario), scenario, "master", steps=n)
+    slave = StationCore(make_slave_station(scenario), scenario, "slave", steps=n)
+    to_slave = RelayCore(scenario, 0, lockstep=True)
+    to_master = RelayCore(scenario, 1, lockstep=True)
+    slave.deliver(to_slave.opening_rows())
+    master.deliver(to_master.opening_rows())
+    chunks = _Chunks(n, scenario.controller, keep, sinks, master.station.joints)
+    rows: dict = {"master": deque(), "slave": deque()}     # computed, not yet paired
+    k, end = 0, n
+    while k < end:
+        moved = False
+        for core, line, peer in ((master, to_slave, slave), (slave, to_master, master)):
+            samples, tel = core.advance()
+            rows[core.side].extend(tel)
+            if samples:
+                moved = True
+                peer.deliver(line.send(samples))
+        if not moved:       # a delay line always covers the next D steps
+            raise RuntimeError(f"lock-step stalled at step {k}")
+        # the run ends with the first step that diverged, on either side
+        hit = min((c for c in (master, slave) if c.diverged_at is not None),
+                  key=lambda c: c.k, default=None)
+        end = n if hit is None else hit.k
+        ready = min(len(rows["master"]), len(rows["slave"]), end - k)
+        for _ in range(ready):
+            chunks.add(rows["master"].popleft(), rows["slave"].popleft())
+            if progress is not None and k % 1000 == 0 and (hit is None or k < end - 1):
+                progress(k, n)
+            k += 1
+    trajectory = chunks.trajectory()
+    faults = {
+        "master_to_slave": dict(to_slave.counts.as_dict(), rx_stale=slave.stale),
+        "slave_to_master": dict(to_master.counts.as_dict(), rx_stale=master.stale),
+    }
+    if scenario.watchdog_in_lockstep:
+        for side, core in (("master", master), ("slave", slave)):
+            wd = core.watchdog
+            faults[f"{side}_watchdog"] = {
+                "entries": wd.entries, "safe_steps": wd.safe_steps,
+                "transitions": [(int(t.time), t.safe) for t in wd.transitions]}
+    diverged_at = None if hit is None else hit.diverged_at
+    return RunResult(trajectory, hit is not None, diverged_at, faults)
+
