@@ -10,12 +10,12 @@ import sys
 def bit_exact(bag: str, duration: float) -> bool:
     from teleop_runs.bag.reader import read_trajectory
     from teleop_runs.sim import run_reference
-    from teleop_runs.trajectory import columns_equal
+    from teleop_runs.trajectory import max_column_difference
     from teleop_scenario.config import load_scenario
     ref = run_reference(load_scenario(duration=duration)).trajectory
     got = read_trajectory(bag)
-    return (len(got) == len(ref) and columns_equal(got.master, ref.master) == 0.0
-            and columns_equal(got.slave, ref.slave) == 0.0)
+    return (len(got) == len(ref) and max_column_difference(got.master, ref.master) == 0.0
+            and max_column_difference(got.slave, ref.slave) == 0.0)
 
 
 def rt_arrays(bag: str, out: str) -> None:

@@ -61,10 +61,10 @@ def launcher_timings(stderr: str, head: str = "timings: ") -> dict:
 
 def bit_exact(bag: Path, reference) -> bool:
     from teleop_runs.bag.reader import read_trajectory
-    from teleop_runs.trajectory import columns_equal
+    from teleop_runs.trajectory import max_column_difference
     got = read_trajectory(bag)
-    return (len(got) == len(reference) and columns_equal(got.master, reference.master) == 0.0
-            and columns_equal(got.slave, reference.slave) == 0.0)
+    return (len(got) == len(reference) and max_column_difference(got.master, reference.master) == 0.0
+            and max_column_difference(got.slave, reference.slave) == 0.0)
 
 
 def bit_exact_with(tree: Path, bag: Path, duration: float) -> bool | None:

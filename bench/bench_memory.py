@@ -47,7 +47,7 @@ try:
     steps = read_back(Path(sys.argv[1]), sc, "lockstep").steps
 except ImportError:          # a tree without read_back: what its launcher did
     from teleop_runs.bag.reader import read_trajectory
-    from teleop_runs.metrics.one_dof import compute_metrics
+    from teleop_runs.kinds import compute_metrics
     t0 = time.perf_counter()
     traj = read_trajectory(sys.argv[1])
     compute_metrics(traj.table(), sc)

@@ -9,9 +9,8 @@ from pathlib import Path
 
 import pytest
 
-from teleop_runs.metrics.arm import (ArmMetricsAccumulator, compute_arm_metrics,
-                                        whole_run_arm_metrics)
-from teleop_runs.metrics.one_dof import MetricsAccumulator
+from teleop_runs.metrics.arm import ArmMetricsAccumulator, whole_run_arm_metrics
+from teleop_runs.kinds import compute_metrics, metrics_accumulator
 from teleop_runs.sim import run_reference
 from teleop_scenario.config import load_scenario
 
@@ -68,14 +67,14 @@ def test_block_streamed_equals_whole_array(run, block, sizes):
     assert acc.steps == len(cols["t"])
 
 
-def test_compute_and_the_generic_accumulator_are_the_streamed_one(run):
+def test_compute_and_the_kind_table_accumulator_are_the_streamed_one(run):
     sc, cols = run
-    acc = MetricsAccumulator(sc)
+    acc = metrics_accumulator(sc)
     assert isinstance(acc, ArmMetricsAccumulator)
     for piece in _pieces(cols, [700]):
         acc.add(piece)
     # one block: bit for bit (as_dict: NaN as None, so that it compares equal)
-    assert acc.result().as_dict() == compute_arm_metrics(cols, sc).as_dict()
+    assert acc.result().as_dict() == compute_metrics(cols, sc).as_dict()
 
 
 def _held_bytes(acc: ArmMetricsAccumulator) -> int:

@@ -11,7 +11,7 @@ from teleop_analysis.bag.export import topic_file_stem
 from teleop_runs import sim_cli
 from teleop_runs.bag.reader import read_trajectory
 from teleop_bringup.launch.inprocess import run_inprocess
-from teleop_runs.metrics.one_dof import compute_metrics
+from teleop_runs.kinds import compute_metrics
 from teleop_runs.trajectory import csv_columns, read_csv
 from teleop_channel import topics
 from teleop_control import registry

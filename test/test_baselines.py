@@ -14,7 +14,7 @@ from teleop_runs.bag.reader import read_trajectory
 from teleop_bringup.launch.inprocess import run_inprocess
 from teleop_runs.sim import run_reference
 from teleop_runs.sim_cli import main as sim_main
-from teleop_runs.trajectory import columns_equal
+from teleop_runs.trajectory import max_column_difference
 from teleop_control import pd, tdpa, wave
 from teleop_scenario.config import ConfigError, load_scenario
 
@@ -191,8 +191,8 @@ def test_lockstep_in_process_is_bit_exact(controller, tmp_path):
     assert got.controller == controller
     assert len(got) == len(ref) == sc.steps
     assert ref.slave["f_e"].max() > 1.0
-    assert columns_equal(got.master, ref.master) == 0.0
-    assert columns_equal(got.slave, ref.slave) == 0.0
+    assert max_column_difference(got.master, ref.master) == 0.0
+    assert max_column_difference(got.slave, ref.slave) == 0.0
 
 
 @pytest.mark.parametrize("controller,item,message", [

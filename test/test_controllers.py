@@ -11,7 +11,7 @@ import pytest
 from teleop_runs.bag.reader import read_trajectory
 from teleop_bringup.launch.inprocess import run_inprocess
 from teleop_runs.sim import run_reference
-from teleop_runs.trajectory import columns_equal
+from teleop_runs.trajectory import max_column_difference
 from teleop_control import registry
 from teleop_scenario.config import SCHEMA, load_scenario
 
@@ -38,8 +38,8 @@ def test_pd_lockstep_in_process_is_bit_exact(tmp_path):
     assert run.received == run.sent
     got, ref = read_trajectory(run.bag), run_reference(sc).trajectory
     assert got.controller == "pd" and len(got) == len(ref) == sc.steps
-    assert columns_equal(got.master, ref.master) == 0.0
-    assert columns_equal(got.slave, ref.slave) == 0.0
+    assert max_column_difference(got.master, ref.master) == 0.0
+    assert max_column_difference(got.slave, ref.slave) == 0.0
     assert list(got.table()) == [c for c, _, _ in registry.get("pd").csv()]
 
 

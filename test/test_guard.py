@@ -8,7 +8,7 @@ import pytest
 
 from teleop_bringup.faults.pure import control_difference, run_lockstep_async
 from teleop_runs.sim import run_reference
-from teleop_runs.trajectory import Trajectory, columns_equal
+from teleop_runs.trajectory import Trajectory, max_column_difference
 from teleop_channel.guard import DeliveryGuard, SampleGuard
 from teleop_plants.layouts import Delivery, MasterSample
 from teleop_scenario.config import load_scenario
@@ -94,8 +94,8 @@ def test_async_lockstep_with_guards_reproduces_the_reference(name, seed):
     # decides; every other column is the reference's, and without impairments all are
     assert control_difference(got, ref) == 0.0
     if name == "perfect":
-        assert columns_equal(got.master, ref.master) == 0.0
-        assert columns_equal(got.slave, ref.slave) == 0.0
+        assert max_column_difference(got.master, ref.master) == 0.0
+        assert max_column_difference(got.slave, ref.slave) == 0.0
     for side in (master, slave):   # only what the channel itself made stale or duplicate
         assert side.guard.counts["late"] == side.guard.counts["future"] == 0
         assert side.guard.counts["lag"] == side.guard.counts["order"] == 0

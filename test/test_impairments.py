@@ -12,7 +12,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from teleop_runs.sim import run_reference
-from teleop_runs.trajectory import Trajectory, columns_equal
+from teleop_runs.trajectory import Trajectory, max_column_difference
 from teleop_channel.delay import DelayLine, Inbox
 from teleop_channel.impairments import (ImpairedLine, ImpairmentParams, ImpairmentProcess,
                                         LossParams, RealtimeImpairer, stream_seed)
@@ -84,8 +84,8 @@ def test_simulator_unchanged_when_impairments_are_off(controller):
                        overrides=["channel.T1=0.004", "channel.T2=0.007"])
     got = run_reference(sc).trajectory
     ref = reference_with_delay_lines(sc, sc.steps)
-    assert columns_equal(got.master, ref.master) == 0.0
-    assert columns_equal(got.slave, ref.slave) == 0.0
+    assert max_column_difference(got.master, ref.master) == 0.0
+    assert max_column_difference(got.slave, ref.slave) == 0.0
 
 
 # ---- the protocol's invariants under every impairment ----------------------------------
@@ -354,8 +354,8 @@ def test_impaired_simulation_is_deterministic_and_counted():
     sc = impaired(**{"jitter_steps": 3, "reorder": "true", "duplicate_p": 0.1,
                      "loss.model": "bernoulli", "loss.p": 0.05, "seed": 1})
     a, b = run_reference(sc), run_reference(sc)
-    assert columns_equal(a.trajectory.master, b.trajectory.master) == 0.0
-    assert columns_equal(a.trajectory.slave, b.trajectory.slave) == 0.0
+    assert max_column_difference(a.trajectory.master, b.trajectory.master) == 0.0
+    assert max_column_difference(a.trajectory.slave, b.trajectory.slave) == 0.0
     f = a.faults["master_to_slave"]
     assert f["sent"] == sc.steps
     assert 0.03 * sc.steps < f["lost"] < 0.07 * sc.steps
@@ -364,4 +364,4 @@ def test_impaired_simulation_is_deterministic_and_counted():
     assert not a.diverged
     perfect = run_reference(load_scenario(duration=2.0, overrides=[
         "channel.T1=0.01", "channel.T2=0.01"]))
-    assert columns_equal(a.trajectory.slave, perfect.trajectory.slave) > 0.0
+    assert max_column_difference(a.trajectory.slave, perfect.trajectory.slave) > 0.0

@@ -7,7 +7,7 @@ import pytest
 from teleop_runs.bag.reader import read_trajectory
 from teleop_bringup.launch.inprocess import run_inprocess
 from teleop_runs.sim import run_reference
-from teleop_runs.trajectory import columns_equal
+from teleop_runs.trajectory import max_column_difference
 from teleop_scenario.config import load_scenario
 
 
@@ -21,6 +21,6 @@ def test_lockstep_in_process_is_bit_exact(case, controller, tmp_path):
     got = read_trajectory(run.bag)
     ref = run_reference(sc).trajectory
     assert len(got) == len(ref) == sc.steps
-    assert columns_equal(got.master, ref.master) == 0.0
-    assert columns_equal(got.slave, ref.slave) == 0.0
+    assert max_column_difference(got.master, ref.master) == 0.0
+    assert max_column_difference(got.slave, ref.slave) == 0.0
     np.testing.assert_array_equal(got.column("x_s"), ref.column("x_s"))

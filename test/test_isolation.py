@@ -89,7 +89,7 @@ def test_nodes_drop_and_count_another_runs_messages(tmp_path):
     from teleop_runs.bag.reader import read_trajectory
     from teleop_bringup.launch.inprocess import run_inprocess
     from teleop_runs.sim import run_reference
-    from teleop_runs.trajectory import columns_equal
+    from teleop_runs.trajectory import max_column_difference
     sc = load_scenario(duration=2.0)
     extra: list = []
     run = run_inprocess(sc, tmp_path / "run.mcap", run_id="0123456789abcdef",
@@ -103,8 +103,8 @@ def test_nodes_drop_and_count_another_runs_messages(tmp_path):
     assert s["teleop_master"]["rejected"] == s["teleop_slave"]["rejected"] == 0
     assert run.received == run.sent
     got, ref = read_trajectory(run.bag), run_reference(sc).trajectory
-    assert columns_equal(got.master, ref.master) == 0.0
-    assert columns_equal(got.slave, ref.slave) == 0.0
+    assert max_column_difference(got.master, ref.master) == 0.0
+    assert max_column_difference(got.slave, ref.slave) == 0.0
 
 
 # ---- the domain -------------------------------------------------------------------------------

@@ -9,7 +9,7 @@ import pytest
 
 from teleop_runs.bag.reader import read_trajectory
 from teleop_runs.sim import run_reference
-from teleop_runs.trajectory import columns_equal
+from teleop_runs.trajectory import max_column_difference
 from teleop_scenario.config import load_scenario
 
 PY = sys.executable
@@ -39,5 +39,5 @@ def test_two_runs_at_once_on_different_domains_do_not_cross_talk(tmp_path, ros_d
         got = read_trajectory(tmp_path / f"{name}.mcap")
         ref = run_reference(load_scenario(case=case, controller=controller,
                                           duration=2.0)).trajectory
-        assert columns_equal(got.master, ref.master) == 0.0
-        assert columns_equal(got.slave, ref.slave) == 0.0
+        assert max_column_difference(got.master, ref.master) == 0.0
+        assert max_column_difference(got.slave, ref.slave) == 0.0

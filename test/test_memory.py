@@ -11,10 +11,10 @@ import pytest
 from teleop_runs import sim as sim_module
 from teleop_runs.bag.arrays import TrajectoryStream, iter_trajectory, read_trajectory
 from teleop_runs.bag.files import BagError
-from teleop_runs.metrics.one_dof import MetricsAccumulator, compute_metrics
+from teleop_runs.kinds import compute_metrics, metrics_accumulator
 from teleop_bringup.launch.readback import read_back
 from teleop_runs.sim import run_reference
-from teleop_runs.trajectory import CsvWriter, columns_equal
+from teleop_runs.trajectory import CsvWriter, max_column_difference
 from teleop_channel import topics
 from teleop_scenario.config import load_scenario
 
@@ -43,7 +43,7 @@ def bag(tmp_path_factory, scenario):
 def test_streamed_simulation_equals_the_kept_one(scenario, tmp_path, monkeypatch):
     monkeypatch.setattr(sim_module, "CHUNK", 700)          # many chunks, a ragged last one
     kept = run_reference(scenario)
-    acc, n = MetricsAccumulator(scenario), []
+    acc, n = metrics_accumulator(scenario), []
     with CsvWriter(tmp_path / "s.csv", scenario.controller) as w:
         streamed = run_reference(scenario, keep=False, sinks=[
             lambda c: acc.add(c.table()), w.write, lambda c: n.append(len(c))])
@@ -64,7 +64,7 @@ def test_metrics_do_not_depend_on_the_pieces(scenario, monkeypatch, block):
     cols = traj.table()
     ref = compute_metrics(cols, scenario).as_dict()
     for size in (1, 333, 2999, 5000):
-        acc = MetricsAccumulator(scenario)
+        acc = metrics_accumulator(scenario)
         for a in range(0, len(traj), size):
             acc.add({k: v[a:a + size] for k, v in cols.items()})
         assert acc.result().as_dict() == ref or _same(acc.result().as_dict(), ref)
@@ -103,7 +103,7 @@ def test_the_bag_streams_in_pieces_equal_to_the_whole(bag):
     for side in ("master", "slave"):
         joined = {k: np.concatenate([getattr(p, side)[k] for p in pieces])
                   for k in getattr(whole, side)}
-        assert columns_equal(joined, getattr(whole, side)) == 0.0
+        assert max_column_difference(joined, getattr(whole, side)) == 0.0
     other = TrajectoryStream()
     with pytest.raises(BagError, match=r"no telemetry .* of run ffff \(\d+ message\(s\) of "
                                        r"other runs\)"):

@@ -14,9 +14,9 @@ import pytest
 
 from teleop_runs.bag.reader import read_trajectory
 from teleop_bringup.launch.inprocess import run_inprocess
-from teleop_runs.metrics.one_dof import compute_metrics
+from teleop_runs.kinds import compute_metrics
 from teleop_runs.sim import run_reference
-from teleop_runs.trajectory import columns_equal
+from teleop_runs.trajectory import max_column_difference
 from teleop_scenario.arm import layouts_for
 from teleop_scenario.kinds import ARM, ONE_DOF, kind
 from teleop_scenario.config import ConfigError, Scenario, load_scenario
@@ -90,8 +90,8 @@ def test_lockstep_in_process_is_bit_exact_with_contact(controller, tmp_path):
     assert got.joints == ("shoulder", "elbow")     # found from the bag's field names
     assert list(got.table()) == list(ref.trajectory.table())   # (impedance, smc: one layout)
     assert len(got) == len(ref.trajectory) == sc.steps
-    assert columns_equal(got.master, ref.trajectory.master) == 0.0
-    assert columns_equal(got.slave, ref.trajectory.slave) == 0.0
+    assert max_column_difference(got.master, ref.trajectory.master) == 0.0
+    assert max_column_difference(got.slave, ref.trajectory.slave) == 0.0
     for name, column in ref.trajectory.table().items():
         assert np.array_equal(got.table()[name], column, equal_nan=True), name
 

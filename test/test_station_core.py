@@ -9,7 +9,7 @@ from collections import namedtuple
 import pytest
 
 from teleop_runs.sim import run_reference
-from teleop_runs.trajectory import Trajectory, columns_equal
+from teleop_runs.trajectory import Trajectory, max_column_difference
 from teleop_channel.relay_core import RelayCore
 from teleop_channel.station_core import Station, StationCore
 from teleop_channel.wire import wire_encode_rows
@@ -58,8 +58,8 @@ def test_whole_batches_of_messages_give_the_reference_rows(sc):
     ref = run_reference(sc).trajectory
     got = Trajectory.from_rows(rows["master"], rows["slave"], sc.controller)
     assert len(got) == sc.steps
-    assert columns_equal(got.master, ref.master) == 0.0
-    assert columns_equal(got.slave, ref.slave) == 0.0
+    assert max_column_difference(got.master, ref.master) == 0.0
+    assert max_column_difference(got.slave, ref.slave) == 0.0
     assert master.rejected == slave.rejected == 0 and master.stale == slave.stale == 0
 
 

@@ -134,7 +134,7 @@ def run_once(hosts, sc, run_dir: Path) -> dict:
 def test_master_and_slave_on_two_hosts_reproduce_the_reference(hosts, tmp_path):
     from teleop_runs.bag.reader import message_counts, read_trajectory
     from teleop_runs.sim import run_reference
-    from teleop_runs.trajectory import columns_equal
+    from teleop_runs.trajectory import max_column_difference
     from teleop_scenario.config import load_scenario
 
     sc = load_scenario(duration=1.5, case="under", controller="smc",
@@ -172,8 +172,8 @@ def test_master_and_slave_on_two_hosts_reproduce_the_reference(hosts, tmp_path):
     got = read_trajectory(bag)
     ref = run_reference(sc).trajectory
     assert len(got) == len(ref) == sc.steps
-    assert columns_equal(got.master, ref.master) == 0.0
-    assert columns_equal(got.slave, ref.slave) == 0.0
+    assert max_column_difference(got.master, ref.master) == 0.0
+    assert max_column_difference(got.slave, ref.slave) == 0.0
 
 
 def test_without_a_static_peer_localhost_discovery_does_not_reach_the_other_host(hosts,

@@ -93,9 +93,9 @@ def launch(run: Run, bags: Path, echo) -> Run:
     """One lock-step run through the Launcher; metrics, columns and the bit-exact check."""
     from teleop_runs.bag.reader import read_trajectory
     from teleop_bringup.launch.cli import Launcher
-    from teleop_runs.metrics.one_dof import compute_metrics
+    from teleop_runs.kinds import compute_metrics
     from teleop_runs.sim import run_reference
-    from teleop_runs.trajectory import columns_equal
+    from teleop_runs.trajectory import max_column_difference
     sc = run.scenario
     bag = bags / f"{run.name}.mcap"
     for stale in (bag, bag.with_suffix(".log")):
@@ -131,9 +131,9 @@ def launch(run: Run, bags: Path, echo) -> Run:
     ref = run_reference(sc).trajectory      # stops where the run diverges, as the nodes do
     n = min(len(ref), len(traj))
     run.bit_exact = ((len(ref) == len(traj) or run.diverged_at is not None) and n > 0
-                     and columns_equal({k: v[:n] for k, v in ref.master.items()},
+                     and max_column_difference({k: v[:n] for k, v in ref.master.items()},
                                        {k: v[:n] for k, v in traj.master.items()}) == 0.0
-                     and columns_equal({k: v[:n] for k, v in ref.slave.items()},
+                     and max_column_difference({k: v[:n] for k, v in ref.slave.items()},
                                        {k: v[:n] for k, v in traj.slave.items()}) == 0.0)
     echo(f"{run.name}: status {run.status}, {run.wall:.1f} s wall, bit-exact "
          f"{'yes' if run.bit_exact else 'NO'}")

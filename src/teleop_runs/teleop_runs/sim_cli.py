@@ -17,7 +17,7 @@ from teleop_scenario.cli import (ArgumentParser, Exit, add_scenario_arguments,
 
 from teleop_scenario.arm import scenario_joints
 
-from teleop_runs.metrics.one_dof import MetricsAccumulator
+from teleop_runs.kinds import metrics_accumulator
 from teleop_runs.sim import run_reference
 from teleop_runs.trajectory import CsvWriter, Trajectory
 
@@ -64,7 +64,7 @@ def main(argv: list[str] | None = None) -> int:
     print(f"{PROG}: case {scenario.case}, controller {scenario.controller}, "
           f"{scenario.duration:g} s at dt = {scenario.dt * 1e3:g} ms, "
           f"T1 = {scenario.d1} samples, T2 = {scenario.d2} samples")
-    metrics = MetricsAccumulator(scenario)
+    metrics = metrics_accumulator(scenario)
     sinks = [lambda chunk: metrics.add(chunk.table())]
     plot = PlotKeeper(scenario.steps) if args.plot else None
     if plot is not None:
@@ -81,7 +81,7 @@ def main(argv: list[str] | None = None) -> int:
     if writer is not None:
         print(f"{PROG}: wrote {writer.rows} rows to {args.csv}")
     if plot is not None and plot.parts:
-        from teleop_runs.plots.one_dof import plot_run
+        from teleop_runs.kinds import plot_run
         plot_run(plot.table(), scenario, args.plot,
                  title=f"{scenario.case} case, {scenario.controller} controller"
                        + (f" (every {plot.stride}th step)" if plot.stride > 1 else ""))

@@ -158,7 +158,7 @@ def read_csv(path: str | Path) -> dict[str, np.ndarray]:
     return {name: data[:, i] for i, name in enumerate(header)}
 
 
-def columns_equal(a: dict[str, np.ndarray], b: dict[str, np.ndarray],
+def max_column_difference(a: dict[str, np.ndarray], b: dict[str, np.ndarray],
                   names: Iterable[str] | None = None) -> float:
     """Largest absolute difference over the shared columns (NaN == NaN counts as equal)."""
     worst = 0.0

@@ -19,10 +19,10 @@ HELP = "the run's metrics from a bag"
 
 def run(args: argparse.Namespace) -> int:
     from teleop_runs.bag.arrays import TrajectoryStream, iter_trajectory, read_trajectory
-    from teleop_runs.metrics.one_dof import MetricsAccumulator, compute_metrics
+    from teleop_runs.kinds import metrics_accumulator, compute_metrics
     sc = scenario(args)
     require_finished(args.bag)
-    acc, last, stream = MetricsAccumulator(sc), None, TrajectoryStream()
+    acc, last, stream = metrics_accumulator(sc), None, TrajectoryStream()
     for piece in iter_trajectory(args.bag, stream=stream):
         acc.add(piece.table())
         last = piece

@@ -14,7 +14,7 @@ HELP = "figure of a recorded run"
 
 
 def run(args: argparse.Namespace) -> int:
-    from teleop_runs.plots.one_dof import plot_run
+    from teleop_runs.kinds import plot_run
     sc = scenario(args)
     require_finished(args.bag)
     traj = read_trajectory(args.bag)

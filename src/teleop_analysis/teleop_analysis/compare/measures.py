@@ -14,7 +14,7 @@ from collections.abc import Mapping
 
 import numpy as np
 
-from teleop_runs.metrics.one_dof import compute_metrics
+from teleop_runs.kinds import compute_metrics
 
 # the failure criterion of the max-delay bisection and of every run's verdict
 CONTACT_KEPT = 0.99        # f_e > 0 during >= 99 % of the late hold

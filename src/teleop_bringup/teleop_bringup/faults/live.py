@@ -35,9 +35,9 @@ CONTROL_FIELDS = {"master": [f for f in _PAPER.master_telemetry.fields
 
 
 def _max_diff(got, ref) -> float:
-    from teleop_runs.trajectory import columns_equal
-    return max(columns_equal(got.master, ref.master, CONTROL_FIELDS["master"]),
-               columns_equal(got.slave, ref.slave, CONTROL_FIELDS["slave"]))
+    from teleop_runs.trajectory import max_column_difference
+    return max(max_column_difference(got.master, ref.master, CONTROL_FIELDS["master"]),
+               max_column_difference(got.slave, ref.slave, CONTROL_FIELDS["slave"]))
 
 
 def _channel_counts(bag: Path) -> dict:

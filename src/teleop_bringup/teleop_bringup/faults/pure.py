@@ -191,11 +191,11 @@ def run_lockstep_async(sc: Scenario, seed: int, garbage_rate: float = 0.0):
 def control_difference(got, ref) -> float:
     """The largest difference of two trajectories' columns but the receivers' counters
     (RECEIVER_FIELDS: their values at a step depend on when deliveries arrived)."""
-    from teleop_runs.trajectory import columns_equal
-    return max(columns_equal(got.master, ref.master,
+    from teleop_runs.trajectory import max_column_difference
+    return max(max_column_difference(got.master, ref.master,
                              [f for f in got.master.keys() & ref.master.keys()
                               if f not in RECEIVER_FIELDS]),
-               columns_equal(got.slave, ref.slave,
+               max_column_difference(got.slave, ref.slave,
                              [f for f in got.slave.keys() & ref.slave.keys()
                               if f not in RECEIVER_FIELDS]))
 
@@ -218,7 +218,7 @@ def _imp(**kv) -> list[str]:
 
 
 def _compare(res, perfect) -> dict:
-    from teleop_runs.metrics.one_dof import compute_metrics
+    from teleop_runs.kinds import compute_metrics
     sc_m = compute_metrics(res.trajectory.table(), _scenario())
     pf_m = compute_metrics(perfect.trajectory.table(), _scenario())
     x, xp = res.trajectory.slave["x_s"], perfect.trajectory.slave["x_s"]

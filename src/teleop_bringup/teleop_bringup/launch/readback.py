@@ -21,7 +21,8 @@ import numpy as np
 
 from teleop_runs.bag.arrays import TrajectoryStream, iter_trajectory, read_trajectory
 from teleop_bringup.launch.params import LATE_WARN   # the launcher's --late-warn default (a fraction)
-from teleop_runs.metrics.one_dof import Metrics, MetricsAccumulator
+from teleop_runs.metrics.one_dof import Metrics
+from teleop_runs.kinds import metrics_accumulator
 
 
 class Histogram:
@@ -128,10 +129,10 @@ def _fresh(scenario, bound: float, late_warn: float, delays):
     if delays is not None:
         out.lateness = Histogram(0.0, 0.2, 1e-6)         # 1 us bins up to 200 ms
         out.delay_error = Histogram(-0.05, 0.2, 1e-6)
-    return out, MetricsAccumulator(scenario)
+    return out, metrics_accumulator(scenario)
 
 
-def _feed(out: ReadBack, acc: MetricsAccumulator, piece, delays) -> None:
+def _feed(out: ReadBack, acc, piece, delays) -> None:
     acc.add(piece.table())
     if delays is not None:
         m, s = piece.master, piece.slave

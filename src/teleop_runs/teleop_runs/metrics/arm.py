@@ -176,14 +176,6 @@ class _Sq:
         return float(np.sqrt(self.total / self.count)) if self.count else float("nan")
 
 
-def compute_arm_metrics(cols: Mapping[str, np.ndarray], scenario,
-                        diverged: bool = False) -> ArmMetrics:
-    """The metrics of a whole run's columns (:class:`ArmMetricsAccumulator` fed them once)."""
-    acc = ArmMetricsAccumulator(scenario)
-    acc.add(cols)
-    return acc.result(diverged)
-
-
 class ArmMetricsAccumulator:
     """The :class:`ArmMetrics` of a run fed in step order, a piece at a time: the API of
     teleop_runs.metrics.one_dof.MetricsAccumulator (which hands arm scenarios to this class).

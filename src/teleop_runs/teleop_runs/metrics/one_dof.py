@@ -24,7 +24,6 @@ from collections.abc import Mapping
 
 import numpy as np
 
-from teleop_scenario.kinds import ARM, kind
 from teleop_scenario.config import Scenario
 
 from teleop_runs.blocks import BlockQueue
@@ -64,12 +63,6 @@ SLIDING = ("s_m", "s_s")      # only controllers with sliding variables have the
 
 class MetricsAccumulator:
     """The :class:`Metrics` of a run fed in step order, a piece at a time (:meth:`add`)."""
-
-    def __new__(cls, scenario: Scenario):
-        if cls is MetricsAccumulator and kind(scenario) == ARM:   # n-joint arms: their own
-            from teleop_runs.metrics.arm import ArmMetricsAccumulator
-            return ArmMetricsAccumulator(scenario)
-        return super().__new__(cls)
 
     def __init__(self, scenario: Scenario):
         self.d1 = scenario.d1
@@ -155,13 +148,3 @@ class MetricsAccumulator:
             peak_s_m=peaks.get("s_m", float("nan")), peak_s_s=peaks.get("s_s", float("nan")),
             diverged=diverged)
 
-
-def compute_metrics(cols: Mapping[str, np.ndarray], scenario: Scenario,
-                    diverged: bool = False) -> Metrics:
-    """The metrics of a whole run's columns (:class:`MetricsAccumulator` fed them once)."""
-    if kind(scenario) == ARM:                 # n-joint arms: teleop_runs.metrics.arm
-        from teleop_runs.metrics.arm import compute_arm_metrics
-        return compute_arm_metrics(cols, scenario, diverged)
-    acc = MetricsAccumulator(scenario)
-    acc.add(cols)
-    return acc.result(diverged)

@@ -17,10 +17,6 @@ def contact_intervals(t: np.ndarray, f_e: np.ndarray) -> list[tuple[float, float
 
 def plot_run(cols: Mapping[str, np.ndarray], scenario: Scenario, out: str,
              title: str = "") -> None:
-    from teleop_scenario.kinds import ARM, kind
-    if kind(scenario) == ARM:                 # n-joint arms: teleop_runs.plots.arm
-        from teleop_runs.plots.arm import plot_arm_run
-        return plot_arm_run(cols, scenario, out, title)
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
