@@ -21,7 +21,7 @@
 
 3. Real-time mode: the recorder's UDP receive buffer. The recorder takes everything of a
    real-time run over UDP (below). When this was measured it read every sample, about
-   4,000 messages a second; since the seventh round it reads them from record taps
+   4,000 messages a second; since the record taps it reads them from record taps
    (teleop_channel.record_tap), and the machine saw about 46,000 UDP datagrams in a 60 s
    run alone, none dropped. With the kernel's default socket buffer
    (``net.core.rmem_default``, 208 KiB here) its sockets overflowed, and each dropped
@@ -31,7 +31,7 @@
    asks for RECORDER_RX_BUFFER bytes (``receiveBufferSize``), or the kernel's limit
    ``net.core.rmem_max`` where that is lower (:func:`udp_receive_buffer`): 0 drops of
    636,984 in the same interleaved runs. The loops' lateness and the real-time CPU share
-   did not change beyond the spread (docs/performance.md, "Sixth round"): the buffer buys
+   did not change beyond the spread (bench/ab/realtime_recorder_rx_buffer.json): the buffer buys
    a recorder data path without resends, not real-time CPU.
 
 Their priority, DDS_PRIORITY = 15, is below the stepping loops' 20 and above everything

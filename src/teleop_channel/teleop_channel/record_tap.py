@@ -10,7 +10,7 @@ the copies in one batch every ``flush_every`` messages on ``<topic>/record``
 (:func:`record_topic`); the recorder writes each copy under its own topic, byte for byte,
 with the publish time as the message's ``publish_time``. The sample topic then has one
 reader, and the recorder one message per 50 instead of one per sample. Measured
-(docs/performance.md, "Seventh round", interleaved A/B): the real-time threads' share of
+(interleaved A/B, bench/ab/realtime_record_taps.json): the real-time threads' share of
 the CPUs 0.56 against 0.65 alone and 0.505 against 0.635 under a CPU hog per core, a tenth
 of the UDP datagrams, the loops' jitter p99 453 against 835 us alone.
 

@@ -59,7 +59,7 @@ RELEASE_EARLY = 0.0003
 # sent (T > 0, tens of ms), so it is never due before the next queued release unless it
 # arrived that late; polling every step finds such a sample within dt. A wait-set wait
 # costs about 60 us of CPU here and an empty take 14 us, against 16 us for a timer sleep
-# (docs/performance.md, "Eighth round"), and the thread used to wake about 3.6 times a step.
+# (A/B: bench/ab/realtime_release_and_wire.json), and the thread used to wake about 3.6 times a step.
 RELEASE_WAKES_ON_ARRIVAL = False
 
 
