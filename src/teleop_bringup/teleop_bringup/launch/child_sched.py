@@ -11,8 +11,8 @@ context-switch path (``perf``). ``SCHED_BATCH`` (Linux, any user, ``sched(7)``) 
 same fair scheduler without wakeup preemption: the sender finishes its turn, the reader
 runs next.
 Interleaved A/Bs of the 50 s paper scenario on the 2-vCPU VM (docs/performance.md,
-"What each design choice bought"): the whole launcher under ``chrt -b 0`` against as it was, 16 pairs: stepping
-faster in 13, median time ratio 0.93 (0.66-1.19); this switch, 8 pairs
+"What each design choice bought"): the whole launcher under ``chrt -b 0`` against as it
+was, 16 pairs: stepping faster in 13, median time ratio 0.93 (0.66-1.19); this switch, 8 pairs
 (``bench/ablation.py --variants normal_sched``): stepping 3.65 s against 4.17 s, CPU
 8.6 s against 9.8 s, bit-exact both.
 
