@@ -32,7 +32,7 @@ from collections.abc import Callable, Iterable
 import numpy as np
 
 from teleop_channel.relay_core import RelayCore
-from teleop_channel.station_core import StationCore
+from teleop_channel.station_core import Station, StationCore
 from teleop_master.arm_station import make_master_station
 from teleop_slave.arm_station import make_slave_station
 
@@ -103,10 +103,31 @@ def run_reference(scenario: Scenario, steps: int | None = None,
 
     Each chunk of steps goes, as a :class:`Trajectory`, to every callable of ``sinks`` in
     step order; ``keep=False`` keeps no trajectory (``RunResult.trajectory`` is None)."""
-    n = scenario.steps if steps is None else steps
     # the stations the scenario declares: 1-DOF plants, or n-joint arms (teleop_scenario.arm)
-    master = StationCore(make_master_station(scenario), scenario, "master", steps=n)
-    slave = StationCore(make_slave_station(scenario), scenario, "slave", steps=n)
+    return run_stations(make_master_station(scenario), make_slave_station(scenario), scenario,
+                        steps, progress, sinks=sinks, keep=keep)
+
+
+def run_stations(master_station: Station, slave_station: Station, scenario: Scenario,
+                 steps: int | None = None,
+                 progress: Callable[[int, int], None] | None = None, *,
+                 sinks: Iterable[Callable[[Trajectory], None]] = (),
+                 keep: bool = True) -> RunResult:
+    """:func:`run_reference` with stations built by the caller (e.g. a master whose hand
+    adds an excitation: the transparency Bode), on the scenario's channel and watchdog.
+
+    Parameters
+    ----------
+    master_station, slave_station : Station
+        The two sides (teleop_channel.station_core.Station), not yet stepped.
+    scenario : Scenario
+        The channel (delays D1, D2, impairments), the watchdog and the run's length.
+    steps, progress, sinks, keep
+        As for :func:`run_reference`.
+    """
+    n = scenario.steps if steps is None else steps
+    master = StationCore(master_station, scenario, "master", steps=n)
+    slave = StationCore(slave_station, scenario, "slave", steps=n)
     to_slave = RelayCore(scenario, 0, lockstep=True)
     to_master = RelayCore(scenario, 1, lockstep=True)
     slave.deliver(to_slave.opening_rows())

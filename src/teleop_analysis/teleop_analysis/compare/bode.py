@@ -6,8 +6,9 @@ The paper scenario runs to its hold phase; from one second into the hold a multi
 its frequencies is the ratio of the least-squares phasors of the hand's total force f_h and
 of the master's velocity over the whole periods that fit between two seconds into the hold
 and the end of the hold. The frequencies are rounded to multiples of 1/window so that each
-is a whole number of periods. The same stations, channel and inbox as the reference
-simulator run the loop, with the hand replaced (MasterStation's ``hand``), constant delays.
+is a whole number of periods. The reference simulator's loop runs it
+(:func:`teleop_runs.sim.run_stations`: its cores, channel and divergence criterion), with
+the hand replaced (MasterStation's ``hand``); the scenario's delays are constant.
 A perfectly transparent teleoperator has Z_t/Z_e = 1 (0 dB, 0°); a nonlinear controller
 (smc, the TDPA's switching) gives a describing-function-like value.
 """
@@ -18,10 +19,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from teleop_channel.delay import DelayLine, Inbox
 from teleop_master.station import MasterStation, master_params
 from teleop_plants.operator import operator_force
 from teleop_slave.station import SlaveStation, slave_params
+from teleop_runs.sim import run_stations
 
 NOMINAL_HZ = (0.3, 0.6, 1.2, 2.4, 4.8, 9.6)
 AMPLITUDE = 0.15          # N·m per sine
@@ -72,26 +73,25 @@ def measure_bode(scenario) -> Bode:
             f += AMPLITUDE * sum(math.sin(w * (t - t_on) + ph) for w, ph in sines)
         return f
 
-    master, slave = MasterStation(mp, hand=hand), SlaveStation(slave_params(scenario))
-    rest_m, rest_s = master.layouts.rest_master_sample(), master.layouts.rest_slave_sample()
-    to_slave, to_master = DelayLine(scenario.d1), DelayLine(scenario.d2)
-    s_in, m_in = Inbox(rest_m), Inbox(rest_s)
-    s_in.add(to_slave.opening(rest_m))
-    m_in.add(to_master.opening(rest_s))
     n = int(round(h1 / dt))
     k0 = int(round(t_fit / dt))
-    f_h, v_m, f_e = np.empty(n - k0), np.empty(n - k0), np.empty(n - k0)
-    for k in range(n):
-        ms, mt = master.step(k, m_in.take(k))
-        s_in.add(to_slave.send(ms))
-        ss, st = slave.step(k, s_in.take(k))
-        m_in.add(to_master.send(ss))
-        if k >= k0:
-            f_h[k - k0], v_m[k - k0], f_e[k - k0] = mt.f_h, mt.v_m, st.f_e
-        if not (math.isfinite(mt.x_m) and abs(mt.x_m) < 1e3):
-            nan = np.full(n_sines, np.nan + 0j)
-            return Bode(scenario.controller, scenario.d1 * dt + scenario.d2 * dt, hz, nan,
-                        nan, False)
+    f_h, v_m, f_e = [], [], []
+
+    def fit_window(chunk) -> None:       # the fit window's samples, chunk by chunk
+        m, s = chunk.master, chunk.slave
+        keep = slice(max(0, k0 - int(round(m["t"][0] / dt))), None)
+        f_h.append(m["f_h"][keep])
+        v_m.append(m["v_m"][keep])
+        f_e.append(s["f_e"][keep])
+
+    # the reference simulator's loop (its cores, its divergence criterion), with this hand
+    run = run_stations(MasterStation(mp, hand=hand), SlaveStation(slave_params(scenario)),
+                       scenario, n, sinks=[fit_window], keep=False)
+    if run.diverged:
+        nan = np.full(n_sines, np.nan + 0j)
+        return Bode(scenario.controller, scenario.d1 * dt + scenario.d2 * dt, hz, nan,
+                    nan, False)
+    f_h, v_m, f_e = np.concatenate(f_h), np.concatenate(v_m), np.concatenate(f_e)
     t = np.arange(k0, n) * dt
     z_t = _phasors(t, f_h, hz) / _phasors(t, v_m, hz)
     wall = scenario.wall
