@@ -21,7 +21,7 @@ from __future__ import annotations
 
 from teleop_plants.joint_laws import JointReader
 from teleop_plants.joint_layouts import check_recipe, per_joint
-from teleop_scenario.kinds import ARM
+from teleop_scenario.kinds import ARM, ONE_DOF
 from teleop_scenario.resolve import ArmMasterParams, resolve
 
 from .station import MasterStation
@@ -99,9 +99,11 @@ class ArmMasterStation:
         return self._sample_row(s), self._telemetry_row(tel)
 
 
+# the master station of each robot kind (teleop_scenario.kinds)
+STATIONS = {ONE_DOF: MasterStation, ARM: ArmMasterStation}
+
+
 def make_master_station(scenario):
-    """The master station a scenario declares: the arm's, or the 1-DOF one."""
+    """The master station a scenario declares: the arm's, or the 1-DOF one (:data:`STATIONS`)."""
     resolved = resolve(scenario)
-    if resolved.kind == ARM:
-        return ArmMasterStation(resolved.master)
-    return MasterStation(resolved.master)
+    return STATIONS[resolved.kind](resolved.master)

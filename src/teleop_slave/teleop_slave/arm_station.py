@@ -22,7 +22,7 @@ from __future__ import annotations
 
 from teleop_plants.joint_laws import JointReader
 from teleop_plants.joint_layouts import check_recipe, per_joint
-from teleop_scenario.kinds import ARM
+from teleop_scenario.kinds import ARM, ONE_DOF
 from teleop_scenario.resolve import ArmSlaveParams, resolve
 
 from .station import SlaveStation
@@ -95,9 +95,11 @@ class ArmSlaveStation:
         return self._sample_row(s), self._telemetry_row(tel)
 
 
+# the slave station of each robot kind (teleop_scenario.kinds)
+STATIONS = {ONE_DOF: SlaveStation, ARM: ArmSlaveStation}
+
+
 def make_slave_station(scenario):
-    """The slave station a scenario declares: the arm's (MuJoCo), or the 1-DOF one."""
+    """The slave station a scenario declares: the arm's (MuJoCo), or the 1-DOF one (:data:`STATIONS`)."""
     resolved = resolve(scenario)
-    if resolved.kind == ARM:
-        return ArmSlaveStation(resolved.slave)
-    return SlaveStation(resolved.slave)
+    return STATIONS[resolved.kind](resolved.slave)
