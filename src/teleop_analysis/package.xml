@@ -14,7 +14,6 @@
   <exec_depend>teleop_plants</exec_depend>
   <exec_depend>teleop_control</exec_depend>
   <exec_depend>teleop_scenario</exec_depend>
-  <exec_depend>teleop_channel</exec_depend>
   <exec_depend>teleop_master</exec_depend>
   <exec_depend>teleop_slave</exec_depend>
   <exec_depend>teleop_runs</exec_depend>
