@@ -82,16 +82,17 @@ def test_metrics_in_blocks_agree_with_the_whole_run_formulas(scenario):
         m = compute_metrics(cols, scenario)
     finally:
         metrics.BLOCK = old_block
-    d1, x_m, x_s, f_e = scenario.d1, cols["x_m"], cols["x_s"], cols["f_e"]
-    free = (f_e == 0.0) & (np.arange(len(x_s)) >= d1)
+    from teleop_runs.phases import PathTimes, phase_windows
+    d1, x_m, x_s, f_e, t = scenario.d1, cols["x_m"], cols["x_s"], cols["f_e"], cols["t"]
+    w = phase_windows(t, f_e, PathTimes.of(scenario))
+    free = w.mask("free_motion", t) & (np.arange(len(x_s)) >= d1)
     delayed = np.concatenate([np.full(d1, np.nan), x_m[:-d1]])
     assert m.tracking_rms == pytest.approx(np.sqrt(np.mean((x_s - delayed)[free] ** 2)),
                                            rel=1e-12)
-    path = scenario.path
-    hold = f_e[(cols["t"] >= path.t_rise + path.rise_time) & (cols["t"] <= path.t_fall)
-               & (f_e > 0)]
-    assert m.hold_force_mean == pytest.approx(np.mean(hold), rel=1e-12)
+    hold = f_e[w.mask("held_contact", t)]
+    assert hold.size and m.hold_force_mean == pytest.approx(np.mean(hold), rel=1e-12)
     assert m.hold_force_std == pytest.approx(np.std(hold), rel=1e-9)
+    assert m.settling_time == pytest.approx(w.settling_time)
 
 
 def test_the_bag_streams_in_pieces_equal_to_the_whole(bag):

@@ -14,7 +14,8 @@ import pytest
 
 from teleop_analysis.report import claims, metrics, plan, stability, transparency
 from teleop_analysis.report.cli import main as report_main
-from teleop_analysis.report.metrics import RunMetrics, Setting, Windows, phase_windows
+from teleop_analysis.report.metrics import RunMetrics, Setting
+from teleop_runs.phases import Windows
 from teleop_analysis.report.results import ReportRuns, RunOutcome
 from teleop_analysis.report.tables import markdown_table, MD_SHORT, csv_row
 from teleop_analysis.report.verdicts import (THRESHOLDS, check_contact, describe_delays,
@@ -29,63 +30,10 @@ CASES = tuple(load_scenario().values["cases"])     # the scenario file's, the si
 DT = 1e-3
 
 
-# ---- phase windows on a synthetic trajectory -----------------------------------------------
-def synthetic_contact():
-    """50 s at 1 kHz: contact from 17.8 s with two bounces (gaps 17.85-17.86, 17.90-17.905),
-    a decaying oscillation until it stays within ±5 % of 7 N·m from 20.0 s, held to 34 s,
-    a ramp down to 38.0 s, a bounce at release (38.1-38.15), then free."""
-    t = np.arange(50000) * DT
-    f = np.zeros_like(t)
-    on = (t >= 17.8) & (t < 34.0)
-    f[on] = 7.0
-    osc = (t >= 17.8) & (t < 20.0)
-    f[osc] = 7.0 + 3.0 * np.cos(2 * np.pi * 5 * (t[osc] - 17.8))
-    f[(t >= 19.999) & (t < 20.0)] = 7.5          # the last sample out of the band
-    f[((t >= 17.85) & (t < 17.86)) | ((t >= 17.90) & (t < 17.905))] = 0.0
-    ramp = (t >= 34.0) & (t < 38.0)
-    f[ramp] = 7.0 * (38.0 - t[ramp]) / 4.0
-    f[(t >= 38.1) & (t < 38.15)] = 0.5
-    return t, f
-
-
-def test_phase_windows_of_a_synthetic_trajectory():
-    t, f = synthetic_contact()
-    w = phase_windows(t, f, t_rise=10.0, t_fall=34.0, margin=1.0, band=0.05)
-    assert w.first_contact == pytest.approx(17.8)
-    assert w.settled_at == pytest.approx(20.0)
-    assert w.hold_end == 34.0
-    assert w.last_release == pytest.approx(38.15)
-    assert w.held_force == pytest.approx(7.0)
-    (a, b), (c, d) = w.free_motion
-    assert (a, b) == (10.0, pytest.approx(17.8)) and c == pytest.approx(39.15) and d == 50.0
-    assert w.contact_onset == ((pytest.approx(17.8), pytest.approx(20.0)),)
-    assert w.held_contact == ((pytest.approx(20.0), 34.0),)
-    assert w.release == ((34.0, pytest.approx(39.15)),)
-    assert w.mask("held_contact", t).sum() == 14000
-    ev = metrics.contact_events(t, f, 1.5 + f / 1000.0, 1.5, w)
-    assert ev["contact_onsets"] == 3 and ev["release_recontacts"] == 1
-    assert ev["loss_of_contact_s"] == pytest.approx(0.015)
-    assert ev["settling_time_s"] == pytest.approx(2.2)
-    assert ev["peak_force_onset_Nm"] == pytest.approx(10.0, abs=1e-3)
-    assert ev["peak_penetration_onset_rad"] == pytest.approx(0.01, abs=1e-6)
-    assert ev["held_force_std_Nm"] == pytest.approx(0.0)
-
-
-def test_phase_windows_when_the_force_never_settles_or_there_is_no_contact():
-    t, f = synthetic_contact()
-    osc = (t >= 17.8) & (t < 34.0)
-    f[osc] = 7.0 + 3.0 * np.cos(2 * np.pi * 5 * (t[osc] - 17.8))    # a limit cycle
-    w = phase_windows(t, f, 10.0, 34.0)
-    assert math.isnan(w.settled_at) and w.held_contact == ()
-    assert w.contact_onset == ((pytest.approx(17.8), 34.0),)
-    w = phase_windows(t, np.zeros_like(t), 10.0, 34.0)
-    assert w.free_motion == ((10.0, 50.0),) and w.contact_onset == w.held_contact == ()
-    assert math.isnan(w.first_contact)
-
-
+# ---- the phase windows themselves: test_phases.py --------------------------------------------
 def _setting(**kw) -> Setting:
     base = dict(dt=DT, d1=50, d2=50, kp=1.0, kf=1.0, x_w=1.5, t_rise=10.0, t_fall=34.0,
-                master=(0.1, 0.5, 0.2), slave=(0.0125, 0.7, 20.0))
+                master=(0.1, 0.5, 0.2), slave=(0.0125, 0.7, 20.0), plateau=22.0)
     return Setting(**{**base, **kw})
 
 

@@ -15,7 +15,7 @@ from .measures import PASSIVE_TOL
 LOWER_IS_BETTER = (("tracking_rms", "free-motion tracking", 1e3, "mrad", 1e-5),
                    ("force_error_rms", "force transparency (RMS f_h − f_e^T in the hold)", 1.0,
                     "N·m", 1e-3),
-                   ("late_force_cv", "contact-force steadiness (late-hold std/mean)", 100.0,
+                   ("held_force_cv", "contact-force steadiness (held-contact std/mean)", 100.0,
                     "%", 1e-3),
                    ("peak_penetration", "peak penetration", 1e3, "mrad", 1e-5),
                    ("abs_drift", "position drift at rest", 1e3, "mrad", 1e-5))
@@ -112,7 +112,7 @@ def _verdict(r) -> str:
 
 def metrics_table(rows: Sequence[tuple[str, object]]) -> str:
     head = ("| run | tracking RMS (mrad) | onsets | settling (s) | penetration (mrad) | "
-            "hold force (N·m) | late std/mean | RMS f_h − f_e^T (N·m) | f_h / f_e | "
+            "hold force (N·m) | held std/mean | RMS f_h − f_e^T (N·m) | f_h / f_e | "
             "RMS displayed − f_e^T (N·m) | hold offset (mrad) | drift (mrad) | "
             "target residual m / s (N·m) | verdict |")
     lines = [head, "|" + "---|" * 14]
@@ -126,7 +126,7 @@ def metrics_table(rows: Sequence[tuple[str, object]]) -> str:
         lines.append(
             f"| {label} | {fmt(m.tracking_rms * 1e3)} | {m.onsets} | {fmt(m.settling_time)} | "
             f"{fmt(m.peak_penetration * 1e3)} | {fmt(m.hold_force_mean)} ± "
-            f"{fmt(m.hold_force_std, 2)} | {fmt(m.late_force_cv, 2)} | "
+            f"{fmt(m.hold_force_std, 2)} | {fmt(m.held_force_cv, 2)} | "
             f"{fmt(m.force_error_rms)} | {fmt(m.force_ratio)} | {fmt(m.display_error_rms)} | "
             f"{fmt(m.hold_offset * 1e3)} | {fmt(m.drift * 1e3)} | {res} | {_verdict(r)} |")
     return "\n".join(lines)
@@ -299,7 +299,7 @@ def _energy_lines(controllers, energy_rows: Sequence, impaired: Mapping,
         own = (f", own accounting min {fmt(m.own_margin)} J"
                if math.isfinite(m.own_margin) else "")
         parts.append(f"{c}: {m.failure or 'passes'} (tracking {fmt(m.tracking_rms * 1e3)}"
-                     f" mrad, late std/mean {fmt(m.late_force_cv, 2)}, min E "
+                     f" mrad, held std/mean {fmt(m.held_force_cv, 2)}, min E "
                      f"{fmt(m.energy_min)} J{own})")
     if parts:
         lines.append(f"- With jitter and loss at a {impaired_rt:g} ms round trip: "

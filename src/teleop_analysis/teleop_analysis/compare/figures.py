@@ -71,7 +71,7 @@ def _clip_forces(axes, results) -> None:
 
 METRICS = (("tracking_rms", "free-motion tracking RMS (rad)", "log"),
            ("hold_force_mean", "hold force mean (N·m)", "linear"),
-           ("late_force_cv", "late-hold force std / mean (floored at 1e-6)", "log"),
+           ("held_force_cv", "held-contact force std / mean (floored at 1e-6)", "log"),
            ("force_error_rms", "RMS f_h − f_e^T, hold (N·m)", "log"),
            ("peak_penetration", "peak penetration (rad)", "log"),
            ("drift", "|drift| at rest, x_m − x_s (rad)", "log"))
@@ -90,7 +90,7 @@ def metrics_vs_delay(sweep: Mapping[tuple[str, float], object], controllers: Seq
                 v = getattr(r.measures, key) if r is not None and r.measures else math.nan
                 ys.append(abs(v) if key == "drift" else v)
             ys = np.array(ys, float)
-            if key == "late_force_cv":
+            if key == "held_force_cv":
                 ys = np.maximum(ys, 1e-6)
             if scale == "log":
                 ys = np.where(ys > 0, ys, np.nan)

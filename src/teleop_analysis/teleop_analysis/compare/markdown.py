@@ -8,7 +8,9 @@ from teleop_control import registry
 
 from . import document as doc
 from .figures import rt_label
-from .measures import CONTACT_KEPT, OSCILLATION, PASSIVE_TOL, SETTLE_BAND, X_BOUND
+from teleop_runs.criteria import CRITERIA, describe
+
+from .measures import PASSIVE_TOL
 from .maxdelay import HARSH
 from .runs import IMPAIRED
 
@@ -72,7 +74,7 @@ def _sweep_consistency(st: Study) -> dict[str, str]:
 def _summary_table(st: Study) -> str:
     rt = st.case_rt
     lines = [f"| controller | tracking RMS at {rt:g} ms (mrad) | hold force (N·m) | "
-             "RMS f_h − f_e^T (N·m) | late std/mean | penetration (mrad) | drift (mrad) | "
+             "RMS f_h − f_e^T (N·m) | held std/mean | penetration (mrad) | drift (mrad) | "
              "min E (J) | delay-matrix runs passed | survives up to (round trip) | theory | "
              f"jitter + loss at {st.impaired_rt:g} ms |", "|---|" * 1 + "---|" * 11]
     for c in st.controllers:
@@ -84,7 +86,7 @@ def _summary_table(st: Study) -> str:
                 else f"≥ {doc.ms(md.ok_rt)}" if md.fail_rt is None else doc.ms(md.ok_rt))
         imp = st.impaired.get(c)
         cells = ([doc.fmt(m.tracking_rms * 1e3), f"{doc.fmt(m.hold_force_mean)}",
-                  doc.fmt(m.force_error_rms), doc.fmt(m.late_force_cv, 2),
+                  doc.fmt(m.force_error_rms), doc.fmt(m.held_force_cv, 2),
                   doc.fmt(m.peak_penetration * 1e3), doc.fmt(m.drift * 1e3),
                   doc.fmt(m.energy_min)] if m is not None else ["—"] * 7)
         lines.append(f"| {c} | " + " | ".join(cells) + f" | {passed}/{len(st.delays)} | "
@@ -143,11 +145,11 @@ def _method(st: Study) -> list[str]:
         f"simulator `teleop_runs.sim.run_reference` instead of launches: it is the same "
         f"code and bit-exact against the lock-step system (test_inprocess, test_baselines), "
         f"and about 40× faster than a launch. A run **fails** on divergence (non-finite, "
-        f"|state| > 1e3, or |x| > {X_BOUND:g} rad) or when, in the second half of the hold "
-        f"({0.5 * (h0 + h1):g}–{h1:g} s, at least 10 s after the contact onset, so that an "
-        f"oscillation there is sustained), the contact is not kept (f_e > 0 less than "
-        f'{CONTACT_KEPT:.0%} of the time; "no contact" if never) or oscillates '
-        f"(std f_e > {OSCILLATION:.0%} of its mean). Resolution 10 ms or 2 %. The bisection "
+        f"|state| > 1e3, or |x| > {CRITERIA.x_bound:g} rad) or when, in the held-contact "
+        f"window (Definitions), the contact is not sustained (f_e > 0 less than "
+        f'{CRITERIA.contact_kept:.0%} of the time; "no contact" if never) or oscillates '
+        f"(std f_e > {CRITERIA.oscillation_cv:.0%} of its mean). Resolution 10 ms or 2 %. "
+        f"The bisection "
         f"assumes the passing delays form one interval; the last column of the max-delay "
         f'table checks that against the delay matrix. "Bounded" repeats it with divergence '
         f"as the only failure.",
@@ -173,15 +175,16 @@ def _definitions() -> list[str]:
     return [
         "## Definitions",
         "",
-        "- *tracking RMS*: x_s(t) − kp x_m(t − T1) over free motion (no contact, after the "
-        "first delivered sample), `teleop_runs.metrics.one_dof`;",
-        "- *onsets*: contact onsets (the first touch and every re-contact after a bounce); "
-        f"*settling*: from the first onset until f_e stays within ±{SETTLE_BAND:.0%} of its "
-        "late-hold mean (— if it never does);",
-        "- *hold force*: f_e in the hold phase while in contact, mean ± std; *late std/mean*: "
-        "the same ratio over the second half of the hold;",
+        describe(),
+        "",
+        "- *tracking RMS*: x_s(t) − kp x_m(t − T1) over the free-motion window, "
+        "`teleop_runs.metrics.one_dof`;",
+        "- *onsets*: contact onsets (the first touch, impact bounces and re-contacts); "
+        "*settling*: from the first onset until the force settled (— if it never does);",
+        "- *hold force*: f_e over the held-contact window, mean ± std; *held std/mean*: "
+        "their ratio;",
         "- *RMS f_h − f_e^T*: what the operator's hand feels against the true environment "
-        "force delivered through T2, kf f_e(t − T2), in the hold while in contact (force "
+        "force delivered through T2, kf f_e(t − T2), in the held-contact window (force "
         "transparency); *f_h / f_e*: the ratio of their means; *RMS displayed − f_e^T*: the "
         "same for the force the master's controller displays (kf f̂_e^T for impedance and "
         "smc, F_m of the wave transform, TDPA's F_md, the pd coupling spring);",

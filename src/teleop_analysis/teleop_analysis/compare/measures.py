@@ -1,46 +1,26 @@
 """The comparison's metrics of one run, from its combined columns (pure numpy).
 
-Phase windows come from the scenario's path (docs/report/COMPARISON.md states them):
-free motion (no contact, after the first delivered sample), the hold phase [t_rise +
-rise_time, t_fall] in contact, its second half (the "late hold", at least 10 s after the
-paper scenario's contact onset: where an oscillation that is still there is *sustained*)
-and the final rest [t_fall + fall_time, end]. Units: rad, N·m, J, s.
+Phase windows are :func:`teleop_runs.phases.phase_windows` (free motion, contact onset,
+held contact, release) and every threshold is :data:`teleop_runs.criteria.CRITERIA`; the
+final rest [t_fall + fall_time, end] is the window of the drift. Units: rad, N·m, J, s.
 """
 from __future__ import annotations
 
-import math
 from dataclasses import asdict, dataclass
 from collections.abc import Mapping
 
 import numpy as np
 
+from teleop_runs.criteria import CRITERIA
 from teleop_runs.kinds import compute_metrics
+from teleop_runs.phases import PathTimes, Windows, phase_windows
 
-# the failure criterion of the max-delay bisection and of every run's verdict
-CONTACT_KEPT = 0.99        # f_e > 0 during >= 99 % of the late hold
-OSCILLATION = 0.10         # late-hold std(f_e) <= 10 % of its mean
-SETTLE_BAND = 0.10         # settled: f_e within ±10 % of the late-hold mean from then on
-X_BOUND = 10.0             # rad: beyond this the run counts as diverged (wall at 1.5 rad)
 PASSIVE_TOL = 1e-6         # J: min network energy >= -this counts as no deficit
 
 
-@dataclass(frozen=True)
-class Windows:
-    free: np.ndarray
-    hold: np.ndarray
-    late: np.ndarray
-    rest: np.ndarray
-
-
 def windows(cols: Mapping[str, np.ndarray], scenario) -> Windows:
-    t, f_e = np.asarray(cols["t"]), np.asarray(cols["f_e"])
-    p = scenario.path
-    h0, h1 = p.t_rise + p.rise_time, p.t_fall
-    contact = f_e > 0.0
-    return Windows(free=~contact & (np.arange(len(t)) >= scenario.d1),
-                   hold=(t >= h0) & (t <= h1),
-                   late=(t >= 0.5 * (h0 + h1)) & (t <= h1),
-                   rest=t >= p.t_fall + p.fall_time)
+    """The run's phase windows (teleop_runs.phases)."""
+    return phase_windows(cols["t"], cols["f_e"], PathTimes.of(scenario))
 
 
 def displayed_force(cols: Mapping[str, np.ndarray], scenario) -> np.ndarray:
@@ -118,36 +98,26 @@ def target_residuals(cols: Mapping[str, np.ndarray], scenario, controller: str
     return _rms(r_m[skip]), _rms(r_s[skip])
 
 
-def settling(t: np.ndarray, f_e: np.ndarray, onset: float, ref: float) -> float:
-    """Seconds from the first contact onset until f_e stays within ±SETTLE_BAND of ``ref``
-    up to the end of the hold (NaN if it never does)."""
-    if not (math.isfinite(onset) and math.isfinite(ref) and ref > 0.0):
-        return float("nan")
-    outside = np.abs(f_e - ref) > SETTLE_BAND * ref
-    idx = np.flatnonzero(outside & (t >= onset))
-    if not idx.size:
-        return 0.0
-    last = idx[-1]
-    return float(t[last + 1] - onset) if last + 1 < len(t) else float("nan")
-
-
 @dataclass
 class RunMeasures:
     """Everything the comparison reports for one run."""
 
     tracking_rms: float            # rad, free motion: x_s - kp x_m(t - T1)
     onsets: int                    # contact onsets (first touch plus re-contacts after bounces)
+    bounces: int                   # impact bounces: onsets after the first in the onset phase
     onset_time: float              # s, first contact
     settling_time: float           # s after the onset (NaN: never settles)
     peak_penetration: float        # rad
-    hold_force_mean: float         # N·m, hold phase in contact
+    hold_force_mean: float         # N·m, held-contact window
     hold_force_std: float          # N·m
-    late_contact_fraction: float   # of the late hold
-    late_force_cv: float           # std/mean of f_e in the late hold
-    force_error_rms: float         # N·m, hold: f_h - kf f_e(t - T2) (what the hand feels)
-    force_ratio: float             # mean f_h / mean kf f_e over the hold in contact
-    display_error_rms: float       # N·m, hold: displayed force - kf f_e(t - T2)
-    hold_offset: float             # rad, hold: mean(x_m - x_s / kp)
+    held_contact_fraction: float   # of the held-contact window
+    held_force_cv: float           # std/mean of f_e in the held-contact window
+    force_error_rms: float         # N·m, held: f_h - kf f_e(t - T2) (what the hand feels)
+    force_ratio: float             # mean f_h / mean kf f_e(t - T2) over the held window
+    f_e_error_onset: float         # N·m, RMS(f_e - f̂_e) in the contact-onset window
+    f_e_error_held: float          # N·m, RMS(f_e - f̂_e) in the held-contact window
+    display_error_rms: float       # N·m, held: displayed force - kf f_e(t - T2)
+    hold_offset: float             # rad, held: mean(x_m - x_s / kp)
     drift: float                   # rad, final rest: mean(x_m - x_s / kp)
     residual_m: float              # N·m, master target (paper's laws only)
     residual_s: float              # N·m, slave target
@@ -162,16 +132,18 @@ class RunMeasures:
 
 
 def failure_mode(cols: Mapping[str, np.ndarray], scenario, diverged: bool) -> str:
-    """The max-delay criterion: divergence (or |x| > X_BOUND), no kept contact or a
-    sustained contact oscillation in the late hold; "" if the run passes."""
+    """The verdict of one run (teleop_runs.criteria): "diverged", "no contact", "contact
+    lost" (not sustained in the held window), "contact oscillation", or "" if it passes."""
     x = np.concatenate([np.abs(cols["x_m"]), np.abs(cols["x_s"])])
-    if diverged or not np.all(np.isfinite(x)) or x.max() > X_BOUND:
+    if diverged or not np.all(np.isfinite(x)) or x.max() > CRITERIA.x_bound:
         return "diverged"
     w = windows(cols, scenario)
-    f = np.asarray(cols["f_e"])[w.late]
-    if not f.size or np.mean(f > 0.0) < CONTACT_KEPT:
-        return "no contact" if not f.size or np.mean(f > 0.0) == 0.0 else "contact lost"
-    if np.std(f) > OSCILLATION * np.mean(f):
+    f = np.asarray(cols["f_e"])[w.mask("held_contact", cols["t"])]
+    if not f.size or not np.any(f > 0.0):
+        return "no contact"
+    if np.mean(f > 0.0) < CRITERIA.contact_kept:
+        return "contact lost"
+    if np.std(f) > CRITERIA.oscillation_cv * np.mean(f):
         return "contact oscillation"
     return ""
 
@@ -179,36 +151,31 @@ def failure_mode(cols: Mapping[str, np.ndarray], scenario, diverged: bool) -> st
 def measure(cols: Mapping[str, np.ndarray], scenario, controller: str,
             diverged: bool = False) -> RunMeasures:
     base = compute_metrics(cols, scenario, diverged=diverged)
-    t, f_e, f_h = (np.asarray(cols[c]) for c in ("t", "f_e", "f_h"))
+    t, f_e = np.asarray(cols["t"]), np.asarray(cols["f_e"])
     x_m, x_s = np.asarray(cols["x_m"]), np.asarray(cols["x_s"])
     w = windows(cols, scenario)
     contact = f_e > 0.0
     rises = np.flatnonzero(np.diff(contact.astype(int)) == 1) + 1
     onsets = int(rises.size + (1 if contact.size and contact[0] else 0))
-    onset = float(t[np.argmax(contact)]) if contact.any() else float("nan")
-    late = f_e[w.late]
-    ref = _mean(late) if late.size and np.all(late > 0.0) else float("nan")
-    held = w.hold & contact
-    kf, kp = scenario.kf, scenario.kp
-    fe_T = kf * _delayed(f_e, scenario.d2)
+    held = w.mask("held_contact", t)
+    rest = t >= scenario.path.t_fall + scenario.path.fall_time
+    fe_T = scenario.kf * _delayed(f_e, scenario.d2)
     disp = displayed_force(cols, scenario)
     e = network_energy(cols)
     r_m, r_s = target_residuals(cols, scenario, controller)
-    mean_fe = _mean(kf * f_e[held])
+    kp = scenario.kp
     return RunMeasures(
-        tracking_rms=base.tracking_rms, onsets=onsets, onset_time=onset,
-        settling_time=settling(t[t <= scenario.path.t_fall], f_e[t <= scenario.path.t_fall],
-                               onset, ref),
+        tracking_rms=base.tracking_rms, onsets=onsets, bounces=base.bounces,
+        onset_time=base.first_contact, settling_time=base.settling_time,
         peak_penetration=base.peak_penetration, hold_force_mean=base.hold_force_mean,
-        hold_force_std=base.hold_force_std,
-        late_contact_fraction=float(np.mean(late > 0.0)) if late.size else float("nan"),
-        late_force_cv=(float(np.std(late) / np.mean(late))
-                       if late.size and np.mean(late) > 0 else float("nan")),
-        force_error_rms=_rms((f_h - fe_T)[held]),
-        force_ratio=_mean(f_h[held]) / mean_fe if mean_fe > 0 else float("nan"),
+        hold_force_std=base.hold_force_std, held_contact_fraction=base.hold_contact_fraction,
+        held_force_cv=(base.hold_force_std / base.hold_force_mean
+                       if base.hold_force_mean > 0 else float("nan")),
+        force_error_rms=base.force_rms, force_ratio=base.force_ratio,
+        f_e_error_onset=base.f_e_error_onset, f_e_error_held=base.f_e_error_held,
         display_error_rms=_rms((disp - fe_T)[held]),
         hold_offset=_mean((x_m - x_s / kp)[held]),
-        drift=_mean((x_m - x_s / kp)[w.rest]),
+        drift=_mean((x_m - x_s / kp)[rest]),
         residual_m=r_m, residual_s=r_s,
         energy_min=float(e.min()), energy_final=float(e[-1]),
         own_margin=own_energy_margin(cols), diverged=diverged,

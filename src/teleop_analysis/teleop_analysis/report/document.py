@@ -11,7 +11,9 @@ from datetime import datetime
 from pathlib import Path
 from string import Template
 
-from .metrics import RELEASE_MARGIN, SETTLING_BAND, WINDOW_TITLES
+from teleop_runs.criteria import CRITERIA as THRESHOLDS_IN_FORCE, describe
+
+from .metrics import WINDOW_TITLES
 from .plan import BASELINE, PROPOSED, Plan
 from .results import ReportRuns
 from .stability import LOW_BAND
@@ -43,7 +45,7 @@ ${scenario}
 
 ${figures}## Phase windows and contact events
 
-Every metric is taken over a window of the experiment, computed once per run from the path and the measured contact (f_e > 0), never from a force threshold alone (`teleop_analysis/report/metrics.py`, `phase_windows`): *free motion* runs from the path's start (t_rise) to the first contact and from the last release plus ${margin} to the end; *contact onset* from the first contact until the contact force has settled, i.e. stays within ±${band} of the held force until the path starts to withdraw (t_fall; the held force is the median of f_e over the second half of [first contact, t_fall)); *held contact* from settled to t_fall (empty if the force never settles); *release* from t_fall to the last release plus ${margin}. Table 2 runs; all runs in [windows.csv](windows.csv) and [metrics.csv](metrics.csv).
+Every metric is taken over a window of the experiment, computed once per run from the path and the measured contact (`teleop_runs/phases.py`, `phase_windows`; the thresholds are `teleop_runs/criteria.py`). ${definitions} Table 2 runs; all runs in [windows.csv](windows.csv) and [metrics.csv](metrics.csv).
 
 ${windows}
 
@@ -277,7 +279,7 @@ def template_values(doc: Document) -> dict:
         scenario=scenario_table(plan.base),
         figures="".join(figure_block(k, doc.figures)
                         for k in ("fig3", "fig4", "fig5", "fig6", "contact")),
-        margin=f"{RELEASE_MARGIN:g} s", band=f"{SETTLING_BAND:.0%}",
+        definitions=describe(), band=f"{THRESHOLDS_IN_FORCE.settling_band:.0%}",
         windows=window_table(t2), contact=contact_table(t2), impedance=impedance_table(t2),
         dt_ms=f"{plan.base.dt * 1e3:g}", default_label=doc.default_label,
         metrics=markdown_table(t2, MD_SHORT),

@@ -4,17 +4,8 @@
 ``x_s``, ``v_s``, ``f_h``, ``f_e``, ...), as read from a bag; :class:`Setting` holds the few
 scenario numbers the metrics need.
 
-**Phase windows** (:func:`phase_windows`), from the path and the measured contact
-(f_e > 0):
-
-* *free motion*: from the path's start ``t_rise`` to the first contact, and from the last
-  release plus :data:`RELEASE_MARGIN` to the end;
-* *contact onset*: from the first contact to the time the contact force has settled, i.e.
-  after which it stays within ±:data:`SETTLING_BAND` of the held force until the path
-  starts to withdraw (``t_fall``); the held force is the median of f_e over the second half
-  of [first contact, t_fall);
-* *held contact*: from settled to ``t_fall`` (empty if the force never settles);
-* *release*: from ``t_fall`` to the last release plus the margin.
+**Phase windows** are :func:`teleop_runs.phases.phase_windows` (free motion, contact
+onset, held contact, release), the thresholds :data:`teleop_runs.criteria.CRITERIA`.
 
 **Impedance residuals** (what the controllers are designed to make zero), from the true
 signals: I_m = m̄m ẍm + c̄m ẋm + k̄m xm − (f_h − kf f_e(t − T2)) and
@@ -30,10 +21,10 @@ from collections.abc import Mapping
 
 import numpy as np
 
+from teleop_runs.phases import PathTimes, Windows, contact_spans, phase_windows
+
 from .text import ratio
 
-RELEASE_MARGIN = 1.0    # s after the last release before free motion counts again
-SETTLING_BAND = 0.05    # settled: |f_e − held force| <= 5 % of the held force
 REACHING_TIME = 1.0     # s; peak |s| is taken after it (the sliding variables start at 0)
 WINDOWS = ("free_motion", "contact_onset", "held_contact", "release")
 WINDOW_TITLES = {"free_motion": "free motion", "contact_onset": "contact onset",
@@ -46,92 +37,6 @@ def rms(x: np.ndarray) -> float:
     x = np.asarray(x, float)
     x = x[np.isfinite(x)]
     return float(np.sqrt(np.mean(np.square(x)))) if x.size else NAN
-
-
-def contact_spans(f_e: np.ndarray) -> list[tuple[int, int]]:
-    """[(first, end)) sample ranges where f_e > 0."""
-    inside = np.concatenate([[False], np.asarray(f_e) > 0.0, [False]])
-    edges = np.flatnonzero(np.diff(inside.astype(np.int8)))
-    return list(zip(edges[::2].tolist(), edges[1::2].tolist()))
-
-
-@dataclass(frozen=True)
-class Windows:
-    """The phase windows of one run: each a tuple of [start, end) intervals (s)."""
-
-    free_motion: tuple[tuple[float, float], ...]
-    contact_onset: tuple[tuple[float, float], ...]
-    held_contact: tuple[tuple[float, float], ...]
-    release: tuple[tuple[float, float], ...]
-    first_contact: float = NAN       # s
-    settled_at: float = NAN          # s; NaN: never settled before t_fall
-    hold_end: float = NAN            # s: the path starts to withdraw (t_fall)
-    last_release: float = NAN        # s; NaN: no contact, or still in contact at the end
-    held_force: float = NAN          # N·m: the reference of the settling band
-
-    def intervals(self, name: str) -> tuple[tuple[float, float], ...]:
-        return getattr(self, name)
-
-    def mask(self, name: str, t: np.ndarray) -> np.ndarray:
-        t = np.asarray(t)
-        m = np.zeros(t.shape, bool)
-        for a, b in self.intervals(name):
-            m |= (t >= a) & (t < b)
-        return m
-
-    def duration(self, name: str) -> float:
-        return float(sum(b - a for a, b in self.intervals(name)))
-
-
-def _held_force(t: np.ndarray, f_e: np.ndarray, first: float, hold_end: float) -> float:
-    half = (t >= 0.5 * (first + hold_end)) & (t < hold_end)
-    return float(np.median(f_e[half])) if half.any() else NAN
-
-
-def _settled_at(t: np.ndarray, f_e: np.ndarray, first: float, hold_end: float,
-                force: float, band: float) -> float:
-    """The time after which f_e stays within the band until hold_end; NaN if it never does."""
-    inside = (t >= first) & (t < hold_end)
-    if not inside.any() or not force > 0.0:
-        return NAN
-    idx = np.flatnonzero(inside)
-    out = np.abs(f_e[idx] - force) > band * force
-    if not out.any():
-        return float(t[idx[0]])
-    j = idx[np.flatnonzero(out)[-1]] + 1
-    return float(t[j]) if j < len(t) and t[j] < hold_end else NAN
-
-
-def phase_windows(t: np.ndarray, f_e: np.ndarray, t_rise: float, t_fall: float,
-                  margin: float = RELEASE_MARGIN, band: float = SETTLING_BAND) -> Windows:
-    """The run's phase windows from the path's t_rise, t_fall (s) and its contact force."""
-    t, f_e = np.asarray(t, float), np.asarray(f_e, float)
-    n = len(t)
-    dt = float(t[1] - t[0]) if n > 1 else 0.0
-    t_end = float(t[-1]) + dt if n else 0.0
-    spans = contact_spans(f_e)
-    if not spans:
-        free = ((t_rise, t_end),) if t_end > t_rise else ()
-        return Windows(free, (), (), (), hold_end=min(t_fall, t_end))
-    first = float(t[spans[0][0]])
-    released = spans[-1][1] < n
-    last_release = float(t[spans[-1][1]]) if released else NAN
-    hold_end = max(first, min(t_fall, t_end))
-    force = _held_force(t, f_e, first, hold_end)
-    settled = _settled_at(t, f_e, first, hold_end, force, band)
-    onset_end = hold_end if np.isnan(settled) else settled
-    onset = ((first, onset_end),) if onset_end > first else ()
-    held = ((settled, hold_end),) if settled < hold_end else ()
-    release_end = min(last_release + margin, t_end) if released else t_end
-    release = ((hold_end, release_end),) if release_end > hold_end else ()
-    free = []
-    if first > t_rise:
-        free.append((t_rise, first))
-    after = max(hold_end, release_end)
-    if released and after < t_end:
-        free.append((after, t_end))
-    return Windows(tuple(free), onset, held, release, first, settled, hold_end,
-                   last_release, force)
 
 
 @dataclass(frozen=True)
@@ -148,6 +53,7 @@ class Setting:
     t_fall: float                # s
     master: tuple[float, float, float]   # m̄m, c̄m, k̄m
     slave: tuple[float, float, float]    # m̄s, c̄s, k̄s
+    plateau: float               # s: t_rise + rise_time
 
     @classmethod
     def from_scenario(cls, sc) -> Setting:
@@ -158,7 +64,13 @@ class Setting:
             return float(i["m_bar"]), float(i["c_bar"]), float(i["k_bar"])
         return cls(float(v["dt"]), sc.d1, sc.d2, float(v["scale"]["kp"]),
                    float(v["scale"]["kf"]), float(v["wall"]["x_w"]), float(v["path"]["t_rise"]),
-                   float(v["path"]["t_fall"]), imp("master"), imp("slave"))
+                   float(v["path"]["t_fall"]), imp("master"), imp("slave"),
+                   float(v["path"]["t_rise"]) + float(v["path"]["rise_time"]))
+
+    @property
+    def path(self) -> PathTimes:
+        """The path's times of the phase windows."""
+        return PathTimes(self.t_rise, self.plateau, self.t_fall)
 
 
 def delayed(x: np.ndarray, d: int) -> np.ndarray:
@@ -196,6 +108,7 @@ def contact_events(t: np.ndarray, f_e: np.ndarray, x_s: np.ndarray, x_w: float,
     between = (t >= w.first_contact) & (t < w.hold_end)
     return {
         "contact_onsets": float(sum(s < w.hold_end for s in starts)),
+        "impact_bounces": float(w.hold.bounces),
         "release_recontacts": float(max(0, sum(s >= w.hold_end for s in starts))),
         "loss_of_contact_s": float(np.count_nonzero(between & (f_e <= 0.0)) * dt),
         "settling_time_s": w.settled_at - w.first_contact,
@@ -245,7 +158,7 @@ def run_metrics(cols: Mapping[str, np.ndarray], st: Setting,
     """Every metric of one run; with REFERENCE also the deviation of x_s from it per window
     (on the reference run's windows)."""
     t, f_e, x_s = (np.asarray(cols[c], float) for c in ("t", "f_e", "x_s"))
-    w = phase_windows(t, f_e, st.t_rise, st.t_fall)
+    w = phase_windows(t, f_e, st.path)
     out = {"first_contact_s": w.first_contact, "settled_at_s": w.settled_at,
            "hold_end_s": w.hold_end, "last_release_s": w.last_release}
     out.update(contact_events(t, f_e, x_s, st.x_w, w))

@@ -11,7 +11,8 @@ import math
 from dataclasses import dataclass
 from collections.abc import Iterable
 
-from .metrics import RELEASE_MARGIN, SETTLING_BAND
+from teleop_runs.criteria import CRITERIA
+
 from .results import RunOutcome
 from .text import fmt, ms, pct
 
@@ -20,7 +21,7 @@ THRESHOLDS = {
     "tracking": 0.02,        # free-motion tracking RMS <= 2 % of |x_w|
     "robust_ratio": 0.5,     # claim 2: smc deviation from nominal <= 0.5 x the impedance law's
     "onsets": 1,             # stable contact: no re-contact after a loss of contact
-    "settling_band": SETTLING_BAND,   # ... and the force settles within ±5 % of its held value
+    "settling_band": CRITERIA.settling_band,   # ... and the force settles (teleop_runs.criteria)
     "estimation": 0.10,      # RMS(f - f_hat) <= 10 % of RMS(f), for f_h and for f_e
 }
 MARK = {True: "pass", False: "FAIL", None: "n/a"}
@@ -207,5 +208,4 @@ def criteria_text(x_w: float) -> dict[str, str]:
                    "before the path withdraws",
         "estimation": f"RMS(f − f̂) ≤ {THRESHOLDS['estimation']:.0%} of RMS(f) over the run, "
                       "for the operator force f_h and the environment force f_e",
-        "margin": f"{RELEASE_MARGIN:g} s",
     }

@@ -1,24 +1,32 @@
-"""Metrics of one run, computed from its trajectory columns (pure numpy).
+"""Metrics of one 1-DOF run, computed from its trajectory columns (pure numpy).
 
-The same function serves the reference simulator, the launcher and the report, and takes
-the combined columns of :mod:`trajectory` (from a run, a CSV or a bag).
+The same accumulator serves the reference simulator, the launcher, the bag tools and the
+documents; the phase windows are those of :mod:`teleop_runs.phases`, the words and the
+thresholds those of :mod:`teleop_runs.criteria`. Units: rad, N·m, s.
 
-- ``tracking_rms``: RMS of x_s(t) - kp x_m(t - T1) over free motion (no contact, f_e = 0,
-  and t >= T1 so the delayed master exists), rad;
-- ``peak_penetration``: max(x_s - x_w, 0), rad;
-- ``hold_force_mean`` / ``hold_force_std``: mean and standard deviation of f_e while the
-  path holds its level and the slave is in contact (the contact-force oscillation), N·m;
-- ``f_h_rms_error``, ``f_e_rms_error``: RMS of f - f̂ over the run, N·m;
-- ``peak_s_m`` / ``peak_s_s``: max |s| of each side after the reaching phase (t > 1 s), rad/s
-  (NaN for a controller without sliding variables).
+- ``tracking_rms``: RMS of x_s(t) - kp x_m(t - T1) over the free-motion window;
+- ``peak_penetration``: max(x_s - x_w, 0) over the run;
+- ``first_contact``, ``settling_time``, ``bounces``: the contact onset (NaN: no contact),
+  seconds until the force settled (NaN: never), impact bounces in the onset phase;
+- ``hold_force_mean`` / ``hold_force_std`` / ``hold_contact_fraction``: f_e over the
+  held-contact window (all its samples: a loss of contact counts as zero force);
+- ``force_ratio`` / ``force_rms``: force transmission in held contact, mean f_h over mean
+  kf f_e(t - T2), and RMS(f_h - kf f_e(t - T2));
+- ``f_e_error_onset`` / ``f_e_error_held``: RMS(f_e - f̂_e) in the onset and held windows;
+- ``f_h_rms_error``, ``f_e_rms_error``: RMS of f - f̂ over the run;
+- ``peak_s_m`` / ``peak_s_s``: max |s| of each side after the reaching time (NaN for a
+  controller without sliding variables).
 
-:class:`MetricsAccumulator` computes them from the columns a piece at a time (sums, maxima
-and a merged mean/variance over blocks of :data:`BLOCK` steps, whatever the pieces it is
-fed), so a run of any length needs constant memory; :func:`compute_metrics` is the same
-accumulator fed the whole table, so the two agree to the last bit.
+:class:`MetricsAccumulator` takes them a block of :data:`BLOCK` steps at a time, whatever
+the pieces it is fed; it keeps sums, maxima, the last max(d1, d2) steps for the delayed
+signals, and the samples of [first contact, t_fall) only (six columns: the windows of the
+onset and hold are decided on them, :func:`teleop_runs.phases.hold_segment`), so its memory
+does not grow with the run's length beyond that segment. :func:`compute_metrics` is the
+same accumulator fed the whole table.
 """
 from __future__ import annotations
 
+import math
 from dataclasses import asdict, dataclass
 from collections.abc import Mapping
 
@@ -27,16 +35,26 @@ import numpy as np
 from teleop_scenario.config import Scenario
 
 from teleop_runs.blocks import BlockQueue
+from teleop_runs.criteria import CRITERIA
+from teleop_runs.phases import Hold, PathTimes, hold_segment
 
-REACHING_TIME = 1.0   # s; the sliding variables start at 0, so this only skips start-up
+NAN = float("nan")
 
 
 @dataclass(frozen=True)
 class Metrics:
     tracking_rms: float
     peak_penetration: float
+    first_contact: float
+    settling_time: float
+    bounces: int
     hold_force_mean: float
     hold_force_std: float
+    hold_contact_fraction: float
+    force_ratio: float
+    force_rms: float
+    f_e_error_onset: float
+    f_e_error_held: float
     f_h_rms_error: float
     f_e_rms_error: float
     peak_s_m: float
@@ -46,10 +64,33 @@ class Metrics:
     def as_dict(self) -> dict:
         return asdict(self)
 
+    @property
+    def contact(self) -> bool:
+        """The slave touched the wall."""
+        return not math.isnan(self.first_contact)
+
+    @property
+    def sustained_contact(self) -> bool:
+        """f_e > 0 during at least :attr:`Criteria.contact_kept` of the held window."""
+        return self.hold_contact_fraction >= CRITERIA.contact_kept
+
+    @property
+    def contact_oscillation(self) -> bool:
+        """std f_e above :attr:`Criteria.oscillation_cv` of its mean in the held window."""
+        return not self.hold_force_std <= CRITERIA.oscillation_cv * self.hold_force_mean
+
     def summary(self) -> str:
-        return (f"tracking RMS (free motion) {self.tracking_rms:.5f} rad | peak penetration "
-                f"{self.peak_penetration:.5f} rad | hold-phase contact force "
-                f"{self.hold_force_mean:.3f} ± {self.hold_force_std:.3f} N·m | "
+        if self.contact:
+            settled = (f"settled {self.settling_time:.2f} s after contact at "
+                       f"{self.first_contact:.2f} s" if self.settling_time == self.settling_time
+                       else f"never settled after contact at {self.first_contact:.2f} s")
+            contact = (f"held contact force {self.hold_force_mean:.3f} ± "
+                       f"{self.hold_force_std:.2g} N·m ({settled}, {self.bounces} bounce(s)), "
+                       f"hand/wall {self.force_ratio:.4f}")
+        else:
+            contact = "no contact"
+        return (f"tracking RMS (free motion) {self.tracking_rms:.3g} rad | peak penetration "
+                f"{self.peak_penetration:.5f} rad | {contact} | "
                 f"RMS error f_h {self.f_h_rms_error:.4f} N·m, f_e {self.f_e_rms_error:.4f} N·m"
                 + (f" | peak |s| m {self.peak_s_m:.4f}, s {self.peak_s_s:.4f}"
                    if self.peak_s_m == self.peak_s_m else "")
@@ -59,24 +100,66 @@ class Metrics:
 BLOCK = 65536        # steps per block; the sums are taken block by block
 NEEDED = ("t", "x_s", "x_m", "f_e", "f_h", "f_h_hat", "f_e_hat")
 SLIDING = ("s_m", "s_s")      # only controllers with sliding variables have them
+SEGMENT = ("t", "f_e", "f_h", "f_e_hat", "f_e_T")    # kept over [first contact, t_fall)
+
+
+class _Delay:
+    """x(step - d) of a signal fed block by block (NaN before the run's start)."""
+
+    def __init__(self, d: int):
+        self.d, self.tail, self.steps = d, np.empty(0), 0
+
+    def __call__(self, x: np.ndarray) -> np.ndarray:
+        n, d = len(x), self.d
+        both = np.concatenate([self.tail, x])
+        out = np.full(n, np.nan)
+        lo = max(0, d - self.steps)
+        if lo < n:
+            base = len(self.tail)
+            out[lo:] = both[base - d + lo:base - d + n]
+        self.tail = both[len(both) - d:] if d else np.empty(0)
+        self.steps += n
+        return out
+
+
+class _Sq:
+    """A running sum of squares and its count (an RMS)."""
+
+    def __init__(self):
+        self.total, self.count = 0.0, 0
+
+    def add(self, x: np.ndarray) -> None:
+        self.total += float(np.sum(np.square(x)))
+        self.count += x.size
+
+    @property
+    def rms(self) -> float:
+        return float(np.sqrt(self.total / self.count)) if self.count else NAN
+
+
+def _rms(x: np.ndarray) -> float:
+    return float(np.sqrt(np.mean(np.square(x)))) if x.size else NAN
 
 
 class MetricsAccumulator:
     """The :class:`Metrics` of a run fed in step order, a piece at a time (:meth:`add`)."""
 
     def __init__(self, scenario: Scenario):
-        self.d1 = scenario.d1
-        self.kp = scenario.values["scale"]["kp"]
-        path = scenario.path
-        self.hold_from, self.hold_to = path.t_rise + path.rise_time, path.t_fall
+        self.d1, self.kp, self.kf = scenario.d1, scenario.kp, scenario.kf
+        self.path = PathTimes.of(scenario)
         self.x_w = scenario.wall.x_w
-        self.steps = 0
+        self.steps, self.dt = 0, NAN
         self._queue = BlockQueue()
-        self._x_m_tail = np.empty(0)          # the last d1 values of x_m (the delayed master)
-        self._sq = {"track": [0.0, 0], "f_h": [0.0, 0], "f_e": [0.0, 0]}
-        self._hold = [0, 0.0, 0.0]            # count, mean, M2 (merged block by block)
+        self._x_m = _Delay(scenario.d1)
+        self._f_e = _Delay(scenario.d2)
+        self._sq = {k: _Sq() for k in ("pre", "post", "f_h", "f_e")}
         self._peak_pen: float | None = None
         self._peak_s: dict[str, float] | None = None   # set by the first piece
+        self._first = NAN                      # s, first contact
+        self._segment: list[dict[str, np.ndarray]] | None = None   # while in [first, t_fall)
+        self._hold: dict | None = None         # the hold's results, once decided
+        self._margin = math.inf
+        self._in_contact, self._release = False, NAN
 
     def add(self, cols: Mapping[str, np.ndarray]) -> None:
         """The next steps of the run: the columns of :data:`NEEDED` and those of
@@ -92,59 +175,96 @@ class MetricsAccumulator:
             self._block(self._queue.take(BLOCK))
 
     def _block(self, b: dict[str, np.ndarray]) -> None:
-        n, d1 = len(b["t"]), self.d1
-        x_m_all = np.concatenate([self._x_m_tail, b["x_m"]])
-        x_m_delayed = np.full(n, np.nan)
-        # step i of the block is step steps + i of the run; it needs x_m of step - d1
-        start = self.steps - d1
-        lo = max(0, -start)
-        if lo < n:
-            base = len(self._x_m_tail)
-            x_m_delayed[lo:] = x_m_all[base - d1 + lo:base - d1 + n]
-        self._x_m_tail = x_m_all[-d1:] if d1 else np.empty(0)
-        f_e, t = b["f_e"], b["t"]
-        free = (f_e == 0.0) & (np.arange(self.steps, self.steps + n) >= d1)
-        self._square("track", (b["x_s"] - self.kp * x_m_delayed)[free])
-        self._square("f_h", b["f_h"] - b["f_h_hat"])
-        self._square("f_e", f_e - b["f_e_hat"])
+        n, t, f_e = len(b["t"]), b["t"], b["f_e"]
+        if math.isnan(self.dt) and n > 1:
+            self.dt = float(t[1] - t[0])
+        track = b["x_s"] - self.kp * self._x_m(b["x_m"])
+        b["f_e_T"] = self.kf * self._f_e(f_e)
+        self._sq["f_h"].add(b["f_h"] - b["f_h_hat"])
+        self._sq["f_e"].add(f_e - b["f_e_hat"])
         pen = float(np.max(b["x_s"] - self.x_w))
         self._peak_pen = pen if self._peak_pen is None else max(self._peak_pen, pen)
-        hold = f_e[(t >= self.hold_from) & (t <= self.hold_to) & (f_e > 0.0)]
-        if hold.size:
-            cnt, mean, m2 = self._hold
-            bm = float(np.mean(hold))
-            bm2 = float(np.sum(np.square(hold - bm)))
-            tot = cnt + hold.size
-            delta = bm - mean
-            self._hold = [tot, mean + delta * hold.size / tot,
-                          m2 + bm2 + delta * delta * cnt * hold.size / tot]
-        after = t > REACHING_TIME
+        after = t > CRITERIA.reaching_time
         for c in self._peak_s:
             self._peak_s[c] = max(self._peak_s[c],
                                   float(np.max(np.abs(b[c][after]), initial=0.0)))
+        i = 0
+        if math.isnan(self._first):          # free motion before the first contact
+            touch = np.flatnonzero(f_e > 0.0)
+            i = int(touch[0]) if touch.size else n
+            pre = (t[:i] >= self.path.t_rise) & (np.arange(self.steps, self.steps + i) >= self.d1)
+            self._sq["pre"].add(track[:i][pre])
+            if i < n:
+                self._first, self._segment = float(t[i]), []
+        if self._segment is not None and i < n:   # in [first contact, t_fall)
+            j = i + int(np.count_nonzero(t[i:] < self.path.t_fall))
+            self._segment.append({c: b[c][i:j] for c in SEGMENT})
+            if j < n:
+                self._decide(self.path.t_fall)
+            i = j
+        if self._hold is not None and i < n:
+            self._after_hold(t[i:], f_e[i:] > 0.0, track[i:])
         self.steps += n
 
-    def _square(self, key: str, x: np.ndarray) -> None:
-        acc = self._sq[key]
-        acc[0] += float(np.sum(np.square(x)))
-        acc[1] += x.size
+    def _decide(self, hold_end: float) -> None:
+        """The onset and hold from the kept segment; then the segment is dropped."""
+        seg = {c: np.concatenate([p[c] for p in self._segment]) for c in SEGMENT}
+        self._segment = None
+        t, f_e = seg["t"], seg["f_e"]
+        hold = hold_segment(t, f_e, self.path, hold_end) if len(t) else Hold()
+        self._margin = hold.margin
+        held = t >= hold.held_start
+        onset = ~held
+        f_ht, f_et = seg["f_h"][held], seg["f_e_T"][held]
+        self._hold = {
+            "settling_time": hold.settled_at - self._first, "bounces": hold.bounces,
+            "hold_force_mean": float(np.mean(f_e[held])) if held.any() else NAN,
+            "hold_force_std": float(np.std(f_e[held])) if held.any() else NAN,
+            "hold_contact_fraction": float(np.mean(f_e[held] > 0.0)) if held.any() else NAN,
+            "force_ratio": (float(np.mean(f_ht) / np.mean(f_et))
+                            if held.any() and np.mean(f_et) > 0.0 else NAN),
+            "force_rms": _rms(f_ht - f_et),
+            "f_e_error_onset": _rms((f_e - seg["f_e_hat"])[onset]),
+            "f_e_error_held": _rms((f_e - seg["f_e_hat"])[held])}
+        contacts = np.flatnonzero(f_e > 0.0)
+        self._in_contact = bool(len(f_e)) and f_e[-1] > 0.0
+        if contacts.size and not self._in_contact:
+            self._release = float(t[contacts[-1] + 1])
 
-    def _rms(self, key: str) -> float:
-        total, count = self._sq[key]
-        return float(np.sqrt(total / count)) if count else float("nan")
+    def _after_hold(self, t: np.ndarray, contact: np.ndarray, track: np.ndarray) -> None:
+        """Samples from t_fall on: the free motion after the last release plus the margin."""
+        touch = np.flatnonzero(contact)
+        k = 0
+        if touch.size:
+            self._sq["post"] = _Sq()
+            k = int(touch[-1]) + 1
+            self._in_contact = k == len(t)
+            self._release = NAN if self._in_contact else float(t[k])
+        elif self._in_contact:
+            self._in_contact, self._release = False, float(t[0])
+        if not self._in_contact and not math.isnan(self._release):
+            self._sq["post"].add(track[k:][t[k:] >= self._release + self._margin])
 
     def result(self, diverged: bool = False) -> Metrics:
         """The metrics of everything added so far."""
         if self._queue.n:
             self._block(self._queue.take(self._queue.n))
-        cnt, mean, m2 = self._hold
+        if self._segment is not None:
+            last = self._segment[-1]["t"] if self._segment[-1]["t"].size else [NAN]
+            self._decide(min(self.path.t_fall, float(last[-1]) + self.dt))
+        sq, h = self._sq, self._hold or {}
+        free = _Sq()
+        free.total, free.count = sq["pre"].total + sq["post"].total, sq["pre"].count + sq[
+            "post"].count
         peaks = self._peak_s or {}
         return Metrics(
-            tracking_rms=self._rms("track"),
+            tracking_rms=free.rms,
             peak_penetration=max(0.0, self._peak_pen) if self._peak_pen is not None else 0.0,
-            hold_force_mean=mean if cnt else float("nan"),
-            hold_force_std=float(np.sqrt(m2 / cnt)) if cnt else float("nan"),
-            f_h_rms_error=self._rms("f_h"), f_e_rms_error=self._rms("f_e"),
-            peak_s_m=peaks.get("s_m", float("nan")), peak_s_s=peaks.get("s_s", float("nan")),
+            first_contact=self._first, settling_time=h.get("settling_time", NAN),
+            bounces=h.get("bounces", 0),
+            **{k: h.get(k, NAN) for k in ("hold_force_mean", "hold_force_std",
+                                          "hold_contact_fraction", "force_ratio", "force_rms",
+                                          "f_e_error_onset", "f_e_error_held")},
+            f_h_rms_error=sq["f_h"].rms, f_e_rms_error=sq["f_e"].rms,
+            peak_s_m=peaks.get("s_m", NAN), peak_s_s=peaks.get("s_s", NAN),
             diverged=diverged)
-
