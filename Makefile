@@ -7,6 +7,7 @@
 #   make demo    the paper scenario on the ROS 2 nodes, recorded into bags/
 #   make report  figures/tables from the recorded runs
 #   make compare the comparison with wave variables, TDPA and PD (docs/report/COMPARISON.md)
+#   make docs    every generated document again (report, comparison, NJOINT.md), recorded
 #   make bench   benchmarks
 #   make clean   remove build products (keeps .venv; `make distclean` drops it too)
 
@@ -22,7 +23,7 @@ STAMP  := $(VENV)/.installed.stamp
 # Every ROS process started from here stays on this machine.
 export ROS_AUTOMATIC_DISCOVERY_RANGE := LOCALHOST
 
-.PHONY: venv lint test demo report bench compare clean distclean
+.PHONY: venv lint test demo report bench compare docs clean distclean
 
 venv: $(STAMP)
 
@@ -73,6 +74,14 @@ report: venv
 # shared 2-core machine at a load average of 6-10 (docs/report/COMPARISON.md, Wall time)
 compare: venv
 	$(VENV)/bin/teleop-compare
+
+# Every generated document (REPORT.md, COMPARISON.md, NJOINT.md and their CSVs) in one
+# command, a progress line per run; each records its scenario and code hashes and its
+# command in docs/report/provenance.json (test/test_provenance.py checks them).
+docs: venv
+	$(VENV)/bin/teleop-report
+	$(VENV)/bin/teleop-compare
+	$(VPY) -m teleop_analysis.njoint_report
 
 bench: venv
 	$(VPY) bench/run.py

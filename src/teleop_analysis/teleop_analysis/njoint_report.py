@@ -24,7 +24,10 @@ from pathlib import Path
 
 import numpy as np
 
+from teleop_scenario.config import default_config_path
+
 from .cases import heaviest_case, reference_case
+from .provenance import stamp_written
 
 PROG = "njoint_report"
 CONFIG = "planar2.yaml"
@@ -528,8 +531,11 @@ def main(argv: list[str] | None = None) -> int:
         check_output_path("--out", Path(args.out) / "NJOINT.md", make_folder=True)
         out = Path(args.out)
         out.mkdir(parents=True, exist_ok=True)
+        started = time.time()
         section = run(out, args.duration, not args.no_max_delay)
         (out / "NJOINT.md").write_text("# " + section.markdown.lstrip("# ") + "\n")
+        stamp_written(out, started, [default_config_path(CONFIG)],
+                      " ".join([f"python -m teleop_analysis.{PROG}", *(argv or sys.argv[1:])]))
         print(f"{PROG}: wrote {out / 'NJOINT.md'}")
         failed = failed_runs(section.runs)
         if failed:

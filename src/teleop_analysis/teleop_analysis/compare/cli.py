@@ -22,9 +22,10 @@ from pathlib import Path
 
 from teleop_control import registry
 from teleop_scenario.cli import ArgumentParser, Exit, add_scenario_arguments, command
-from teleop_scenario.config import ConfigError, load_scenario
+from teleop_scenario.config import ConfigError, default_config_path, load_scenario
 
 from ..cases import reference_case
+from ..provenance import stamp_written
 from . import document, figures
 from .bode import measure_bode
 from .markdown import Study, write_markdown
@@ -233,6 +234,7 @@ def main(argv: list[str] | None = None) -> int:
                args.impaired_delay, base, reference=ref, other_cases=others)
     _say(f"{len(specs)} launches, then {'' if args.no_bisect else 'the bisection and '}"
          f"the Bode runs; output {args.out}/COMPARISON.md")
+    started = time.time()
     try:
         ok = _run_matrix(args, specs, scenarios, st)
         _analyses(args, scenarios, st)
@@ -240,6 +242,7 @@ def main(argv: list[str] | None = None) -> int:
         _say("interrupted; nothing written")
         return Exit.INTERRUPTED
     _write(args, st)
+    stamp_written(args.out, started, [args.config or default_config_path()], command)
     _say(f"wrote {Path(args.out) / 'COMPARISON.md'} ({sum(st.timings.values()):.0f} s)")
     return Exit.OK if ok else Exit.FAILED
 

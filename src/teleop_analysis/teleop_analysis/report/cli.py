@@ -13,6 +13,9 @@ import time
 from pathlib import Path
 
 from teleop_scenario.cli import ArgumentParser, BadInput, Exit, add_scenario_arguments, command
+from teleop_scenario.config import default_config_path
+
+from ..provenance import stamp_written
 
 from .document import Document, write_report
 from .figures import draw_figures
@@ -110,6 +113,7 @@ def main(argv: list[str] | None = None) -> int:
                      transparency=not args.no_transparency)
     njoint_plan = _njoint_plan(args)
     bags = _prepare(out)
+    started = time.time()
     start = time.monotonic()
     progress = Progress(plan.runs_to_make())
     try:
@@ -131,6 +135,9 @@ def main(argv: list[str] | None = None) -> int:
     write_tables(out, plan, runs, comps, doc.default_label)
     doc.total_wall = time.monotonic() - start
     write_report(out, doc)
+    scenario_files = [args.config or default_config_path()] + (
+        [default_config_path("planar2.yaml")] if njoint is not None else [])
+    stamp_written(out, started, scenario_files, " ".join([PROG, *argv]))
     arm_runs = f" + {len(njoint.runs)} 2-DOF" if njoint is not None else ""
     print(f"{PROG}: wrote {out / 'REPORT.md'} ({len(runs.order)}{arm_runs} runs, "
           f"{doc.total_wall:.0f} s wall)")

@@ -79,8 +79,11 @@ class ArmMetrics:
     def summary(self) -> str:
         return (f"tracking RMS (free motion) {self.tracking_rms:.5f} rad, tips "
                 f"{self.task_tracking_rms * 1e3:.2f} mm | peak penetration "
-                f"{self.peak_penetration * 1e3:.3f} mm | hold-phase contact force "
-                f"{self.hold_force_mean:.3f} ± {self.hold_force_std:.3f} N | RMS error "
+                f"{self.peak_penetration * 1e3:.3f} mm | "
+                + (f"hold-phase contact force {self.hold_force_mean:.3f} ± "
+                   f"{self.hold_force_std:.3f} N" if self.hold_force_mean == self.hold_force_mean
+                   else "no contact in the hold phase")
+                + " | RMS error "
                 f"tau_e {self.f_e_rms_error:.4f} N·m (contact {self.f_e_rms_error_contact:.4f}"
                 f" N·m, tip force {self.force_rms_error:.3f} N), tau_h "
                 f"{self.f_h_rms_error:.4f} N·m"
