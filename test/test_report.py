@@ -18,7 +18,8 @@ from teleop_analysis.report.metrics import RunMetrics, Setting
 from teleop_runs.phases import Windows
 from teleop_analysis.report.results import ReportRuns, RunOutcome
 from teleop_analysis.report.tables import markdown_table, MD_SHORT, csv_row
-from teleop_analysis.report.verdicts import (THRESHOLDS, check_contact, describe_delays,
+from teleop_analysis.report.verdicts import (THRESHOLDS, check_contact, check_estimation,
+                                             check_tracking, describe_delays,
                                              describe_phis, phi_text)
 from teleop_plants.operator import OperatorParams, multisine, operator_force
 from teleop_plants.path import PathParams
@@ -143,12 +144,13 @@ def test_runnable_delay_is_whole_samples_within_the_certified_round_trip():
 
 # ---- the verdicts on synthetic numbers -----------------------------------------------------
 GOOD = {"tracking_rms_free_motion_rad": 1e-4, "contact_onsets": 1.0, "settling_time_s": 2.8,
+        "impact_bounces": 0.0, "held_contact_fraction": 1.0,
         "loss_of_contact_s": 0.0, "held_force_Nm": 6.9, "held_force_mean_Nm": 6.9,
         "held_force_std_Nm": 1e-3, "peak_force_onset_Nm": 6.6,
         "peak_penetration_onset_rad": 0.0066, "f_h_rel_error": 0.02, "f_e_rel_error": 0.02,
         "f_h_rms_error_Nm": 0.08, "f_e_rms_error_Nm": 0.08,
         **{f"x_s_deviation_{w}_rad": 0.0 for w in metrics.WINDOWS}}
-LIMIT_CYCLE = {"contact_onsets": 8.0, "settling_time_s": float("nan"),
+LIMIT_CYCLE = {"contact_onsets": 8.0, "settling_time_s": float("nan"), "held_contact_fraction": 0.8,
                "f_h_rel_error": 0.3, "f_e_rel_error": 0.3}
 
 
@@ -207,7 +209,8 @@ def test_tracking_and_contact_follow_the_windows_and_the_sweeps():
 
 def test_contact_claims_limit_cycle_and_a_bounce_of_the_impedance_law():
     runs = _runs(**LIMIT_CYCLE)
-    runs.matrix[("over", "impedance")] = _outcome("over", "impedance", 50, contact_onsets=2.0)
+    runs.matrix[("over", "impedance")] = _outcome("over", "impedance", 50, contact_onsets=2.0,
+                                                  held_contact_fraction=0.95)
     phis = {0.05: runs.matrix[("nominal", "smc")],
             0.5: _outcome("nominal", "smc", 50, phi=0.5)}
     runs.phis = phis
@@ -224,6 +227,24 @@ def test_contact_claims_limit_cycle_and_a_bounce_of_the_impedance_law():
     assert v4.startswith("**does not hold**")
     r = _outcome("nominal", "smc", 50, contact_onsets=0.0)
     assert check_contact(r).passed is None                 # no contact: not measurable
+
+
+def test_each_threshold_rejects_a_counter_example_and_accepts_a_good_run():
+    """Claim 1: the nominal runs' free-motion tracking passes, a run that lets the release
+    transient in (the old window, 1.07 mrad) fails; claims 3 and 4: an impact bounce at the
+    onset passes, a loss of contact in the held window fails, so does a force that never
+    settles; claim 5: 2 % estimation error passes, 30 % fails."""
+    lim = THRESHOLDS["tracking"] * 1.5
+    for v, ok in ((1.86e-7, True), (1.28e-5, True), (1.07e-3, False)):
+        r = _outcome("nominal", "smc", 50, tracking_rms_free_motion_rad=v)
+        assert check_tracking(r, lim).passed is ok
+    bounce = _outcome("nominal", "smc", 50, contact_onsets=3.0, impact_bounces=2.0)
+    assert check_contact(bounce).passed is True
+    lost = _outcome("nominal", "smc", 50, contact_onsets=2.0, held_contact_fraction=0.95)
+    assert check_contact(lost).passed is False
+    assert check_contact(_outcome("nominal", "smc", 50, **LIMIT_CYCLE)).passed is False
+    assert check_estimation(_outcome("nominal", "smc", 50)).passed is True
+    assert check_estimation(_outcome("nominal", "smc", 50, f_e_rel_error=0.3)).passed is False
 
 
 def test_robustness_is_judged_comparatively_with_the_ratio():

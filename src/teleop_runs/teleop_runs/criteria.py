@@ -47,6 +47,15 @@ class Criteria:
         (dimensionless).
     x_bound : float
         Diverged: |x| beyond this, rad (the paper's path peaks at 2 rad, the wall at 1.5 rad).
+    tracking_fraction : float
+        Claim 1: free-motion tracking RMS at most this fraction of |x_w| (dimensionless;
+        1e-4 of 1.5 rad is 0.15 mrad, ten times the impedance law's nominal 13 µrad, so a
+        run that lets the release transient into free motion, about 1 mrad, fails).
+    estimation : float
+        Claim 5: RMS(f - f̂) at most this fraction of RMS(f), for f_h and f_e.
+    robust_ratio : float
+        Claim 2: the sliding-mode run's deviation from its nominal run at most this multiple
+        of the impedance law's.
     reaching_time : float
         Peak |s| of the sliding variables is taken after this, s (they start at 0).
     """
@@ -58,6 +67,9 @@ class Criteria:
     contact_kept: float = 0.99
     oscillation_cv: float = 0.10
     x_bound: float = 10.0
+    tracking_fraction: float = 1e-4
+    estimation: float = 0.10
+    robust_ratio: float = 0.5
     reaching_time: float = 1.0
 
     def as_dict(self) -> dict:

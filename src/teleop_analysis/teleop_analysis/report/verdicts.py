@@ -16,13 +16,13 @@ from teleop_runs.criteria import CRITERIA
 from .results import RunOutcome
 from .text import fmt, ms, pct
 
-# Lengths are relative to the free-motion range of the slave, |x_w| (rest at 0 to the wall).
+# The claims' thresholds by name, all from teleop_runs.criteria (lengths relative to |x_w|).
 THRESHOLDS = {
-    "tracking": 0.02,        # free-motion tracking RMS <= 2 % of |x_w|
-    "robust_ratio": 0.5,     # claim 2: smc deviation from nominal <= 0.5 x the impedance law's
-    "onsets": 1,             # stable contact: no re-contact after a loss of contact
-    "settling_band": CRITERIA.settling_band,   # ... and the force settles (teleop_runs.criteria)
-    "estimation": 0.10,      # RMS(f - f_hat) <= 10 % of RMS(f), for f_h and for f_e
+    "tracking": CRITERIA.tracking_fraction,      # free-motion tracking RMS / |x_w|
+    "robust_ratio": CRITERIA.robust_ratio,       # claim 2
+    "contact_kept": CRITERIA.contact_kept,       # sustained contact in the held window ...
+    "settling_band": CRITERIA.settling_band,     # ... and the force settles
+    "estimation": CRITERIA.estimation,           # RMS(f - f_hat) / RMS(f), f_h and f_e
 }
 MARK = {True: "pass", False: "FAIL", None: "n/a"}
 
@@ -70,6 +70,8 @@ def contact_text(r: RunOutcome) -> str:
     v = r.value
     settled = v("settling_time_s")
     return (f"{fmt(v('contact_onsets'))} contact onset(s) before the path withdraws "
+            f"({fmt(v('impact_bounces'))} impact bounce(s)), in contact "
+            f"{pct(v('held_contact_fraction'))} of the held window "
             f"({fmt(v('loss_of_contact_s'))} s out of contact after the first), "
             + (f"settled after {fmt(settled)} s at {fmt(v('held_force_Nm'))} N·m ± "
                f"{THRESHOLDS['settling_band']:.0%} (held {fmt(v('held_force_mean_Nm'))} ± "
@@ -81,13 +83,16 @@ def contact_text(r: RunOutcome) -> str:
 
 
 def check_contact(r: RunOutcome) -> Check:
-    """Stable contact: one onset (no loss and re-contact) and the force settles."""
+    """Stable contact: sustained in the held window (impact bounces in the onset phase do
+    not count) and the force settles."""
     if r.diverged:
         return _diverged(r)
     onsets = r.value("contact_onsets")
     if math.isnan(onsets) or onsets == 0:
         return Check(r, None, "no wall contact")
-    passed = onsets <= THRESHOLDS["onsets"] and not math.isnan(r.value("settling_time_s"))
+    kept = r.value("held_contact_fraction")
+    passed = (not math.isnan(r.value("settling_time_s"))
+              and kept >= THRESHOLDS["contact_kept"])
     return Check(r, passed, contact_text(r))
 
 
@@ -196,16 +201,16 @@ def criteria_text(x_w: float) -> dict[str, str]:
     x = abs(x_w)
     return {
         "tracking": f"RMS of x_s − kp·x_m(t − T1) over the free-motion window ≤ "
-                    f"{THRESHOLDS['tracking']:.0%} of |x_w| = {THRESHOLDS['tracking'] * x:.4g} "
+                    f"{THRESHOLDS['tracking']:g} × |x_w| = {THRESHOLDS['tracking'] * x:.4g} "
                     "rad",
         "robustness": "in every off-nominal Table 2 case, the sliding-mode run's RMS deviation "
                       "of x_s from its own nominal-case run over the free-motion window ≤ "
                       f"{THRESHOLDS['robust_ratio']:g} × the impedance law's (the ratio is "
                       "printed for every window)",
-        "contact": f"not diverged, at most {THRESHOLDS['onsets']} contact onset before the "
-                   "path withdraws (no loss of contact and re-contact), and the contact force "
-                   f"settles within ±{THRESHOLDS['settling_band']:.0%} of its held value "
-                   "before the path withdraws",
+        "contact": f"not diverged, in contact ≥ {THRESHOLDS['contact_kept']:.0%} of the "
+                   "held-contact window (impact bounces at the onset are counted, not failed), "
+                   f"and the contact force settles within ±{THRESHOLDS['settling_band']:.0%} "
+                   "of its held value before the path withdraws",
         "estimation": f"RMS(f − f̂) ≤ {THRESHOLDS['estimation']:.0%} of RMS(f) over the run, "
                       "for the operator force f_h and the environment force f_e",
     }
