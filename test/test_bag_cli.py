@@ -137,7 +137,9 @@ def test_metrics_from_the_bag_equal_metrics_from_teleop_sim_csv(bag, scenario, t
     from_sim = compute_metrics(read_csv(sim_csv), scenario).as_dict()
     from_bag = compute_metrics(read_trajectory(bag).table(), scenario).as_dict()
     assert from_bag == from_sim or _same(from_bag, from_sim)
-    assert all(math.isfinite(v) for k, v in from_bag.items() if k != "diverged"), from_bag
+    # this 1 s run's force never settles (its plateau is 0.35 s): settling time NaN
+    assert all(math.isfinite(v) for k, v in from_bag.items()
+               if k not in ("diverged", "settling_time")), from_bag
     assert from_bag["hold_force_mean"] > 0      # the run touched the wall and held
     # ... and `teleop-bag metrics` prints the same numbers
     rc, out, err = run_cli(capsys, "metrics", bag, "--json", *SCENARIO_ARGS)

@@ -24,6 +24,7 @@ from pathlib import Path
 
 import numpy as np
 
+from teleop_runs.criteria import CRITERIA
 from teleop_scenario.config import default_config_path
 
 from .cases import heaviest_case, reference_case
@@ -34,9 +35,9 @@ CONFIG = "planar2.yaml"
 CONTROLLERS = ("impedance", "smc", "pd", "wave", "tdpa")
 CASE_CONTROLLERS = ("impedance", "smc")
 # the criterion, fixed before the runs (see _verdict)
-FORCE_LIMIT = 0.10        # hold-phase RMS tip-force error / mean normal force
-TRACK_LIMIT = 0.005       # m, free-motion tip tracking RMS
-PENETRATION_LIMIT = 0.002  # m
+FORCE_LIMIT = CRITERIA.estimation          # hold-phase RMS tip-force error / mean force
+TRACK_LIMIT = CRITERIA.arm_tracking        # m, free-motion tip tracking RMS
+PENETRATION_LIMIT = CRITERIA.arm_penetration   # m
 
 
 @dataclass

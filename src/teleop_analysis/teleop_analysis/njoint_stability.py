@@ -171,12 +171,13 @@ REST_SPEED = 0.05      # rad/s: the largest joint speed "at rest"
 
 
 def bounded_run(scenario, delay_steps: int) -> tuple[bool, str]:
-    """Run the scenario with T1 = T2 = delay_steps · dt: (stable, why). Stable: no
-    divergence, the slave keeps contact through the second half of the ``hold`` phase (a
-    loss of contact there is the bouncing of an unstable contact loop), and every joint of
-    both arms is slower than REST_SPEED over the last REST_WINDOW s. A bounded oscillation
-    that keeps contact (the sliding mode's limit cycle) counts as stable; its amplitude, the
-    standard deviation of the normal force there, is reported in ``why``."""
+    """Run the scenario with T1 = T2 = delay_steps · dt: (stable, why). Stable
+    (teleop_runs.criteria, the definitions of the 1-DOF documents): not diverged, sustained
+    contact in the second half of the ``hold`` phase (the held window: f ≠ 0 during at least
+    ``contact_kept`` of it), no contact oscillation there (std of the normal force at most
+    ``oscillation_cv`` of its mean), and every joint of both arms slower than REST_SPEED
+    over the last REST_WINDOW s."""
+    from teleop_runs.criteria import CRITERIA
     from teleop_runs.metrics.arm import contact_mask, tip_forces
     from teleop_runs.sim import run_reference
     from teleop_plants.joint_layouts import joint_field
@@ -198,13 +199,15 @@ def bounded_run(scenario, delay_steps: int) -> tuple[bool, str]:
         a, b = windows["hold"]
         late = (t >= 0.5 * (a + b)) & (t <= b)
         contact = contact_mask(cols, joints)[late]
-        if late.any() and not contact.all():
+        if late.any() and contact.mean() < CRITERIA.contact_kept:
             lost = int((~contact).sum())
             return False, (f"lost contact in the held push ({lost} of the {contact.size} "
                            f"samples of its second half)")
         if late.any():
             f = tip_forces({k: v[late] for k, v in cols.items()}, sc)[0][:, 0]
             note = f", held-push force {f.mean():.3g} ± {f.std():.3g} N"
+            if not f.std() <= CRITERIA.oscillation_cv * abs(f.mean()):
+                return False, f"contact oscillation in the held push{note}"
     rest = t >= t[-1] - REST_WINDOW
     speed = 0.0
     for j in joints:

@@ -29,6 +29,8 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from teleop_runs.criteria import CRITERIA
+
 from teleop_control import registry
 from teleop_control.paper import (master_impedance_torque, master_sliding_rate,
                                   master_sliding_variable, slave_impedance_torque,
@@ -178,7 +180,6 @@ class CrossCheckRow:
     wall_clock: float = field(default=0.0, repr=False)
 
 
-X_BOUND = 10.0     # rad: the path peaks at 2 rad, the wall sits at 1.5 rad
 V_BOUND = 100.0    # rad/s
 
 
@@ -254,7 +255,7 @@ def run_one(label: str, controller: str, case: str, extra: dict[str, Any], *,
     vs = np.concatenate([np.abs(tr.master["v_m"]), np.abs(tr.slave["v_s"])])
     max_x = float(np.nanmax(xs)) if xs.size else math.nan
     max_v = float(np.nanmax(vs)) if vs.size else math.nan
-    bounded = (not run.diverged) and max_x < X_BOUND and max_v < V_BOUND
+    bounded = (not run.diverged) and max_x < CRITERIA.x_bound and max_v < V_BOUND
     return CrossCheckRow(label, controller, case, dict(extra), model.round_trip,
                          r.absolutely_stable, r.eta_min, rp.absolutely_stable, bool(bounded),
                          run.diverged_at, max_x, max_v, wall)

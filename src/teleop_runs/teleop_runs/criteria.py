@@ -7,7 +7,8 @@ their phase windows from :mod:`teleop_runs.phases` and their words from here:
   |x_m| or |x_s| exceeds :attr:`Criteria.x_bound`;
 - *bounded*: not diverged;
 - *settled*: from some time on, the contact force stays within ±:attr:`Criteria.settling_band`
-  of the held force until the path starts to withdraw, at least :attr:`Criteria.min_settled`;
+  of the held force until the path starts to withdraw, over at least
+  :attr:`Criteria.min_settled` of the plateau;
 - *sustained contact*: in the held-contact window, f_e > 0 during at least
   :attr:`Criteria.contact_kept` of the time;
 - *contact oscillation*: in the held-contact window, std(f_e) exceeds
@@ -32,8 +33,9 @@ class Criteria:
     settling_band : float
         Settled: |f_e - held force| <= this fraction of the held force (dimensionless).
     min_settled : float
-        Settled counts only if the force then stays in the band for at least this long
-        before the path withdraws, s (a zero crossing of an oscillation is not settling).
+        Settled counts only if the force then stays in the band for at least this fraction
+        of the plateau [t_rise + rise_time, t_fall) before the path withdraws
+        (dimensionless; a zero crossing of an oscillation is not settling).
     margin_factor : float
         The settling margin after the last release is this multiple of the run's own
         contact-onset settling time (s per s); a run that never settles has no free motion
@@ -56,12 +58,16 @@ class Criteria:
     robust_ratio : float
         Claim 2: the sliding-mode run's deviation from its nominal run at most this multiple
         of the impedance law's.
+    arm_tracking : float
+        The arm's verdict: free-motion tip tracking RMS at most this, m.
+    arm_penetration : float
+        The arm's verdict: peak penetration of the tip sphere at most this, m.
     reaching_time : float
         Peak |s| of the sliding variables is taken after this, s (they start at 0).
     """
 
     settling_band: float = 0.05
-    min_settled: float = 1.0
+    min_settled: float = 0.1
     margin_factor: float = 1.0
     min_margin: float = 0.1
     contact_kept: float = 0.99
@@ -70,6 +76,8 @@ class Criteria:
     tracking_fraction: float = 1e-4
     estimation: float = 0.10
     robust_ratio: float = 0.5
+    arm_tracking: float = 0.005
+    arm_penetration: float = 0.002
     reaching_time: float = 1.0
 
     def as_dict(self) -> dict:
@@ -91,7 +99,8 @@ def describe(c: Criteria = CRITERIA) -> str:
         "contact until the held window; *held contact* from the later of the path's plateau "
         f"and the time the force has *settled* (stays within ±{c.settling_band:.0%} of the "
         "held force, the median of f_e over the second half of the plateau, until the path "
-        f"withdraws, for at least {c.min_settled:g} s; if it never settles, the second half "
+        f"withdraws, for at least {c.min_settled:.0%} of the plateau; if it never "
+        "settles, the second half "
         "of the plateau) to the withdrawal; "
         "*release* from the withdrawal to the last release plus the margin. *Impact bounces* "
         "(contact onsets after the first, within the onset phase) are counted on their own. "

@@ -135,7 +135,7 @@ def hold_segment(t: np.ndarray, f_e: np.ndarray, path: PathTimes, hold_end: floa
             settled = first
         elif out[-1] + 1 < len(t):
             settled = float(t[out[-1] + 1])
-        if settled > hold_end - c.min_settled:
+        if settled > hold_end - c.min_settled * (path.t_fall - path.plateau):
             settled = NAN
     if math.isnan(settled):
         start = 0.5 * (a + hold_end) if a < hold_end else NAN

@@ -44,8 +44,9 @@ def add_parser(sub) -> argparse.ArgumentParser:
     mt = sub.add_parser(
         NAME, help=HELP,
         description="Compute the run's metrics (free-motion tracking RMS against the "
-        "delayed master, peak penetration, hold-phase contact force, force-estimation RMS "
-        "errors, peak |s| after the reaching phase) from the bag's telemetry. The metrics "
+        "delayed master over the free-motion window, peak penetration, the held-contact "
+        "force, force transmission and estimation errors per phase window, peak |s| after "
+        "the reaching phase; windows: teleop_runs.phases) from the bag's telemetry. The metrics "
         "depend on the scenario (delay T1, kp, wall, path): give the options the run used.")
     add_bag_argument(mt)
     add_scenario_arguments(mt, options=("config", "case", "controller", "duration", "set"),
