@@ -92,7 +92,8 @@ def test_metrics_in_blocks_agree_with_the_whole_run_formulas(scenario):
     hold = f_e[w.mask("held_contact", t)]
     assert hold.size and m.hold_force_mean == pytest.approx(np.mean(hold), rel=1e-12)
     assert m.hold_force_std == pytest.approx(np.std(hold), rel=1e-9)
-    assert m.settling_time == pytest.approx(w.settling_time)
+    assert m.settling_time == pytest.approx(w.settling_time, nan_ok=True)
+    assert m.first_contact == w.first_contact
 
 
 def test_the_bag_streams_in_pieces_equal_to_the_whole(bag):
