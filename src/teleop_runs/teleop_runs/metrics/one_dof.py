@@ -19,7 +19,7 @@ thresholds those of :mod:`teleop_runs.criteria`. Units: rad, N·m, s.
 
 :class:`MetricsAccumulator` takes them a block of :data:`BLOCK` steps at a time, whatever
 the pieces it is fed; it keeps sums, maxima, the last max(d1, d2) steps for the delayed
-signals, and the samples of [first contact, t_fall) only (six columns: the windows of the
+signals, and the samples of [first contact, t_fall) only (five columns: the windows of the
 onset and hold are decided on them, :func:`teleop_runs.phases.hold_segment`), so its memory
 does not grow with the run's length beyond that segment. :func:`compute_metrics` is the
 same accumulator fed the whole table.
