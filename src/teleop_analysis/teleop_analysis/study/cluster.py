@@ -1,0 +1,152 @@
+"""Where the points run: in process, on a local Dask cluster, on an existing scheduler, or on
+Slurm jobs (dask-jobqueue).
+
+Each executor is a context manager with ``map_unordered(fn, tasks)``, which yields
+``(position, result)`` as the tasks finish, ``result`` being the exception for a task that
+could not finish (a worker that died, a result that did not arrive), and ``cancel()``.
+
+- :class:`Serial`: one after the other in this process (no Dask);
+- :class:`DaskExecutor` on a ``LocalCluster`` (:func:`local_cluster`): one single-threaded
+  worker process per usable core, scheduler and workers on 127.0.0.1, no dashboard;
+- on ``tcp://HOST:PORT``: an existing scheduler (one line and exit 2 if it cannot be
+  reached within ``connect_timeout``);
+- on a ``SLURMCluster`` (:func:`slurm_cluster`): ``jobs`` batch jobs of one worker each; its
+  scheduler binds 127.0.0.1 unless the options name a ``scheduler_options.host`` or an
+  ``interface`` that the compute nodes can reach.
+"""
+from __future__ import annotations
+
+import logging
+import os
+import sys
+from typing import Any
+from collections.abc import Callable, Iterator, Mapping, Sequence
+
+from teleop_scenario.cli import BadInput, one_line
+
+LOOPBACK = "127.0.0.1"
+SLURM_DEFAULTS: dict[str, Any] = {"cores": 1, "processes": 1, "memory": "2GB",
+                                  "walltime": "01:00:00", "jobs": 1}
+
+
+def usable_cores() -> int:
+    """The cores this process may run on."""
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except AttributeError:
+        return max(1, os.cpu_count() or 1)
+
+
+class Serial:
+    """The tasks one after the other in this process."""
+
+    def __enter__(self) -> Serial:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        pass
+
+    def map_unordered(self, fn: Callable, tasks: Sequence) -> Iterator[tuple[int, Any]]:
+        for i, task in enumerate(tasks):
+            yield i, fn(task)
+
+    def cancel(self) -> None:
+        pass
+
+
+class DaskExecutor:
+    """The tasks on a Dask cluster through a ``distributed.Client``.
+
+    ``target``: a scheduler address (``tcp://HOST:PORT``) or a cluster object (which this
+    executor closes on exit)."""
+
+    def __init__(self, target: Any, connect_timeout: float = 10.0):
+        self.target = target
+        self.connect_timeout = connect_timeout
+        self.client = None
+        self.futures: list = []
+
+    def __enter__(self) -> DaskExecutor:
+        from distributed import Client
+        try:
+            self.client = Client(self.target, timeout=f"{self.connect_timeout}s")
+        except (OSError, TimeoutError) as err:
+            self._close_cluster()
+            raise BadInput(f"--scheduler {self.target}: cannot connect "
+                           f"({one_line(err)})") from None
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.cancel()
+        if self.client is not None:
+            self.client.close()
+        self._close_cluster()
+
+    def _close_cluster(self) -> None:
+        if not isinstance(self.target, str):
+            self.target.close()
+
+    @property
+    def workers(self) -> int:
+        return len(self.client.scheduler_info(n_workers=-1)["workers"])
+
+    def map_unordered(self, fn: Callable, tasks: Sequence) -> Iterator[tuple[int, Any]]:
+        from distributed import as_completed
+        self.futures = [self.client.submit(fn, task, pure=False) for task in tasks]
+        position = {f.key: i for i, f in enumerate(self.futures)}
+        for fut in as_completed(self.futures):
+            i = position[fut.key]
+            try:
+                yield i, fut.result()
+            except Exception as err:       # a worker died, the result was lost, ...
+                yield i, err
+            fut.release()
+
+    def cancel(self) -> None:
+        if self.client is not None and self.futures:
+            self.client.cancel(self.futures)
+            self.futures = []
+
+
+def local_cluster(workers: int | None = None):
+    """A ``LocalCluster``: ``workers`` processes (default: the usable cores) of one thread
+    each, everything on 127.0.0.1, no dashboard."""
+    from distributed import LocalCluster
+    return LocalCluster(n_workers=workers or usable_cores(), threads_per_worker=1,
+                        processes=True, host=LOOPBACK, dashboard_address=None,
+                        silence_logs=logging.ERROR)
+
+
+def slurm_options(spec_options: Mapping[str, Any], cli_options: Mapping[str, Any]
+                  ) -> tuple[dict[str, Any], int]:
+    """(SLURMCluster keyword arguments, number of jobs): the defaults, then the spec's
+    ``slurm`` section, then the command line's."""
+    opts = {**SLURM_DEFAULTS, **spec_options, **cli_options}
+    jobs = opts.pop("jobs")
+    if isinstance(jobs, bool) or not isinstance(jobs, int) or jobs < 1:
+        raise BadInput(f"slurm jobs = {jobs!r}: expected a whole number >= 1")
+    sched = dict(opts.get("scheduler_options") or {})
+    if "interface" not in opts:
+        sched.setdefault("host", LOOPBACK)
+    sched.setdefault("dashboard_address", None)
+    opts["scheduler_options"] = sched
+    opts.setdefault("python", sys.executable)
+    return opts, jobs
+
+
+def slurm_cluster(options: Mapping[str, Any]):
+    """A ``SLURMCluster`` of ``options`` (bad options: BadInput naming them)."""
+    from dask_jobqueue import SLURMCluster
+    try:
+        return SLURMCluster(**options)
+    except (TypeError, ValueError) as err:
+        raise BadInput(f"slurm options: {one_line(err)}") from None
+
+
+def job_script(options: Mapping[str, Any]) -> str:
+    """The Slurm batch script the cluster would submit for each job (nothing submitted)."""
+    cluster = slurm_cluster(options)
+    try:
+        return cluster.job_script()
+    finally:
+        cluster.close()

@@ -1,0 +1,103 @@
+"""One point of a study, computed where it lands (a worker, or in process): the function
+every executor maps over the points.
+
+A task is a plain mapping, so that any Dask worker with this package can run it:
+``data`` (the point's raw scenario mapping, every ``--set`` item applied), ``scenario_hash``
+(what the driver resolved it to), ``run`` (run the reference simulator once and compute
+the metrics) and ``searches``. The worker resolves ``data`` again and refuses to compute
+if it gets another scenario than the driver did.
+
+- the run: every scalar field of the scenario kind's Metrics, ``diverged``, ``diverged_at``,
+  ``failure`` (the max-delay criterion, ``teleop_analysis.compare.measures.failure_mode``;
+  "" when it passes; 1-DOF scenarios only) and the trajectory's digest;
+- ``max_round_trip``: ``teleop_analysis.compare.maxdelay.max_delay`` (the comparison's
+  bisection on T1 = T2, its failure criterion), the point's own delays replaced.
+
+Any exception becomes ``status: failed`` with its reason; the result always carries where
+and how long it ran (host, pid, wall and CPU seconds) and the worker's code version.
+"""
+from __future__ import annotations
+
+import copy
+import dataclasses
+import os
+import socket
+import time
+from typing import Any
+from collections.abc import Mapping
+
+from teleop_scenario.cli import one_line
+from teleop_scenario.config import apply_override, scenario_from_values
+from teleop_scenario.kinds import ONE_DOF, kind
+
+from teleop_runs.metrics.one_dof import compute_metrics
+from teleop_runs.sim import run_reference
+
+from teleop_analysis.compare.maxdelay import max_delay
+from teleop_analysis.compare.measures import failure_mode
+
+from .cache import code_version, scenario_hash, trajectory_digest
+
+MAX_DELAY_FIELDS = ("ok_rt", "fail_rt", "fail_mode", "bounded_rt", "bounded_fail_rt", "runs")
+
+
+def scalar_metrics(metrics) -> dict[str, float]:
+    """The float fields of a Metrics result (1-DOF or n-joint) by name."""
+    return {f.name: float(getattr(metrics, f.name)) for f in dataclasses.fields(metrics)
+            if f.type in ("float", float)}
+
+
+def run_point(scenario) -> dict[str, Any]:
+    """The reference run of ``scenario``: its metrics, verdicts and trajectory digest."""
+    run = run_reference(scenario)
+    table = run.trajectory.table()
+    metrics = compute_metrics(table, scenario, diverged=run.diverged)
+    return {"metrics": scalar_metrics(metrics), "diverged": bool(run.diverged),
+            "diverged_at": run.diverged_at,
+            "failure": (failure_mode(table, scenario, run.diverged)
+                        if kind(scenario) == ONE_DOF else ""),
+            "trajectory_sha256": trajectory_digest(run.trajectory)}
+
+
+def search_max_round_trip(data: Mapping[str, Any], controller: str,
+                          params: Mapping[str, float]) -> dict[str, Any]:
+    """The largest round trip that passes the comparison's criterion, by its bisection."""
+    def make_scenario(t1: float, t2: float):
+        d = copy.deepcopy(dict(data))
+        apply_override(d, "channel.T1", t1)
+        apply_override(d, "channel.T2", t2)
+        return scenario_from_values(d)
+    r = max_delay(make_scenario, controller, max_rt=params["max"],
+                  resolution_rt=params["resolution"])
+    return {name: getattr(r, name) for name in MAX_DELAY_FIELDS}
+
+
+SEARCH_FUNCTIONS = {"max_round_trip": search_max_round_trip}
+
+
+def _compute(task: Mapping[str, Any]) -> dict[str, Any]:
+    scenario = scenario_from_values(task["data"])
+    got = scenario_hash(scenario.values)
+    if got != task["scenario_hash"]:
+        raise RuntimeError(f"this worker resolves the point to scenario {got[:12]}, the "
+                           f"driver to {task['scenario_hash'][:12]}: another version of "
+                           f"the scenario code")
+    out: dict[str, Any] = run_point(scenario) if task["run"] else {}
+    out["search"] = {s["name"]: SEARCH_FUNCTIONS[s["name"]](task["data"], scenario.controller,
+                                                             s["params"])
+                     for s in task["searches"]}
+    return out
+
+
+def evaluate(task: Mapping[str, Any]) -> dict[str, Any]:
+    """The result of one point (never raises for the point's own failure)."""
+    wall0, cpu0 = time.perf_counter(), time.process_time()
+    try:
+        out = _compute(task)
+        out.update(status="ok", reason="")
+    except Exception as err:          # the point's failure is its row, not the study's end
+        out = {"status": "failed", "reason": f"{type(err).__name__}: {one_line(err)}"}
+    out.update(scenario_hash=task["scenario_hash"], code_version=code_version(),
+               host=socket.gethostname(), pid=os.getpid(),
+               wall_s=time.perf_counter() - wall0, cpu_s=time.process_time() - cpu0)
+    return out
