@@ -57,19 +57,23 @@ class Serial:
 class DaskExecutor:
     """The tasks on a Dask cluster through a ``distributed.Client``.
 
-    ``target``: a scheduler address (``tcp://HOST:PORT``) or a cluster object (which this
-    executor closes on exit)."""
+    ``target``: a scheduler address (``tcp://HOST:PORT``), or a function that makes a
+    cluster object on entry (closed on exit): no cluster starts unless a point is to run."""
 
-    def __init__(self, target: Any, connect_timeout: float = 10.0):
+    def __init__(self, target: str | Callable[[], Any], connect_timeout: float = 10.0):
         self.target = target
+        self.cluster = None
         self.connect_timeout = connect_timeout
         self.client = None
         self.futures: list = []
 
     def __enter__(self) -> DaskExecutor:
         from distributed import Client
+        if not isinstance(self.target, str):
+            self.cluster = self.target()
         try:
-            self.client = Client(self.target, timeout=f"{self.connect_timeout}s")
+            self.client = Client(self.cluster if self.cluster is not None else self.target,
+                                 timeout=f"{self.connect_timeout}s")
         except (OSError, TimeoutError) as err:
             self._close_cluster()
             raise BadInput(f"--scheduler {self.target}: cannot connect "
@@ -83,8 +87,9 @@ class DaskExecutor:
         self._close_cluster()
 
     def _close_cluster(self) -> None:
-        if not isinstance(self.target, str):
-            self.target.close()
+        if self.cluster is not None:
+            self.cluster.close()
+            self.cluster = None
 
     @property
     def workers(self) -> int:
@@ -134,13 +139,17 @@ def slurm_options(spec_options: Mapping[str, Any], cli_options: Mapping[str, Any
     return opts, jobs
 
 
-def slurm_cluster(options: Mapping[str, Any]):
-    """A ``SLURMCluster`` of ``options`` (bad options: BadInput naming them)."""
+def slurm_cluster(options: Mapping[str, Any], jobs: int = 0):
+    """A ``SLURMCluster`` of ``options`` scaled to ``jobs`` (bad options: BadInput naming
+    them)."""
     from dask_jobqueue import SLURMCluster
     try:
-        return SLURMCluster(**options)
+        made = SLURMCluster(**options)
     except (TypeError, ValueError) as err:
         raise BadInput(f"slurm options: {one_line(err)}") from None
+    if jobs:
+        made.scale(jobs=jobs)
+    return made
 
 
 def job_script(options: Mapping[str, Any]) -> str:

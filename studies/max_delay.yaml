@@ -1,0 +1,14 @@
+# The largest stable round trip of each controller in each Table 2 case, on the paper's
+# scenario (50 s), by the comparison's bisection (teleop_analysis.compare.maxdelay: a run
+# fails on divergence, or on a late-hold contact that is not kept or oscillates), to 10 ms
+# up to 1 s; beside it the metrics of the run at the file's own delays (T1 = T2 = 50 ms).
+#   teleop-study studies/max_delay.yaml            # 15 points on a local cluster
+#   teleop-study studies/max_delay.yaml --cluster slurm --jobs 15
+scenario: ../config/paper.yaml
+axes:
+  controller: [impedance, smc, pd, wave, tdpa]
+  case: [nominal, over, under]
+metrics: [tracking_rms, peak_penetration, hold_force_mean, hold_force_std]
+search:
+  max_round_trip: {max: 1.0, resolution: 0.01}
+slurm: {cores: 1, memory: 2GB, walltime: "02:00:00", jobs: 15}
