@@ -216,8 +216,7 @@ def test_scheduler_and_worker_pair_equals_serial(serial, tmp_path):
 # ---- the spot check ------------------------------------------------------------------------
 @pytest.mark.slow
 def test_spot_check_fails_on_a_corrupted_cached_result(tmp_path, capsys):
-    spec = spec_file(tmp_path, axes={"controller": ["smc"]},
-                     metrics=["tracking_rms", "peak_penetration", "hold_force_mean"])
+    spec = spec_file(tmp_path, axes={"controller": ["smc"]})     # every metric
     out = tmp_path / "out"
     assert cli.main([str(spec), "--serial", "--quiet", "--out", str(out)]) == 0
     entry = next((out / "cache").glob("??/*.json"))

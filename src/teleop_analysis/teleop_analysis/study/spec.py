@@ -46,10 +46,11 @@ DELAY_AXES = (ROUND_TRIP, "channel.T1", "channel.T2")
 
 
 def metric_names() -> tuple[str, ...]:
-    """The metrics a study may ask for: the fields of the 1-DOF and the n-joint Metrics
-    (``diverged`` is a column of every row anyway)."""
-    names = [f.name for cls in (Metrics, ArmMetrics) for f in dataclasses.fields(cls)]
-    return tuple(dict.fromkeys(n for n in names if n != "diverged"))
+    """The metrics a study may ask for: the float fields of the 1-DOF and the n-joint
+    Metrics (a point of the other kind has NaN for those its Metrics lack; ``diverged`` is a
+    column of every row anyway)."""
+    return tuple(dict.fromkeys(f.name for cls in (Metrics, ArmMetrics)
+                               for f in dataclasses.fields(cls) if f.type in ("float", float)))
 
 
 @dataclass(frozen=True)

@@ -75,8 +75,9 @@ def check_point(config: Path, point: Point, row: Mapping[str, Any],
                    f"{str(row['trajectory_sha256'])[:12]})")
     got = scalar_metrics(compute_metrics(traj.table(), scenario))
     for name in metrics:
-        if not _same(got.get(name), row.get(name)):
-            out.append(f"point {point.index}: {name} {got.get(name)!r} from the launch, "
+        mine = got.get(name, math.nan)          # as the study's row has it (table.make_row)
+        if not _same(mine, row.get(name)):
+            out.append(f"point {point.index}: {name} {mine!r} from the launch, "
                        f"{row.get(name)!r} in the study")
     return out
 
