@@ -5,7 +5,8 @@ direct ``run_reference`` calls (the scenario loaded, the run, its metrics): in p
 (the engine alone: resolution, hashes, cache writes, the table), on a warmed-up 1-worker
 ``LocalCluster`` and on a 2-worker one (the clusters started, and their workers' imports
 done, before the clock starts; the start-up is reported apart). Efficiency = T(1 worker) /
-(2 T(2 workers)).
+(2 T(2 workers)). Medians of interleaved repeats: on a shared machine single runs vary by
+a factor of several.
 
     .venv/bin/python bench/bench_study.py [--points 8] [--duration 5]
 """
@@ -16,7 +17,7 @@ import json
 import tempfile
 import time
 
-from _common import ROOT
+from _common import ROOT, median
 
 CONTROLLERS = ["smc", "impedance", "pd", "tdpa"]
 
@@ -53,36 +54,39 @@ def study(spec, executor) -> float:
     return wall
 
 
-def on_cluster(spec, workers: int) -> tuple[float, float]:
-    """(start-up s, study s) on a LocalCluster of ``workers``, warmed up."""
-    from teleop_analysis.study.cluster import DaskExecutor, local_cluster
-    t0 = time.perf_counter()
-    cluster = local_cluster(workers)
-    try:
-        warm = make_spec(len(CONTROLLERS), 0.1)
-        study(warm, DaskExecutor(cluster.scheduler_address))   # imports on every worker
-        startup = time.perf_counter() - t0
-        return startup, study(spec, DaskExecutor(cluster.scheduler_address))
-    finally:
-        cluster.close()
-
-
-def run(points: int = 8, duration: float = 5.0) -> dict:
-    from teleop_analysis.study.cluster import Serial
+def run(points: int = 8, duration: float = 5.0, repeats: int = 3) -> dict:
+    """Medians over ``repeats``, the variants interleaved (the machine's load is shared)."""
+    from teleop_analysis.study.cluster import DaskExecutor, Serial, local_cluster
     spec = make_spec(points, duration)
     n = len(make_points(spec))
-    study(make_spec(len(CONTROLLERS), 0.1), Serial())          # warm-up in process
-    t_direct = direct(spec)
-    t_serial = study(spec, Serial())
-    start1, t_one = on_cluster(spec, 1)
-    start2, t_two = on_cluster(spec, 2)
-    return {"points": n, "duration_s": duration, "direct_s": t_direct,
-            "serial_study_s": t_serial, "serial_ratio": t_serial / t_direct,
-            "serial_overhead_per_point_s": (t_serial - t_direct) / n,
-            "one_worker_s": t_one, "one_worker_ratio": t_one / t_direct,
-            "one_worker_overhead_per_point_s": (t_one - t_direct) / n,
-            "two_workers_s": t_two, "efficiency_2_vs_1": t_one / (2 * t_two),
-            "startup_1_worker_s": start1, "startup_2_workers_s": start2}
+    warm = make_spec(len(CONTROLLERS), 0.1)
+    study(warm, Serial())                                      # imports in process
+    clusters, startup = {}, {}
+    try:
+        for workers in (1, 2):
+            t0 = time.perf_counter()
+            clusters[workers] = local_cluster(workers)
+            study(warm, DaskExecutor(clusters[workers].scheduler_address))  # workers' imports
+            startup[workers] = time.perf_counter() - t0
+        times: dict[str, list[float]] = {k: [] for k in ("direct", "serial", "one", "two")}
+        for _ in range(repeats):
+            times["direct"].append(direct(spec))
+            times["serial"].append(study(spec, Serial()))
+            times["one"].append(study(spec, DaskExecutor(clusters[1].scheduler_address)))
+            times["two"].append(study(spec, DaskExecutor(clusters[2].scheduler_address)))
+    finally:
+        for c in clusters.values():
+            c.close()
+    t = {k: median(v) for k, v in times.items()}
+    return {"points": n, "duration_s": duration, "repeats": repeats,
+            "direct_s": t["direct"], "serial_study_s": t["serial"],
+            "serial_ratio": t["serial"] / t["direct"],
+            "serial_overhead_per_point_s": (t["serial"] - t["direct"]) / n,
+            "one_worker_s": t["one"], "one_worker_ratio": t["one"] / t["direct"],
+            "one_worker_overhead_per_point_s": (t["one"] - t["direct"]) / n,
+            "two_workers_s": t["two"], "efficiency_2_vs_1": t["one"] / (2 * t["two"]),
+            "startup_1_worker_s": startup[1], "startup_2_workers_s": startup[2],
+            "all_s": times}
 
 
 def make_points(spec):
@@ -94,5 +98,6 @@ if __name__ == "__main__":
     p = argparse.ArgumentParser()
     p.add_argument("--points", type=int, default=8)
     p.add_argument("--duration", type=float, default=5.0)
+    p.add_argument("--repeats", type=int, default=3)
     a = p.parse_args()
-    print(json.dumps(run(a.points, a.duration), indent=2))
+    print(json.dumps(run(a.points, a.duration, a.repeats), indent=2))

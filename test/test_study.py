@@ -21,6 +21,7 @@ from teleop_analysis.study import cli
 from teleop_analysis.study.cache import ResultCache
 from teleop_analysis.study.cluster import DaskExecutor, local_cluster
 from teleop_analysis.study.engine import run_study
+from teleop_analysis.study.points import combine
 from teleop_analysis.study.spec import load_spec, spec_from_mapping
 
 REPO = Path(__file__).resolve().parents[1]
@@ -93,15 +94,10 @@ def test_unreachable_scheduler_is_bad_input(tmp_path, capsys):
 
 def test_points_cross_and_zip():
     crossed = small_spec()
-    assert len(run_study_points(crossed)) == 4
+    assert len(combine(crossed)) == 4
     zipped = small_spec(zip=[["controller", "round_trip"]])
-    assert [p.values for p in run_study_points(zipped)] == [
+    assert [p.values for p in combine(zipped)] == [
         {"controller": "smc", "round_trip": 0.02}, {"controller": "pd", "round_trip": 0.06}]
-
-
-def run_study_points(spec):
-    from teleop_analysis.study.points import combine
-    return combine(spec)
 
 
 # ---- serial: the table, refused points, the cache -----------------------------------------
@@ -144,6 +140,23 @@ def test_full_disk_keeps_the_points_done(tmp_path, monkeypatch):
     monkeypatch.setattr(ResultCache, "put", real_put)
     res = run_study(small_spec(), cache=tmp_path)
     assert (res.computed, res.cached) == (2, 2)
+
+
+@pytest.mark.slow
+def test_max_round_trip_search_is_the_comparisons_bisection(tmp_path):
+    from teleop_analysis.compare.maxdelay import max_delay
+    from teleop_scenario.config import load_scenario
+    spec = spec_from_mapping({"scenario": str(CONFIG), "set": SHORT,
+                              "axes": {"controller": ["pd"]}, "metrics": [],
+                              "search": {"max_round_trip": {"max": 0.2, "resolution": 0.04}}})
+    row = run_study(spec, cache=tmp_path).table.to_pylist()[0]
+    assert row["status"] == "ok" and row["trajectory_sha256"] is None   # no plain run
+    expected = max_delay(lambda t1, t2: load_scenario(
+        CONFIG, controller="pd", overrides=SHORT + [f"channel.T1={t1!r}", f"channel.T2={t2!r}"]),
+        "pd", max_rt=0.2, resolution_rt=0.04)
+    assert (row["max_round_trip_ok_rt"], row["max_round_trip_fail_rt"],
+            row["max_round_trip_fail_mode"], row["max_round_trip_runs"]) == (
+        expected.ok_rt, expected.fail_rt, expected.fail_mode, expected.runs)
 
 
 @pytest.mark.slow
@@ -261,6 +274,6 @@ def test_cli_rejects_bad_spec_file(tmp_path, capsys):
 
 def test_shipped_spec_loads():
     spec = load_spec(REPO / "studies" / "max_delay.yaml")
-    assert len(run_study_points(spec)) == 15 and spec.searches[0].name == "max_round_trip"
+    assert len(combine(spec)) == 15 and spec.searches[0].name == "max_round_trip"
     with pytest.raises(BadInput):
         spec_from_mapping({"axes": {"controller": "smc"}})

@@ -91,10 +91,6 @@ class DaskExecutor:
             self.cluster.close()
             self.cluster = None
 
-    @property
-    def workers(self) -> int:
-        return len(self.client.scheduler_info(n_workers=-1)["workers"])
-
     def map_unordered(self, fn: Callable, tasks: Sequence) -> Iterator[tuple[int, Any]]:
         from distributed import as_completed
         self.futures = [self.client.submit(fn, task, pure=False) for task in tasks]
