@@ -5,7 +5,9 @@ direct ``run_reference`` calls (the scenario loaded, the run, its metrics): in p
 (the engine alone: resolution, hashes, cache writes, the table), on a warmed-up 1-worker
 ``LocalCluster`` and on a 2-worker one (the clusters started, and their workers' imports
 done, before the clock starts; the start-up is reported apart). Efficiency = T(1 worker) /
-(2 T(2 workers)). Medians of interleaved repeats: on a shared machine single runs vary by
+(2 T(2 workers)). CPU seconds too (this process, which holds the local scheduler, plus
+the workers' CPU inside each point's evaluation): less sensitive to a loaded machine than
+the wall clock. Medians of interleaved repeats: on a shared machine single runs vary by
 a factor of several.
 
     .venv/bin/python bench/bench_study.py [--points 8] [--duration 5]
@@ -14,6 +16,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import tempfile
 import time
 
@@ -36,22 +39,25 @@ def direct(spec) -> float:
     from teleop_runs.metrics.one_dof import compute_metrics
     from teleop_runs.sim import run_reference
     from teleop_scenario.config import load_scenario
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     for p in combine(spec):
         sc = load_scenario(spec.scenario, overrides=list(p.overrides))
         run = run_reference(sc)
         compute_metrics(run.trajectory.table(), sc, run.diverged)
-    return time.perf_counter() - t0
+    return time.perf_counter() - t0, time.process_time() - c0
 
 
 def study(spec, executor) -> float:
     from teleop_analysis.study.engine import run_study
+    from teleop_analysis.study.cluster import Serial
     with tempfile.TemporaryDirectory(prefix="bench-study-") as cache:
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         res = run_study(spec, cache=cache, executor=executor)
-        wall = time.perf_counter() - t0
+        wall, cpu = time.perf_counter() - t0, time.process_time() - c0
     assert res.computed == len(res.points), res.summary()
-    return wall
+    if not isinstance(executor, Serial):     # the workers' CPU in evaluate, per point
+        cpu += sum(r["cpu_s"] for r in res.rows)
+    return wall, cpu
 
 
 def run(points: int = 8, duration: float = 5.0, repeats: int = 3) -> dict:
@@ -77,8 +83,14 @@ def run(points: int = 8, duration: float = 5.0, repeats: int = 3) -> dict:
     finally:
         for c in clusters.values():
             c.close()
-    t = {k: median(v) for k, v in times.items()}
+    t = {k: median([w for w, _ in v]) for k, v in times.items()}
+    c = {k: median([u for _, u in v]) for k, v in times.items()}
     return {"points": n, "duration_s": duration, "repeats": repeats,
+            "load_average": os.getloadavg()[0],
+            "cpu_direct_s": c["direct"], "cpu_serial_ratio": c["serial"] / c["direct"],
+            "cpu_one_worker_ratio": c["one"] / c["direct"],
+            "cpu_one_worker_overhead_per_point_s": (c["one"] - c["direct"]) / n,
+            "cpu_two_workers_ratio": c["two"] / c["direct"],
             "direct_s": t["direct"], "serial_study_s": t["serial"],
             "serial_ratio": t["serial"] / t["direct"],
             "serial_overhead_per_point_s": (t["serial"] - t["direct"]) / n,

@@ -11,12 +11,13 @@ difference or the disk filled up (the points done are kept: rerun to resume), 2 
 """
 from __future__ import annotations
 
+import dataclasses
 import sys
 from pathlib import Path
 from typing import Any
 
-from teleop_scenario.cli import (ArgumentParser, BadInput, Exit, RunFailed, command,
-                                 one_line)
+from teleop_scenario.cli import (ArgumentParser, BadInput, Exit, RunFailed,
+                                 add_scenario_arguments, command, one_line)
 from teleop_scenario.config import MAX_STEPS, ConfigError, parse_set
 
 from . import cluster
@@ -38,7 +39,8 @@ def _slurm_item(text: str) -> tuple[str, Any]:
 
 def build_parser() -> ArgumentParser:
     p = ArgumentParser(prog=PROG, description=__doc__.split("\n\n")[1].replace("\n", " "))
-    p.add_argument("spec", metavar="SPEC", help="the study spec (YAML)")
+    p.add_argument("spec", metavar="SPEC", help="the study spec (YAML; before any --set)")
+    add_scenario_arguments(p, options=("set",))     # after the spec's own set items
     p.add_argument("--out", metavar="DIR", help="where the table goes "
                    "(default: <spec name>.study/ in the current folder)")
     p.add_argument("--cache", metavar="DIR", help="the result cache (default: OUT/cache)")
@@ -100,6 +102,7 @@ def _executor(args, spec):
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     spec = load_spec(args.spec)
+    spec = dataclasses.replace(spec, overrides=spec.overrides + tuple(args.overrides))
     if args.print_job_script:
         print(cluster.job_script(_slurm_options(args, spec)[0]))
         return Exit.OK
