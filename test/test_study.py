@@ -80,6 +80,12 @@ def test_bad_input_is_one_line_exit_2_before_any_point(tmp_path, capsys, body, m
     assert not (tmp_path / "out").exists()          # nothing ran, nothing written
 
 
+def test_command_line_set_applies_after_the_specs(tmp_path, capsys):
+    path = spec_file(tmp_path, axes={"controller": ["smc"]})
+    assert cli.main([str(path), "--set", "wall.k_w=-1", "--serial"]) == 2
+    assert "wall.k_w" in capsys.readouterr().err
+
+
 def test_unreachable_scheduler_is_bad_input(tmp_path, capsys):
     with socket.socket() as s:                      # a port nobody listens on
         s.bind(("127.0.0.1", 0))
