@@ -34,7 +34,8 @@ def make_spec(points: int, duration: float):
                               "axes": {"controller": CONTROLLERS, "round_trip": rts}})
 
 
-def direct(spec) -> float:
+def direct(spec) -> tuple[float, float]:
+    """(wall s, CPU s) of the points as direct calls."""
     from teleop_analysis.study.points import combine
     from teleop_runs.metrics.one_dof import compute_metrics
     from teleop_runs.sim import run_reference
@@ -47,7 +48,8 @@ def direct(spec) -> float:
     return time.perf_counter() - t0, time.process_time() - c0
 
 
-def study(spec, executor) -> float:
+def study(spec, executor) -> tuple[float, float]:
+    """(wall s, CPU s) of the study on ``executor``, from an empty cache."""
     from teleop_analysis.study.engine import run_study
     from teleop_analysis.study.cluster import Serial
     with tempfile.TemporaryDirectory(prefix="bench-study-") as cache:
@@ -64,7 +66,8 @@ def run(points: int = 8, duration: float = 5.0, repeats: int = 3) -> dict:
     """Medians over ``repeats``, the variants interleaved (the machine's load is shared)."""
     from teleop_analysis.study.cluster import DaskExecutor, Serial, local_cluster
     spec = make_spec(points, duration)
-    n = len(make_points(spec))
+    from teleop_analysis.study.points import combine
+    n = len(combine(spec))
     warm = make_spec(len(CONTROLLERS), 0.1)
     study(warm, Serial())                                      # imports in process
     clusters, startup = {}, {}
@@ -99,11 +102,6 @@ def run(points: int = 8, duration: float = 5.0, repeats: int = 3) -> dict:
             "two_workers_s": t["two"], "efficiency_2_vs_1": t["one"] / (2 * t["two"]),
             "startup_1_worker_s": startup[1], "startup_2_workers_s": startup[2],
             "all_s": times}
-
-
-def make_points(spec):
-    from teleop_analysis.study.points import combine
-    return combine(spec)
 
 
 if __name__ == "__main__":
