@@ -3,8 +3,9 @@
 # fails on divergence, or on a late-hold contact that is not kept or oscillates), to 10 ms
 # up to 2 s, the limit of teleop-compare; beside it the metrics of the run at the file's own
 # delays (T1 = T2 = 50 ms). The bisection tries the limit first and assumes the passing
-# delays form one interval from one sample up: smc in the under case fails at one sample and
-# passes at 1 s (COMPARISON.md's delay matrix shows the same for the nominal case at 2 s).
+# delays form one interval from one sample up; for smc they do not: with a 1 s limit smc
+# passes at the limit in the nominal and over cases, while COMPARISON.md (2 s) finds the
+# nominal case failing already at one sample. Read smc's rows beside the delay matrix.
 #   teleop-study studies/max_delay.yaml            # 15 points on a local cluster
 #   teleop-study studies/max_delay.yaml --cluster slurm --jobs 15
 scenario: ../config/paper.yaml
