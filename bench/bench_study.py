@@ -37,7 +37,7 @@ def make_spec(points: int, duration: float):
 def direct(spec) -> tuple[float, float]:
     """(wall s, CPU s) of the points as direct calls."""
     from teleop_analysis.study.points import combine
-    from teleop_runs.metrics.one_dof import compute_metrics
+    from teleop_runs.kinds import compute_metrics
     from teleop_runs.sim import run_reference
     from teleop_scenario.config import load_scenario
     t0, c0 = time.perf_counter(), time.process_time()

@@ -30,7 +30,7 @@ from teleop_scenario.cli import one_line
 from teleop_scenario.config import apply_override, scenario_from_values
 from teleop_scenario.kinds import ONE_DOF, kind
 
-from teleop_runs.metrics.one_dof import compute_metrics
+from teleop_runs.kinds import compute_metrics
 from teleop_runs.sim import run_reference
 
 from teleop_analysis.compare.maxdelay import max_delay

@@ -23,7 +23,7 @@ from teleop_scenario.cli import one_line
 from teleop_scenario.config import load_scenario
 
 from teleop_runs.bag.reader import read_trajectory
-from teleop_runs.metrics.one_dof import compute_metrics
+from teleop_runs.kinds import compute_metrics
 
 from .cache import scenario_hash, trajectory_digest
 from .evaluate import scalar_metrics
