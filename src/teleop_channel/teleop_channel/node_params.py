@@ -52,6 +52,13 @@ RELAY_PARAMS: dict[str, Any] = {
     "telemetry_topic": topics.CHANNEL_TELEMETRY,
 }
 
+ROBOT_PARAMS: dict[str, Any] = {
+    "side": "slave",             # master | slave: which hardware.<side> it serves
+    "command_timeout": 0.05,     # s: a command older than this is dropped (zero torque)
+    "extra_joints": "",          # comma-separated joints published besides ours
+    "summary_path": "",
+}
+
 
 def declare(node: Any, spec: Mapping[str, Any], name: str) -> Any:
     """``node.declare_parameter(name, spec[name]).value``."""

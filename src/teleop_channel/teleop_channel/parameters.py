@@ -11,6 +11,7 @@ from __future__ import annotations
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.node import Node
 
+from teleop_scenario import hardware
 from teleop_scenario.config import describe_key, flat_keys, one_dof_keys
 
 NODE_PARAMETERS = {
@@ -44,6 +45,12 @@ NODE_PARAMETERS = {
     "compression": "chunk compression: zstd, lz4 or none",
     "flush_period": "s: close a chunk at least this often, so a killed recorder loses little",
     "durability": "QoS durability of the recorder's subscriptions: volatile or transient_local",
+    "side": "teleop-robot: which robot it serves: master (device and the simulated hand) or "
+            "slave (the plant against the wall); its joints and topics are the scenario's "
+            "hardware.<side> (docs/hardware.md)",
+    "command_timeout": "teleop-robot: s after which the last command is stale (zero torque)",
+    "extra_joints": "teleop-robot: more joints (comma-separated names, at rest) published "
+                    "before ours in each JointState, as a larger robot's would be",
     "run_id": "identity of the run: traffic of another run is ignored and counted",
     "view": "recorder: the per-sample view topics: auto, sim (simulated time), wall (wall "
             "clock) or none (docs/view.md)",
@@ -67,7 +74,8 @@ def _scenario_keys(which: str) -> set[str]:
     asked for a name that is neither a 1-DOF key nor a node parameter)."""
     if which not in _KEYS:
         if which == "one_dof":
-            _KEYS[which] = set(one_dof_keys()) | {"robots.model"}
+            _KEYS[which] = (set(one_dof_keys()) | {"robots.model"}
+                            | set(hardware.flat_defaults()))
         else:
             _KEYS[which] = set(flat_keys())
     return _KEYS[which]

@@ -30,6 +30,7 @@ from operator import attrgetter
 from typing import Any, Protocol, runtime_checkable
 
 from teleop_plants.plant import diverging
+from teleop_scenario.hardware import check_mode
 
 from . import codec
 from .delay import Inbox
@@ -110,6 +111,7 @@ class StationCore:
             raise ValueError(f"side = {side!r}: must be one of {', '.join(SIDES)}")
         if mode not in MODES:
             raise ValueError(f"mode = {mode!r}: must be one of {', '.join(MODES)}")
+        check_mode(scenario, mode)      # an external robot: real time only
         sc = self.scenario = scenario
         self.station, self.side, self.mode = station, side, mode
         self.run_id, self.topic, self.clock = run_id, topic, clock

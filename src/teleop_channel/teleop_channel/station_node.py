@@ -26,6 +26,11 @@ remote sample arrived for ``watchdog.timeout`` (real time; in lock-step only if
 ``watchdog.in_lockstep``), publishing the change in the telemetry's ``safe`` column and the
 log, and leaving it at the first new sample.
 
+An external robot (a station whose plant is a teleop_plants.external.ExternalPlant,
+docs/hardware.md; real time only) adds a :class:`~teleop_channel.robot_link.RobotLink`: the
+run opens once the robot sent a valid state, each step starts by taking its newest states and
+ends by publishing the gated command.
+
 Both modes publish serialized bytes and take raw bytes (wire.wire_encode_rows / wire.wire_checked):
 the same Float64MultiArray messages, without building Python message objects.
 """
@@ -45,6 +50,7 @@ from .node_params import STATION_PARAMS, declare
 from .parameters import DescribedNode
 from .proc_stats import cpu_seconds, peak_rss_kb, sched_policy, write_summary
 from .rclpy_private import destroy_private, private_subscription, take_all
+from .robot_link import RobotLink
 from .run_loop import control_line, gate_open, owns_process, progress_line, wait_acked
 from .scheduling import (DEMOTE_AFTER, IO_PRIORITY, LOOP_PRIORITY, REALTIME_SPIN,
                          demote_thread, realtime_process, realtime_thread, sleep_until)
@@ -97,6 +103,9 @@ class StationNode(DescribedNode):
                                 mode=self.mode, run_id=self.run_id, log=self.log,
                                 topic=topics["in_topic"])
         self.sample_layout = self.core.sample_layout
+        station = self.core.station
+        self.robot = (RobotLink(self, station.plant, self.log)
+                      if getattr(station, "external", False) else None)
         self.telemetry_layout = self.core.telemetry_layout
         qos = teleop_qos()
         out_qos, tel_qos = self._publisher_qos()
@@ -159,6 +168,8 @@ class StationNode(DescribedNode):
     # -- start and stop ------------------------------------------------------------------
     def _check_gate(self) -> None:
         if self._open or not gate_open(self._gate_publishers(), (self.sub_in,)):
+            return
+        if self.robot is not None and not self.robot.ready():
             return
         if self.mode == "realtime":
             if not self._ready_sent:
@@ -246,9 +257,12 @@ class StationNode(DescribedNode):
     def summary(self) -> dict:
         """The node's summary: the data path's counters and the process's statistics."""
         return {"node": self.get_name(), "mode": self.mode, **self.core.summary(),
-                "sent": dict(self.sent), "run_id": self.run_id,
+                "sent": {**self.sent, **({self.robot.robot.command_topic: self.robot.sent}
+                                         if self.robot is not None else {})},
+                "run_id": self.run_id,
                 "peak_rss_kb": peak_rss_kb(), "cpu_s": cpu_seconds(), "sched": sched_policy(),
                 "exit_code": self.exit_code,
+                **({"robot": self.robot.summary()} if self.robot is not None else {}),
                 "taken_by_loop": self.taken_by_loop, "loop_t0": self.loop_t0,
                 "tap": None if self.tap is None else {
                     "messages": self.tap.messages, "batches": self.tap.batches},
@@ -326,7 +340,7 @@ class StationNode(DescribedNode):
         self.scheduling["loop"] = realtime_thread(LOOP_PRIORITY)
         spin = self.realtime_spin
         dt = self.scenario.dt
-        core = self.core
+        core, robot = self.core, self.robot
         t0 = time.monotonic() + 0.05
         self.loop_t0 = time.time() + (t0 - time.monotonic())   # the first deadline, wall clock
         core.start(t0)
@@ -346,7 +360,11 @@ class StationNode(DescribedNode):
                         f"step {k} is {lateness:.2f} s late: the machine cannot hold the "
                         f"real-time schedule; the loop continues at normal priority")
                 self._take_deliveries()
+                if robot is not None:
+                    robot.take()
                 sample, tel = core.tick(k, time.monotonic(), lateness)
+                if robot is not None:
+                    robot.publish()
                 self._publish_sample(core.encode_samples([sample]))
                 telemetry.append(tel)
                 if core.diverged_at is not None:

@@ -11,13 +11,21 @@ Sampled-data contract (docs/sampled_data.md), at step k, t = k dt:
 
 Safe state (``step(k, remote, safe=True)``, set by the link-loss watchdog, docs/faults.md):
 the law removes force feedback (the f̂_e^T it returns, and echoes, is what it used).
+
+The plant is a seam: the internal robot (teleop_plants.plant.SimulatedPlant, the default)
+integrates the model as in 6; an external robot (``params.robot``, docs/hardware.md) is a
+teleop_plants.external.ExternalPlant: step 1 samples its newest measured state, step 6 sends
+the gated torque, and there is no operator model, so the telemetry's f_h is NaN (the human's
+force is what the observer estimates, f̂_h). Its gate holding the robot safe puts the law in
+the safe state too.
 """
 from __future__ import annotations
 
+from teleop_plants.external import ExternalPlant
 from teleop_plants.observer import observer_estimate, observer_init, observer_update
 from teleop_plants.operator import operator_force_at
 from teleop_plants.path import desired
-from teleop_plants.plant import ExternalForce, PlantState, rk4_step
+from teleop_plants.plant import ExternalForce, PlantState, SimulatedPlant
 from teleop_scenario.resolve import MasterParams, resolve
 
 
@@ -34,9 +42,6 @@ class MasterStation:
         ``hand(t, x, v)`` replaces the operator model (tests apply force steps with it).
     """
 
-    joints: tuple[str, ...] = ()
-    watched = ("x_m", "v_m", "tau_m")     # telemetry fields whose divergence stops the run
-
     watched = ("x_m", "v_m", "tau_m")     # telemetry fields whose divergence stops the run
     joints: tuple[str, ...] = ()      # a 1-DOF station: no named joints
 
@@ -44,7 +49,9 @@ class MasterStation:
                  hand: ExternalForce | None = None):
         self.p = params
         self._hand = hand
-        self.state = initial
+        self.plant = (SimulatedPlant(params.plant, params.dt, self._operator, initial)
+                      if params.robot is None else ExternalPlant(params.robot))
+        self.external = self.plant.external
         self.obs = observer_init(params.observer, initial.v)
         self.k = 0
         self.layouts = params.layouts
@@ -52,6 +59,11 @@ class MasterStation:
         self._sample = self.layouts.master_sample.row
         self._telemetry = self.layouts.master_telemetry.row
         self._path_memo: dict[float, tuple[float, float]] = {}
+
+    @property
+    def state(self) -> PlantState:
+        """The internal plant's state (an external robot's is its newest measured one)."""
+        return PlantState(*self.plant.sense())
 
     def _desired(self, t: float) -> tuple[float, float]:
         """x_d(t), x_d'(t), memoised: a step evaluates the path at t three times, at
@@ -77,12 +89,14 @@ class MasterStation:
         p = self.p
         t = k * p.dt
         self._path_memo.clear()
-        x, v = self.state.x, self.state.v
+        plant = self.plant
+        x, v = plant.sense()
+        safe = safe or plant.safe
         f_h_hat = observer_estimate(p.observer, self.obs, v)
         tau, f_e_hat_T, sample_extra, tel_extra = self.law.step(k, x, v, f_h_hat, remote, safe)
 
         x_d, v_d = self._desired(t)
-        f_h = self._operator(t, x, v)
+        f_h = self._operator(t, x, v) if not self.external else float("nan")
         sample = self._sample(float(k), t, x, v, f_h_hat, f_e_hat_T, *sample_extra)
         telemetry = self._telemetry(
             float(k), t, x_d, v_d, x, v, f_h, f_h_hat, f_e_hat_T, remote.x_s, remote.v_s,
@@ -90,7 +104,7 @@ class MasterStation:
             (k - remote.k) * p.dt if remote.k >= 0 else float("nan"), 1.0 if safe else 0.0)
 
         self.obs = observer_update(p.observer, self.obs, p.dt, v, tau)
-        self.state = rk4_step(p.plant, self.state, t, p.dt, tau, self._operator)
+        plant.actuate(t, tau)
         self.k = k + 1
         return sample, telemetry
 

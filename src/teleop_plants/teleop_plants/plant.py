@@ -69,3 +69,37 @@ DIVERGENCE_LIMIT = 1e3
 def diverging(*values: float) -> bool:
     """True if any value is not finite or exceeds DIVERGENCE_LIMIT in magnitude."""
     return any(not math.isfinite(v) or abs(v) > DIVERGENCE_LIMIT for v in values)
+
+
+class SimulatedPlant:
+    """A station's plant that is this model (the internal robot): RK4 over each period.
+
+    The station senses it, then actuates it with the step's torque, held over the period
+    (:class:`teleop_plants.external.ExternalPlant` is the same seam for a real robot).
+
+    Parameters
+    ----------
+    params : PlantParams
+        The true m and c.
+    dt : float
+        The period (s).
+    f_ext : ExternalForce
+        The operator's or the wall's force, evaluated in every RK4 stage.
+    state : PlantState
+        The state at k = 0.
+    """
+
+    external = False
+    safe = False            # a model is never held safe by its own plant
+
+    def __init__(self, params: PlantParams, dt: float, f_ext: ExternalForce,
+                 state: PlantState = PlantState()):
+        self.params, self.dt, self.f_ext, self.state = params, dt, f_ext, state
+
+    def sense(self) -> tuple[float, float]:
+        """(x, v) now."""
+        return self.state.x, self.state.v
+
+    def actuate(self, t: float, tau: float) -> None:
+        """Integrate from ``t`` to t + dt with ``tau`` held."""
+        self.state = rk4_step(self.params, self.state, t, self.dt, tau, self.f_ext)

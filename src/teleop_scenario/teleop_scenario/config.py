@@ -33,6 +33,7 @@ from teleop_plants.wall import WallParams
 
 from teleop_control import registry
 
+from . import hardware
 from .kinds import ARM, KINDS, ONE_DOF, model_kind, resolve_models
 
 
@@ -339,10 +340,11 @@ class Scenario:
             node[parts[-1]] = value
         case = nested.get("case", "nominal")
         nested["cases"] = {case: {"m_hat_scale": 1.0, "c_hat_scale": 1.0}}  # already applied
+        hw = hardware.validate(nested, model_kind(nested) == ONE_DOF)
         if _arm_model(nested):
             from . import arm
             return cls(arm.validate(nested, scenario_schema(), _validate, delay_steps))
-        return cls(_finish(_validate(scenario_schema(), nested, "")))
+        return cls(_with_hardware(_finish(_validate(scenario_schema(), nested, "")), hw))
 
 
 _CHECK_TEXT = {"positive": "> 0", "nonnegative": ">= 0", "finite": "a finite number",
@@ -368,6 +370,10 @@ def describe_key(key: str) -> str:
                                         if name[10:] in _CHECK_TEXT else "")
     if key == "controller":
         what = "one of " + ", ".join(controller_names())
+    if key.startswith(hardware.SECTION + "."):
+        return (f"scenario value {key} (the optional section {hardware.SECTION}: internal or "
+                f"external robots, docs/hardware.md; default "
+                f"{hardware.DEFAULTS.get(key.rsplit('.', 1)[-1])!r}); fixed at start")
     if key == "robots.model":
         return ("scenario value robots.model: mass_damper (the 1-DOF plants of "
                 "config/paper.yaml, also when absent) or planar_arm (n-joint arms, "
@@ -495,6 +501,15 @@ def load_scenario(path: str | os.PathLike | None = None, *, case: str | None = N
     (including more than ``max_steps`` steps; None: no limit)."""
     data = read_yaml(path if path is not None else default_config_path())
     with_controller_defaults(data)
+    # the optional hardware section, so that --set can name its keys (dropped again below
+    # if both robots stay internal)
+    data.setdefault(hardware.SECTION, {side: {} for side in hardware.SIDES})
+    for side in hardware.SIDES:
+        if isinstance(data[hardware.SECTION], dict):
+            data[hardware.SECTION].setdefault(side, {})
+            if isinstance(data[hardware.SECTION][side], dict):
+                for k, v in hardware.DEFAULTS.items():
+                    data[hardware.SECTION][side].setdefault(k, v)
     for item in overrides:
         key, value = parse_set(item)
         apply_override(data, key, value)
@@ -504,12 +519,13 @@ def load_scenario(path: str | os.PathLike | None = None, *, case: str | None = N
         data["controller"] = controller
     if duration is not None:
         data["duration"] = duration
+    hw = hardware.validate(data, model_kind(data) == ONE_DOF)
     if _arm_model(data):
         from . import arm
         return Scenario(arm.validate(data, scenario_schema(), _validate, delay_steps))
     values = _validate(scenario_schema(), data, "")
     check_steps(values, max_steps)
-    return Scenario(_finish(resolve_models(values, ONE_DOF)))
+    return Scenario(_with_hardware(_finish(resolve_models(values, ONE_DOF)), hw))
 
 
 def scenario_from_values(values: Mapping[str, Any]) -> Scenario:
@@ -517,11 +533,20 @@ def scenario_from_values(values: Mapping[str, Any]) -> Scenario:
     import copy
     data = copy.deepcopy(dict(values))
     with_controller_defaults(data)
+    hw = hardware.validate(data, model_kind(data) == ONE_DOF)
     if _arm_model(data):
         from . import arm
         return Scenario(arm.validate(data, scenario_schema(), _validate, delay_steps))
     values = _validate(scenario_schema(), data, "")
-    return Scenario(_finish(resolve_models(values, ONE_DOF)))
+    return Scenario(_with_hardware(_finish(resolve_models(values, ONE_DOF)), hw))
+
+
+def _with_hardware(values: dict[str, Any], hw: dict[str, Any] | None) -> dict[str, Any]:
+    """The validated values with the hardware section (teleop_scenario.hardware) if a robot
+    is external; without it otherwise, as before the section existed."""
+    if hw is not None:
+        values[hardware.SECTION] = hw
+    return values
 
 
 def with_controller_defaults(data: dict[str, Any]) -> None:

@@ -15,6 +15,7 @@ from typing import TYPE_CHECKING, Any
 from collections.abc import Callable
 
 from teleop_control import registry
+from teleop_plants.external import ExternalRobot
 from teleop_plants.layouts import LayoutSet
 from teleop_plants.observer import MASTER_SIGN, SLAVE_SIGN, ObserverParams
 from teleop_plants.operator import OperatorParams
@@ -23,6 +24,7 @@ from teleop_plants.plant import PlantParams
 from teleop_plants.wall import WallParams
 
 from . import arm as arm_scenario
+from .hardware import external_robot
 from .kinds import ARM, ONE_DOF, kind
 
 if TYPE_CHECKING:
@@ -61,6 +63,7 @@ class MasterParams:
     dt: float
     law: Law
     layouts: LayoutSet
+    robot: ExternalRobot | None = None     # None: the internal robot (the model above)
 
 
 @dataclass(frozen=True)
@@ -73,6 +76,7 @@ class SlaveParams:
     dt: float
     law: Law
     layouts: LayoutSet
+    robot: ExternalRobot | None = None     # None: the internal robot (the model above)
 
 
 @dataclass(frozen=True)
@@ -157,9 +161,11 @@ def resolve(scenario) -> Resolved:
     if one_dof:
         layouts = spec.layouts
         master = MasterParams(scenario.plant("master"), scenario.observer("master"),
-                              scenario.operator, scenario.path, dt, master_law, layouts)
+                              scenario.operator, scenario.path, dt, master_law, layouts,
+                              external_robot(values, "master"))
         slave = SlaveParams(scenario.plant("slave"), scenario.observer("slave"),
-                            scenario.wall, dt, slave_law, layouts)
+                            scenario.wall, dt, slave_law, layouts,
+                            external_robot(values, "slave"))
         return Resolved(ONE_DOF, master, slave)
     joints = arm_scenario.joints(scenario)
     layouts = arm_scenario.arm_layouts(scenario, spec)

@@ -8,12 +8,14 @@ params file is refused by the node with the same one-line message.
 The robots come first: ``robots.model`` (default ``mass_damper``, the paper's 1-DOF system,
 whose defaults are config/paper.yaml's) selects which keys exist; for ``planar_arm``
 (teleop_scenario.arm) the keys and their defaults are config/planar2.yaml's. Lists are
-array parameters.
+array parameters. A 1-DOF scenario's node also declares the optional ``hardware`` section's
+keys (teleop_scenario.hardware, defaults: both robots internal, the section then dropped).
 """
 from __future__ import annotations
 
 from typing import Any
 
+from . import hardware
 from .config import ConfigError, Scenario, load_scenario
 from .kinds import ARM, KINDS, MODELS, ONE_DOF
 
@@ -32,6 +34,8 @@ def declare_scenario(node: Any) -> Scenario:
         from .config import default_config_path
         defaults = load_scenario(default_config_path(KINDS[ARM].default_file)).to_flat()
         defaults.pop(MODEL_KEY)
+    if model == one_dof:        # the optional hardware section: dropped if both internal
+        defaults.update(hardware.flat_defaults())
     values = {}
     for key, default in defaults.items():
         value = node.declare_parameter(key, default).value

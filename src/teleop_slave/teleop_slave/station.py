@@ -12,11 +12,19 @@ Sampled-data contract (docs/sampled_data.md), at step k, t = k dt:
 Safe state (``step(k, remote, safe=True)``, set by the link-loss watchdog, docs/faults.md):
 the law holds the slave's position; the telemetry shows what it used (x_m_T, v_m_T,
 f_h_hat_T, f_e_hat_TT as returned by the law; remote_k still names the held sample).
+
+The plant is a seam: the internal robot (teleop_plants.plant.SimulatedPlant, the default)
+integrates the model against the wall as in 6; an external robot (``params.robot``,
+docs/hardware.md) is a teleop_plants.external.ExternalPlant: step 1 samples its newest
+measured state, step 6 sends the gated torque, and its environment is unknown here, so the
+telemetry's f_e is NaN (f̂_e is the observer's estimate). Its gate holding the robot safe
+puts the law in the safe state too.
 """
 from __future__ import annotations
 
+from teleop_plants.external import ExternalPlant
 from teleop_plants.observer import observer_estimate, observer_init, observer_update
-from teleop_plants.plant import PlantState, rk4_step
+from teleop_plants.plant import PlantState, SimulatedPlant
 from teleop_plants.wall import wall_force
 from teleop_scenario.resolve import SlaveParams, resolve
 
@@ -32,21 +40,25 @@ class SlaveStation:
         The plant's state at k = 0.
     """
 
-    joints: tuple[str, ...] = ()
-    watched = ("x_s", "v_s", "tau_s")     # telemetry fields whose divergence stops the run
-
     watched = ("x_s", "v_s", "tau_s")     # telemetry fields whose divergence stops the run
     joints: tuple[str, ...] = ()      # a 1-DOF station: no named joints
 
     def __init__(self, params: SlaveParams, initial: PlantState = PlantState()):
         self.p = params
-        self.state = initial
+        self.plant = (SimulatedPlant(params.plant, params.dt, self._environment, initial)
+                      if params.robot is None else ExternalPlant(params.robot))
+        self.external = self.plant.external
         self.obs = observer_init(params.observer, initial.v)
         self.k = 0
         self.layouts = params.layouts
         self.law = params.law.make()
         self._sample = self.layouts.slave_sample.row
         self._telemetry = self.layouts.slave_telemetry.row
+
+    @property
+    def state(self) -> PlantState:
+        """The internal plant's state (an external robot's is its newest measured one)."""
+        return PlantState(*self.plant.sense())
 
     def _environment(self, t: float, x: float, v: float) -> float:
         return -wall_force(self.p.wall, x, v)
@@ -58,18 +70,21 @@ class SlaveStation:
             raise ValueError(f"slave stepped out of order: expected step {self.k}, got {k}")
         p = self.p
         t = k * p.dt
-        x, v = self.state.x, self.state.v
+        plant = self.plant
+        x, v = plant.sense()
+        safe = safe or plant.safe
         f_e_hat = observer_estimate(p.observer, self.obs, v)
         tau, held, sample_extra, tel_extra = self.law.step(k, x, v, f_e_hat, remote, safe)
 
         sample = self._sample(float(k), t, x, v, f_e_hat, *sample_extra)
         telemetry = self._telemetry(
-            float(k), t, x, v, wall_force(p.wall, x, v), f_e_hat, *held, remote.k, tau,
+            float(k), t, x, v,
+            wall_force(p.wall, x, v) if not self.external else float("nan"), f_e_hat, *held, remote.k, tau,
             *tel_extra, 0.0, (k - remote.k) * p.dt if remote.k >= 0 else float("nan"),
             1.0 if safe else 0.0)
 
         self.obs = observer_update(p.observer, self.obs, p.dt, v, tau)
-        self.state = rk4_step(p.plant, self.state, t, p.dt, tau, self._environment)
+        plant.actuate(t, tau)
         self.k = k + 1
         return sample, telemetry
 
