@@ -4,18 +4,35 @@ The robot's ``sensor_msgs/JointState`` topic is a private subscription (rclpy_pr
 by the real-time loop at the start of each step and handed to the station's
 :class:`~teleop_plants.external.ExternalPlant` (which picks our joints by name and gates
 them); after the step the plant's command, already in the controller's joint order, goes
-out as a ``std_msgs/Float64MultiArray`` on the controller's ``commands`` topic. Before the
+out as a ``std_msgs/Float64MultiArray`` on the controller's ``commands`` topic, its layout
+naming the joints and the run (:func:`command_layout`). Before the
 loop starts, :meth:`RobotLink.ready` takes the states too: the run opens only once the
 robot sent a valid state (docs/hardware.md).
 """
 from __future__ import annotations
 
+from .codec import RUN_PREFIX
 from .rclpy_private import private_subscription, take_all
+from .topics import teleop_qos
 
-# the effort controller's commands and the robot's states: reliable is what
-# JointGroupEffortController subscribes with (rclcpp's default), keep-last
-COMMAND_DEPTH = 10
+# the commands: reliable and transient-local (teleop_qos), which also serves the volatile
+# subscription of a JointGroupEffortController; a history of 2 s at 1 kHz for a recorder
+# behind. The states: a volatile reader of the newest (keep-last), as any robot offers.
+COMMAND_DEPTH = 2000
 STATE_DEPTH = 100
+COMMAND_LAYOUT = "effort_command"
+
+
+def command_layout(joints, run_id: str):
+    """The command's layout: one row (``effort_command``) whose fields are the controller's
+    joints, and the run id, as every teleop message carries them (codec); the controller
+    reads ``data`` alone."""
+    from std_msgs.msg import MultiArrayDimension, MultiArrayLayout
+    dims = [MultiArrayDimension(label=COMMAND_LAYOUT, size=1, stride=len(joints)),
+            MultiArrayDimension(label=",".join(joints), size=len(joints), stride=1)]
+    if run_id:
+        dims.append(MultiArrayDimension(label=RUN_PREFIX + run_id, size=1, stride=1))
+    return MultiArrayLayout(dim=dims, data_offset=0)
 
 
 class RobotLink:
@@ -29,9 +46,11 @@ class RobotLink:
         The station's plant.
     log : logger
         Where the gate's latched stop is reported (once).
+    run_id : str
+        The run's id: the command's layout carries it, as every teleop message's does.
     """
 
-    def __init__(self, node, plant, log):
+    def __init__(self, node, plant, log, run_id: str = ""):
         from sensor_msgs.msg import JointState
         from std_msgs.msg import Float64MultiArray
         from rclpy.serialization import deserialize_message
@@ -39,11 +58,12 @@ class RobotLink:
         self._stop_logged = False
         self._joint_state, self._deserialize = JointState, deserialize_message
         self._command_type = Float64MultiArray
+        self._layout = command_layout(self.robot.controller_joints, run_id)
         self.sub = node.create_subscription(JointState, self.robot.state_topic,
                                             lambda msg: None, STATE_DEPTH, raw=True)
         private_subscription(node, self.sub)
         self.pub = node.create_publisher(Float64MultiArray, self.robot.command_topic,
-                                         COMMAND_DEPTH)
+                                         teleop_qos(COMMAND_DEPTH))
         self.states = 0                 # JointState messages taken
         self.undecodable = 0
         self.sent = 0                   # commands published
@@ -78,6 +98,7 @@ class RobotLink:
         if cmd is None:
             return
         msg = self._command_type()
+        msg.layout = self._layout
         msg.data = cmd
         self.pub.publish(msg)
         self.sent += 1

@@ -104,7 +104,7 @@ class StationNode(DescribedNode):
                                 topic=topics["in_topic"])
         self.sample_layout = self.core.sample_layout
         station = self.core.station
-        self.robot = (RobotLink(self, station.plant, self.log)
+        self.robot = (RobotLink(self, station.plant, self.log, self.run_id)
                       if getattr(station, "external", False) else None)
         self.telemetry_layout = self.core.telemetry_layout
         qos = teleop_qos()

@@ -43,7 +43,10 @@ from teleop_bringup.launch import domain as domains
 from teleop_bringup.launch.child_output import Child, pump
 from teleop_bringup.launch.checks import read_summaries, run_problems
 from teleop_runs.divergence import describe as describe_divergence, find as find_divergence
-from teleop_bringup.launch.params import (LATE_WARN, NODES, bag_destination, check_foxglove,
+from teleop_scenario.config import ConfigError
+from teleop_scenario.hardware import check_mode
+from teleop_bringup.launch.params import (LATE_WARN, NODES, ROBOT_NODES, ROBOTS,
+                                          with_external_robots, bag_destination, check_foxglove,
                             parse_node_params, view_params, write_params)
 from teleop_bringup.launch.timings import format_cpu, format_timings, phase_timings, run_cpu
 from teleop_bringup.view.live import DEFAULT_ADDRESS, parse_address
@@ -52,6 +55,7 @@ from teleop_bringup.launch.rt_budget import RtBudget, kernel_rt_limit, throttle_
 PROG = "teleop-launch"
 MODES = ("lockstep", "realtime")
 STATIONS = ("master", "slave", "channel")
+ALL_NODES = {**NODES, **ROBOT_NODES}
 POLL_S = 0.01               # how often the launcher looks at its children
 
 
@@ -92,6 +96,11 @@ def build_parser() -> ArgumentParser:
     p.add_argument("--mode", choices=MODES, default="lockstep",
                    help="lockstep: deterministic, as fast as possible, bit-exact against "
                         "teleop-sim (default); realtime: 1/dt against the wall clock")
+    p.add_argument("--robots", choices=ROBOTS, default="internal",
+                   help="internal: the simulated plants inside the stations (default); "
+                        "external: each station drives a teleop-robot process over "
+                        "JointState and effort commands, as a ros2_control robot "
+                        "(--mode realtime only; docs/hardware.md)")
     p.add_argument("--bag", metavar="PATH",
                    help="bag file (default: bags/<case>_<controller>_<mode>_<time>.mcap; "
                         ".mcap is appended if missing)")
@@ -241,10 +250,17 @@ class Launcher:
             return None
         return child_sched.lockstep_policy(os.environ)
 
+    @property
+    def robots(self) -> tuple[str, ...]:
+        """The teleop-robot processes of this run (external robots on both sides)."""
+        from teleop_scenario.hardware import external_sides
+        return tuple(f"robot_{s}" for s in external_sides(self.scenario))
+
     def start(self, name: str, params: Path, env: dict[str, str]) -> None:
-        module, _ = NODES[name]
+        module, node = ALL_NODES[name]
+        remap = ["-r", f"__node:={node}"] if name in ROBOT_NODES else []
         proc = subprocess.Popen(
-            [sys.executable, "-m", module, "--ros-args", "--params-file", str(params)],
+            [sys.executable, "-m", module, "--ros-args", *remap, "--params-file", str(params)],
             stdout=subprocess.PIPE, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
             text=True, env=env, start_new_session=True,
             preexec_fn=child_sched.preexec(self.child_policy, _die_with_parent))
@@ -351,8 +367,10 @@ class Launcher:
                 rc = c.proc.wait(timeout=max(0.0, deadline - time.monotonic()))
             except subprocess.TimeoutExpired:
                 continue          # the finally's stop() ends it
+            if name in ROBOT_NODES and rc == Exit.INTERRUPTED:
+                continue          # a robot serves until the launcher stops it (SIGINT)
             if rc not in (0, Exit.DIVERGED) and status == Exit.OK:
-                status = self.fail(Exit.FAILED, f"node '{name}' ({NODES[name][1]}) failed "
+                status = self.fail(Exit.FAILED, f"node '{name}' ({ALL_NODES[name][1]}) failed "
                                                 f"while shutting down: {c.describe_exit()}")
         return status
 
@@ -360,7 +378,7 @@ class Launcher:
         self._signal = signum
 
     def _supervise(self, params: Path, env: dict[str, str]) -> int:
-        for name in ("recorder", *STATIONS):
+        for name in ("recorder", *self.robots, *STATIONS):
             self.start(name, params, self.child_env(name, env))
         deadline = time.monotonic() + self.timeout
         # real time: how much of the kernel's real-time budget the nodes use (rt_budget)
@@ -388,6 +406,8 @@ class Launcher:
         # the read-back's modules (numpy, mcap: 0.1-0.2 s) load while the recorder finishes
         # the bag, on the core the finished stations left free
         threading.Thread(target=_import_readback, daemon=True, name="prefetch").start()
+        # the robots serve until the stations are done; then they write their summaries
+        self.stop(self.robots, grace=10.0)
         # every publisher is done and acknowledged: tell the recorder what was published,
         # so that it finishes as soon as it has all of it, and wait for its summary
         self._write_expected()
@@ -395,7 +415,7 @@ class Launcher:
 
     def _write_expected(self) -> None:
         sent: dict[str, int] = {}
-        for n in STATIONS:
+        for n in (*STATIONS, *self.robots):
             try:
                 sent.update(json.loads(self._summary_path(n).read_text())["sent"])
             except (OSError, ValueError, KeyError):
@@ -446,7 +466,7 @@ class Launcher:
         self.stop(others)
         if name != "recorder":
             self.stop(["recorder"], grace=15.0)
-        node = f"node '{name}' ({NODES[name][1]})"
+        node = f"node '{name}' ({ALL_NODES[name][1]})"
         if c.error is not None and rc == Exit.BAD_INPUT:
             return self.fail(Exit.BAD_INPUT, f"{node} refused its parameters: {c.error}")
         if c.error is not None:
@@ -518,6 +538,12 @@ def _import_readback() -> None:
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     scenario = scenario_from_args(args)
+    if args.robots == "external":
+        scenario = with_external_robots(scenario)
+    try:
+        check_mode(scenario, args.mode)
+    except ConfigError as err:
+        raise BadInput(str(err)) from None
     node_params = parse_node_params(args.node_params)
     try:
         dds_profile.configured_priority(os.environ)

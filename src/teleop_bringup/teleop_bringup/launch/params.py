@@ -31,6 +31,42 @@ NODES = {   # process name -> (module, ROS node name)
     "slave": ("teleop_slave.slave_node", "teleop_slave"),
     "channel": ("teleop_channel.relay_node", "teleop_channel"),
 }
+# --robots external: a teleop-robot process per side (docs/hardware.md), started first
+ROBOT_NODES = {
+    "robot_master": ("teleop_bringup.robot.node", "teleop_robot_master"),
+    "robot_slave": ("teleop_bringup.robot.node", "teleop_robot_slave"),
+}
+ROBOTS = ("internal", "external")
+# the launcher's robots publish a joint besides ours, so that the stations pick by name
+ROBOT_EXTRA_JOINT = "base_yaw"
+
+
+def robot_topics(side: str) -> tuple[str, str]:
+    """(JointState topic, effort command topic) of a side's robot under teleop-launch."""
+    return (f"/teleop/robot/{side}/joint_states",
+            f"/teleop/robot/{side}/effort_controller/commands")
+
+
+def with_external_robots(scenario):
+    """The scenario with both robots external on the launcher's topics (a side the
+    scenario already makes external keeps its own hardware section)."""
+    from teleop_scenario import hardware
+    from teleop_scenario.config import Scenario
+    given = scenario.values.get(hardware.SECTION) or {}
+    section = {}
+    for side in hardware.SIDES:
+        if given.get(side, {}).get("robot") == "external":
+            section[side] = given[side]
+            continue
+        state, cmd = robot_topics(side)
+        joint = f"{side}_joint"
+        section[side] = hardware.validate(
+            {hardware.SECTION: {side: {"robot": "external", "joints": [joint],
+                                       "controller_joints": [joint], "state_topic": state,
+                                       "command_topic": cmd}}}, True)[side]
+    return Scenario(dict(scenario.values, **{hardware.SECTION: section}))
+
+
 RECORDER_PARAMS: dict[str, Any] = {
     "bag_path": "", "topics": [""], "types": [""], "summary_path": "",
     "chunk_size": DEFAULT_CHUNK_SIZE, "compression": "zstd", "flush_period": 1.0,
@@ -162,6 +198,7 @@ def write_params(path: Path, scenario, mode: str, bag: Path, run_dir: Path,
                  view: dict | None = None) -> None:
     """The params file of every node: the resolved scenario, the mode, the run id, where
     each writes its summary, the recorder's view, and the checked ``--node-param`` values."""
+    from teleop_scenario.hardware import external_robot
     values = {k: v for k, v in scenario.values.items() if k != "cases"}
     # real time: the recorder takes the 1 kHz sample topics from the publishers' record
     # taps (teleop_channel.record_tap), so each of them has one reader, its peer
@@ -182,6 +219,20 @@ def write_params(path: Path, scenario, mode: str, bag: Path, run_dir: Path,
             **({"taps": list(topics.SAMPLE_TOPICS)} if tapped else {}),
             **_view_arm(scenario)}},
     }
+    robots = {side: external_robot(scenario.values, side) for side in ("master", "slave")}
+    if any(robots.values()):
+        rec = params["teleop_recorder"]["ros__parameters"]
+        extra_topics = [t for r in robots.values() if r for t in (r.state_topic,
+                                                                    r.command_topic)]
+        rec["types"] = [""] * len(rec["topics"]) + [
+            "sensor_msgs/msg/JointState" if i % 2 == 0 else ""
+            for i in range(len(extra_topics))]
+        rec["topics"] = rec["topics"] + extra_topics
+    for side, r in robots.items():
+        if r is not None:
+            params[ROBOT_NODES[f"robot_{side}"][1]] = {"ros__parameters": dict(
+                values, side=side, extra_joints=ROBOT_EXTRA_JOINT,
+                summary_path=str(run_dir / f"robot_{side}.json"))}
     for node, values in (extra or {}).items():
         params[node]["ros__parameters"].update(values)
     path.write_text(yaml.dump(params, Dumper=_NoAliasDumper, sort_keys=False))

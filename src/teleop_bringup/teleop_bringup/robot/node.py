@@ -1,0 +1,178 @@
+"""teleop-robot: the project's 1-DOF robot behind the ros2_control contract (docs/hardware.md).
+
+A stand-in for a real robot: it publishes ``sensor_msgs/JointState`` on the scenario's
+``hardware.<side>.state_topic`` and takes ``std_msgs/Float64MultiArray`` effort commands on
+``hardware.<side>.command_topic`` (the values in ``controller_joints`` order, as a
+``JointGroupEffortController`` takes them), stepping the plant at 1/dt against the monotonic
+clock with the last command held, like a ros2_control hardware loop, and zero torque once the
+commands are older than ``command_timeout`` (teleop_plants.robot_sim). ``side`` master is
+"device + hand": the master's plant with the simulated operator's spring-damper on it; slave
+is the slave's plant against the wall. Each JointState's header stamp is the time of the
+state it holds (the system clock); its effort is the torque applied over the period that led
+to it. ``extra_joints`` publishes joints besides ours, first (at rest), so that a station
+must pick its joint by name. It runs until interrupted (SIGINT: exit 0 after the summary).
+"""
+from __future__ import annotations
+
+import math
+import sys
+import threading
+import time
+
+from teleop_channel.node_params import ROBOT_PARAMS, declare
+from teleop_channel.parameters import DescribedNode
+from teleop_channel.rclpy_private import destroy_private, private_subscription, take_all
+from teleop_channel.proc_stats import write_summary
+from teleop_channel.run_loop import run_node
+from teleop_channel.scheduling import (DEMOTE_AFTER, RELEASE_PRIORITY, demote_thread,
+                                       realtime_thread, sleep_until)
+from teleop_channel.topics import teleop_qos
+from teleop_plants.robot_sim import HeldCommandRobot, hand_environment, wall_environment
+from teleop_scenario.cli import Exit, command
+from teleop_scenario.config import ConfigError
+from teleop_scenario.hardware import SIDES, external_robot, side_defaults
+from teleop_scenario.ros_params import declare_scenario
+
+PROG = "teleop-robot"
+STATE_DEPTH = 2000
+
+
+class RobotNode(DescribedNode):
+    """The simulated robot of one side (module doc)."""
+
+    def __init__(self, **kwargs):
+        super().__init__("teleop_robot", **kwargs)
+        sc = self.scenario = declare_scenario(self)
+        self.side = declare(self, ROBOT_PARAMS, "side")
+        if self.side not in SIDES:
+            raise ConfigError(f"side = {self.side!r}: must be one of {', '.join(SIDES)}")
+        self.command_timeout = declare(self, ROBOT_PARAMS, "command_timeout")
+        if not self.command_timeout > 0.0:
+            raise ConfigError(f"command_timeout = {self.command_timeout!r}: must be > 0")
+        extra = [j for j in declare(self, ROBOT_PARAMS, "extra_joints").split(",") if j]
+        self.summary_path = declare(self, ROBOT_PARAMS, "summary_path")
+        hw = external_robot(sc.values, self.side) or side_defaults()
+        self.hw = hw
+        env = (hand_environment(sc.operator, sc.path) if self.side == "master"
+               else wall_environment(sc.wall))
+        self.robot = HeldCommandRobot(sc.plant(self.side), sc.dt, env, self.command_timeout,
+                                      hw.effort_limit[0])
+        self.joint = hw.joints[0]
+        self.names = [*extra, self.joint]
+        self._slot = hw.controller_joints.index(self.joint)     # ours in a command
+        from sensor_msgs.msg import JointState
+        from std_msgs.msg import Float64MultiArray
+        from rclpy.serialization import deserialize_message
+        self._deserialize, self._command_type = deserialize_message, Float64MultiArray
+        self._state_type = JointState
+        # reliable, transient-local, 2 s at 1 kHz: a recorder behind loses nothing (a
+        # joint_state_broadcaster's is volatile: docs/hardware.md)
+        self.pub = self.create_publisher(JointState, hw.state_topic, teleop_qos(STATE_DEPTH))
+        self.sub = self.create_subscription(Float64MultiArray, hw.command_topic,
+                                            lambda msg: None, 10, raw=True)
+        private_subscription(self, self.sub)
+        self.published = 0
+        self.bad_commands = 0           # not a command of the controller's joints
+        self.done = False
+        self.exit_code = Exit.OK
+        self._finished = False
+        self._thread = threading.Thread(target=self._loop, daemon=True, name="teleop_robot")
+        self._thread.start()
+
+    def _take_commands(self, now: float) -> None:
+        for raw, _ in take_all(self.sub):
+            try:
+                data = self._deserialize(raw, self._command_type).data
+                value = float(data[self._slot])
+            except Exception:   # undecodable or too short: not this controller's command
+                self.bad_commands += 1
+                continue
+            self.robot.command(value, now)
+
+    def _publish(self, stamp: float, rest: int) -> None:
+        msg = self._state_type()
+        sec = math.floor(stamp)
+        msg.header.stamp.sec, msg.header.stamp.nanosec = int(sec), int((stamp - sec) * 1e9)
+        r = self.robot
+        msg.name = self.names
+        msg.position = [0.0] * rest + [r.state.x]
+        msg.velocity = [0.0] * rest + [r.state.v]
+        msg.effort = [0.0] * rest + [r.tau]
+        self.pub.publish(msg)
+        self.published += 1
+
+    def _loop(self) -> None:
+        # SCHED_FIFO where permitted, as a ros2_control hardware loop: the stations' loops
+        # are, and a robot at normal priority starved behind them
+        self.scheduling = realtime_thread(RELEASE_PRIORITY)
+        dt, rest = self.scenario.dt, len(self.names) - 1
+        t0 = time.monotonic()
+        k, not_before = 0, 0.0
+        try:
+            while not self.done:
+                self._publish(time.time(), rest)        # the state at k dt
+                deadline = t0 + (k + 1) * dt
+                # late: rest as long as the last step took (at most half a core while
+                # catching up), and normal scheduling once DEMOTE_AFTER behind, as the
+                # stations' loops do (teleop_channel.scheduling)
+                sleep_until(max(deadline, not_before))
+                started = time.monotonic()
+                if (started - deadline > DEMOTE_AFTER
+                        and self.scheduling.startswith("SCHED")):
+                    self.scheduling = demote_thread(k, started - deadline)
+                self._take_commands(started)
+                self.robot.step(started)
+                k += 1
+                if not all(map(math.isfinite, (self.robot.state.x, self.robot.state.v))):
+                    self.get_logger().error("the plant diverged; stopping")
+                    self.exit_code = Exit.DIVERGED
+                    self.done = True
+                now = time.monotonic()
+                not_before = now + (now - started)
+        except Exception as err:    # a dead loop must say so (not a publish after shutdown)
+            if self.done or not rclpy_ok():
+                return
+            self.get_logger().error(f"the robot loop failed: {type(err).__name__}: {err}")
+            self.exit_code = Exit.FAILED
+            self.done = True
+
+    def finish(self) -> None:
+        """Stop the loop and write the summary (once)."""
+        if self._finished:
+            return
+        self._finished = True
+        self.done = True
+        self._thread.join(timeout=5.0)
+        write_summary(self.summary_path, self.summary())
+
+    def summary(self) -> dict:
+        """The robot's counters."""
+        r = self.robot
+        return {"node": self.get_name(), "side": self.side, "steps": r.k,
+                "sent": {self.hw.state_topic: self.published},
+                "commands": r.commands, "refused_commands": r.refused,
+                "bad_commands": self.bad_commands, "stale_steps": r.stale_steps,
+                "x": r.state.x, "v": r.state.v, "exit_code": self.exit_code,
+                "scheduling": getattr(self, "scheduling", "")}
+
+    def destroy_node(self):
+        destroy_private(self)
+        return super().destroy_node()
+
+
+def rclpy_ok() -> bool:
+    """Whether rclpy's context is still up (a SIGINT shuts it down under the loop)."""
+    import rclpy
+    return rclpy.ok()
+
+
+@command(PROG)
+def main(args: list[str] | None = None) -> int:
+    return run_node(RobotNode, args, usage=(
+        PROG, "The project's 1-DOF robot (plant and wall, or device and hand) behind "
+              "/joint_states and an effort controller's commands (docs/hardware.md).",
+        dict(ROBOT_PARAMS)))
+
+
+if __name__ == "__main__":
+    sys.exit(main())
