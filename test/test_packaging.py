@@ -77,6 +77,11 @@ def test_pyproject_maps_all_packages_and_entry_points():
         assert any(target.startswith(pkg + ".") for pkg in PACKAGES), name
 
 
+def test_teleop_robot_is_a_console_script_of_teleop_bringup():
+    assert ENTRY_POINTS["teleop_bringup"]["teleop-robot"] == "teleop_bringup.robot.node:main"
+    assert "teleop_bringup.robot" in _pyproject()["tool"]["setuptools"]["packages"]
+
+
 def test_pyproject_pins_are_exact():
     cfg = _pyproject()
     reqs = list(cfg["project"]["dependencies"])
