@@ -57,6 +57,8 @@ ROBOT_PARAMS: dict[str, Any] = {
     "command_timeout": 0.05,     # s: a command older than this is dropped (zero torque)
     "extra_joints": "",          # comma-separated joints published besides ours
     "summary_path": "",
+    "run_id": "",                # the run whose record tap this is (teleop-launch sets it)
+    "record_tap": False,         # also publish the states in batches on <state_topic>/record
 }
 
 

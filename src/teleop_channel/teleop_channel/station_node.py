@@ -103,9 +103,6 @@ class StationNode(DescribedNode):
                                 mode=self.mode, run_id=self.run_id, log=self.log,
                                 topic=topics["in_topic"])
         self.sample_layout = self.core.sample_layout
-        station = self.core.station
-        self.robot = (RobotLink(self, station.plant, self.log, self.run_id)
-                      if getattr(station, "external", False) else None)
         self.telemetry_layout = self.core.telemetry_layout
         qos = teleop_qos()
         out_qos, tel_qos = self._publisher_qos()
@@ -127,10 +124,21 @@ class StationNode(DescribedNode):
         # real time: the recorder records the samples from batched copies (record_tap),
         # so the 1 kHz sample topic has one reader, the relay
         self.pub_tap = self.tap = None
-        if declare(self, STATION_PARAMS, "record_tap") and self.mode == "realtime":
+        tapped = declare(self, STATION_PARAMS, "record_tap") and self.mode == "realtime"
+        if tapped:
             self.pub_tap, self.tap = create_tap(
                 self, topics["out_topic"], message_bytes(1, self.sample_layout.width),
                 1.0 / self.scenario.dt, self.run_id)
+        station = self.core.station
+        self.robot = self.pub_robot_tap = None
+        if getattr(station, "external", False):
+            robot_tap = None
+            if tapped:      # the commands recorded from their tap too
+                self.pub_robot_tap, robot_tap = create_tap(
+                    self, station.plant.robot.command_topic,
+                    message_bytes(1, len(station.plant.robot.controller_joints)),
+                    1.0 / self.scenario.dt, self.run_id)
+            self.robot = RobotLink(self, station.plant, self.log, self.run_id, robot_tap)
         self.done = False
         self.exit_code = Exit.OK
         self._open = False
@@ -193,11 +201,14 @@ class StationNode(DescribedNode):
 
     def _gate_publishers(self) -> list:
         """(publisher, readers it waits for): the peer on the samples, and the recorders on
-        the samples or, with a record tap, on the tap; the recorders on the telemetry."""
+        the samples or, with a record tap, on the tap; the recorders on the telemetry (and on
+        an external robot's command tap)."""
         pubs = [(self.pub_out, 1 + (0 if self.tap is not None else self.recorders)),
                 (self.pub_tel, self.recorders)]
         if self.tap is not None:
             pubs.append((self.pub_tap, self.recorders))
+        if self.pub_robot_tap is not None:
+            pubs.append((self.pub_robot_tap, self.recorders))
         return pubs
 
     def _publish_sample(self, data: bytes) -> None:
@@ -246,8 +257,11 @@ class StationNode(DescribedNode):
             self._flush_telemetry()
             if self.tap is not None:
                 self.tap.flush()
+            if self.robot is not None:
+                self.robot.flush_tap()
             # real time: a recorder behind gets up to the writers' slack to catch up
-            wait_acked([p for p in (self.pub_out, self.pub_tel, self.pub_tap) if p is not None],
+            wait_acked([p for p in (self.pub_out, self.pub_tel, self.pub_tap,
+                                    self.pub_robot_tap) if p is not None],
                        RECORDER_SLACK_S if self.mode == "realtime" else 5.0)
         except Exception:   # interrupted: the context may be gone, nothing to wait for
             pass

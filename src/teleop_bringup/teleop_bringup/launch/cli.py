@@ -41,7 +41,7 @@ from teleop_bringup.launch import child_sched
 
 from teleop_bringup.launch import domain as domains
 from teleop_bringup.launch.child_output import Child, pump
-from teleop_bringup.launch.checks import read_summaries, run_problems
+from teleop_bringup.launch.checks import NODES as SUMMARY_NODES, read_summaries, run_problems
 from teleop_runs.divergence import describe as describe_divergence, find as find_divergence
 from teleop_scenario.config import ConfigError
 from teleop_scenario.hardware import check_mode
@@ -256,6 +256,13 @@ class Launcher:
         from teleop_scenario.hardware import external_sides
         return tuple(f"robot_{s}" for s in external_sides(self.scenario))
 
+    @property
+    def robot_topics(self) -> tuple[str, ...]:
+        """The external robots' state and command topics (recorded and counted)."""
+        from teleop_scenario.hardware import external_robot
+        robots = (external_robot(self.scenario.values, s) for s in ("master", "slave"))
+        return tuple(t for r in robots if r for t in (r.state_topic, r.command_topic))
+
     def start(self, name: str, params: Path, env: dict[str, str]) -> None:
         module, node = ALL_NODES[name]
         remap = ["-r", f"__node:={node}"] if name in ROBOT_NODES else []
@@ -329,7 +336,8 @@ class Launcher:
             try:
                 status = self._supervise(params, env)
                 self.marks["bag_finished"] = time.time()
-                self.result.summaries = read_summaries(run_dir)
+                self.result.summaries = read_summaries(run_dir, (*SUMMARY_NODES,
+                                                                 *self.robots))
                 if status == Exit.OK or self.diverged_at is not None:
                     # the bag is finished: read it while the processes shut down
                     status = self._report()
@@ -367,7 +375,7 @@ class Launcher:
                 rc = c.proc.wait(timeout=max(0.0, deadline - time.monotonic()))
             except subprocess.TimeoutExpired:
                 continue          # the finally's stop() ends it
-            if name in ROBOT_NODES and rc == Exit.INTERRUPTED:
+            if name in ROBOT_NODES and rc in (Exit.INTERRUPTED, Exit.TERMINATED):
                 continue          # a robot serves until the launcher stops it (SIGINT)
             if rc not in (0, Exit.DIVERGED) and status == Exit.OK:
                 status = self.fail(Exit.FAILED, f"node '{name}' ({ALL_NODES[name][1]}) failed "
@@ -406,8 +414,9 @@ class Launcher:
         # the read-back's modules (numpy, mcap: 0.1-0.2 s) load while the recorder finishes
         # the bag, on the core the finished stations left free
         threading.Thread(target=_import_readback, daemon=True, name="prefetch").start()
-        # the robots serve until the stations are done; then they write their summaries
-        self.stop(self.robots, grace=10.0)
+        # the robots serve until the stations are done; then (SIGTERM: rclpy's context
+        # stays up for it) they send their taps' last states and write their summaries
+        self.stop(self.robots, sig=signal.SIGTERM, grace=topics.RECORDER_SLACK_S + 10.0)
         # every publisher is done and acknowledged: tell the recorder what was published,
         # so that it finishes as soon as it has all of it, and wait for its summary
         self._write_expected()
@@ -480,20 +489,22 @@ class Launcher:
     def _report(self) -> int:
         summaries = self.result.summaries
         sent: dict[str, int] = {}
-        for n in STATIONS:
+        for n in (*STATIONS, *self.robots):
             sent.update(summaries[n].get("sent", {}))
         received = summaries["recorder"].get("received", {})
         self.result.sent, self.result.received = sent, received
         diverged = self.diverged_at is not None
         print(f"bag: {self.bag}")
-        print(f"{'topic':34s} {'published':>10s} {'recorded':>10s}")
+        counted = (*topics.ALL_TOPICS, *self.robot_topics)
+        width = max(34, *map(len, counted))
+        print(f"{'topic':{width}s} {'published':>10s} {'recorded':>10s}")
         lost = extra = 0
-        for topic in topics.ALL_TOPICS:
+        for topic in counted:
             s, r = sent.get(topic, 0), received.get(topic, 0)
             lost += max(0, s - r)
             extra += max(0, r - s)
             mark = "  LOST" if r < s else "  EXTRA" if r > s else ""
-            print(f"{topic:34s} {s:10d} {r:10d}{mark}")
+            print(f"{topic:{width}s} {s:10d} {r:10d}{mark}")
         from teleop_runs.bag.files import BagError
         from teleop_bringup.launch.readback import read_back
         try:

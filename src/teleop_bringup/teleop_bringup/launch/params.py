@@ -221,6 +221,8 @@ def write_params(path: Path, scenario, mode: str, bag: Path, run_dir: Path,
     }
     robots = {side: external_robot(scenario.values, side) for side in ("master", "slave")}
     if any(robots.values()):
+        # the robots' states and the stations' commands: from their record taps in real
+        # time too (the robots publish the states' taps, the stations the commands')
         rec = params["teleop_recorder"]["ros__parameters"]
         extra_topics = [t for r in robots.values() if r for t in (r.state_topic,
                                                                     r.command_topic)]
@@ -228,11 +230,13 @@ def write_params(path: Path, scenario, mode: str, bag: Path, run_dir: Path,
             "sensor_msgs/msg/JointState" if i % 2 == 0 else ""
             for i in range(len(extra_topics))]
         rec["topics"] = rec["topics"] + extra_topics
+        if tapped:
+            rec["taps"] = rec["taps"] + extra_topics
     for side, r in robots.items():
         if r is not None:
             params[ROBOT_NODES[f"robot_{side}"][1]] = {"ros__parameters": dict(
-                values, side=side, extra_joints=ROBOT_EXTRA_JOINT,
-                summary_path=str(run_dir / f"robot_{side}.json"))}
+                values, side=side, extra_joints=ROBOT_EXTRA_JOINT, run_id=run_id,
+                record_tap=tapped, summary_path=str(run_dir / f"robot_{side}.json"))}
     for node, values in (extra or {}).items():
         params[node]["ros__parameters"].update(values)
     path.write_text(yaml.dump(params, Dumper=_NoAliasDumper, sort_keys=False))

@@ -50,10 +50,6 @@ def check_parameters(bag_path, topics: list[str], types: list[str], chunk_size,
         raise ValueError("parameter 'taps' names topic(s) not in 'topics': %r" % (strays,))
     if len(set(taps)) != len(taps):
         raise ValueError("parameter 'taps' has duplicates: %r" % (list(taps),))
-    bad = [t for t, ty in zip(topics, types) if t in taps and ty != DEFAULT_TYPE]
-    if bad:
-        raise ValueError("parameter 'taps': %r must be %s topics (the nodes' own)"
-                         % (bad, DEFAULT_TYPE))
     return types
 
 

@@ -23,10 +23,12 @@ from teleop_channel.node_params import ROBOT_PARAMS, declare
 from teleop_channel.parameters import DescribedNode
 from teleop_channel.rclpy_private import destroy_private, private_subscription, take_all
 from teleop_channel.proc_stats import write_summary
-from teleop_channel.run_loop import run_node
-from teleop_channel.scheduling import (DEMOTE_AFTER, RELEASE_PRIORITY, demote_thread,
-                                       realtime_thread, sleep_until)
-from teleop_channel.topics import teleop_qos
+from teleop_channel.run_loop import run_node, wait_acked
+from teleop_channel.station_node import create_tap
+from teleop_channel.scheduling import RECORDER_WRITER_NICE, nice_thread, sleep_until
+from teleop_channel.codec import DecodeError
+from teleop_channel.topics import RECORDER_SLACK_S, teleop_qos
+from teleop_channel.wire import wire_parse
 from teleop_plants.robot_sim import HeldCommandRobot, hand_environment, wall_environment
 from teleop_scenario.cli import Exit, command
 from teleop_scenario.config import ConfigError
@@ -51,6 +53,8 @@ class RobotNode(DescribedNode):
             raise ConfigError(f"command_timeout = {self.command_timeout!r}: must be > 0")
         extra = [j for j in declare(self, ROBOT_PARAMS, "extra_joints").split(",") if j]
         self.summary_path = declare(self, ROBOT_PARAMS, "summary_path")
+        run_id = declare(self, ROBOT_PARAMS, "run_id")
+        tapped = declare(self, ROBOT_PARAMS, "record_tap")
         hw = external_robot(sc.values, self.side) or side_defaults()
         self.hw = hw
         env = (hand_environment(sc.operator, sc.path) if self.side == "master"
@@ -60,19 +64,29 @@ class RobotNode(DescribedNode):
         self.joint = hw.joints[0]
         self.names = [*extra, self.joint]
         self._slot = hw.controller_joints.index(self.joint)     # ours in a command
+        from rclpy.serialization import serialize_message
         from sensor_msgs.msg import JointState
         from std_msgs.msg import Float64MultiArray
-        from rclpy.serialization import deserialize_message
-        self._deserialize, self._command_type = deserialize_message, Float64MultiArray
-        self._state_type = JointState
+        self._serialize = serialize_message
+        self._state = JointState()
+        self._state.name = self.names
+        self._rest = [0.0] * len(extra)     # the extra joints, at rest
         # reliable, transient-local, 2 s at 1 kHz: a recorder behind loses nothing (a
         # joint_state_broadcaster's is volatile: docs/hardware.md)
         self.pub = self.create_publisher(JointState, hw.state_topic, teleop_qos(STATE_DEPTH))
+        # record_tap: the recorder takes the states from batched copies (record_tap), so
+        # that the 1 kHz state topic has one reader, the station
+        self.pub_tap = self.tap = None
+        if tapped:
+            self.pub_tap, self.tap = create_tap(self, hw.state_topic,
+                                                len(self._state_bytes(0.0)), 1.0 / sc.dt,
+                                                run_id)
         self.sub = self.create_subscription(Float64MultiArray, hw.command_topic,
                                             lambda msg: None, 10, raw=True)
         private_subscription(self, self.sub)
         self.published = 0
         self.bad_commands = 0           # not a command of the controller's joints
+        self.superseded = 0             # commands a newer one of the same period replaced
         self.done = False
         self.exit_code = Exit.OK
         self._finished = False
@@ -80,46 +94,54 @@ class RobotNode(DescribedNode):
         self._thread.start()
 
     def _take_commands(self, now: float) -> None:
-        for raw, _ in take_all(self.sub):
+        """The newest command queued (the robot holds the last one; the older ones of the
+        period are superseded, counted as commands), parsed from its bytes (wire)."""
+        queued = [raw for raw, _ in take_all(self.sub)]
+        while queued:
             try:
-                data = self._deserialize(raw, self._command_type).data
+                data = wire_parse(queued.pop()).data
                 value = float(data[self._slot])
-            except Exception:   # undecodable or too short: not this controller's command
+            except (DecodeError, IndexError):   # not this controller's command
                 self.bad_commands += 1
                 continue
             self.robot.command(value, now)
+            break
+        self.superseded += len(queued)
 
-    def _publish(self, stamp: float, rest: int) -> None:
-        msg = self._state_type()
+    def _state_bytes(self, stamp: float) -> bytes:
+        """The serialized JointState of the state now, stamped ``stamp`` (s, epoch)."""
+        msg, r = self._state, self.robot     # one message, its names set once
         sec = math.floor(stamp)
         msg.header.stamp.sec, msg.header.stamp.nanosec = int(sec), int((stamp - sec) * 1e9)
-        r = self.robot
-        msg.name = self.names
-        msg.position = [0.0] * rest + [r.state.x]
-        msg.velocity = [0.0] * rest + [r.state.v]
-        msg.effort = [0.0] * rest + [r.tau]
-        self.pub.publish(msg)
+        msg.position = self._rest + [r.state.x]
+        msg.velocity = self._rest + [r.state.v]
+        msg.effort = self._rest + [r.tau]
+        return self._serialize(msg)
+
+    def _publish(self, stamp: float) -> None:
+        data = self._state_bytes(stamp)
+        self.pub.publish(data)
         self.published += 1
+        if self.tap is not None:
+            self.tap.add(data)
 
     def _loop(self) -> None:
-        # SCHED_FIFO where permitted, as a ros2_control hardware loop: the stations' loops
-        # are, and a robot at normal priority starved behind them
-        self.scheduling = realtime_thread(RELEASE_PRIORITY)
-        dt, rest = self.scenario.dt, len(self.names) - 1
+        # a normal thread at nice -10 (scheduling.nice_thread), not SCHED_FIFO: two more
+        # 1 kHz real-time loops beside the stations' ran the machine out of the kernel's
+        # real-time budget (the stations' loops then stopped for seconds); at nice -10 it
+        # still comes before the machine's other normal load
+        self.scheduling = nice_thread(RECORDER_WRITER_NICE)
+        sys.setswitchinterval(0.0005)   # the loop gets the GIL back within 0.5 ms
+        dt = self.scenario.dt
         t0 = time.monotonic()
         k, not_before = 0, 0.0
         try:
             while not self.done:
-                self._publish(time.time(), rest)        # the state at k dt
-                deadline = t0 + (k + 1) * dt
+                self._publish(time.time())          # the state at k dt
                 # late: rest as long as the last step took (at most half a core while
-                # catching up), and normal scheduling once DEMOTE_AFTER behind, as the
-                # stations' loops do (teleop_channel.scheduling)
-                sleep_until(max(deadline, not_before))
+                # catching up), as the stations' loops do (teleop_channel.scheduling)
+                sleep_until(max(t0 + (k + 1) * dt, not_before))
                 started = time.monotonic()
-                if (started - deadline > DEMOTE_AFTER
-                        and self.scheduling.startswith("SCHED")):
-                    self.scheduling = demote_thread(k, started - deadline)
                 self._take_commands(started)
                 self.robot.step(started)
                 k += 1
@@ -143,6 +165,12 @@ class RobotNode(DescribedNode):
         self._finished = True
         self.done = True
         self._thread.join(timeout=5.0)
+        if self.tap is not None:
+            try:
+                self.tap.flush()
+                wait_acked([self.pub_tap], RECORDER_SLACK_S)
+            except Exception:   # interrupted: the context may be gone, nothing to wait for
+                pass
         write_summary(self.summary_path, self.summary())
 
     def summary(self) -> dict:
@@ -151,7 +179,10 @@ class RobotNode(DescribedNode):
         return {"node": self.get_name(), "side": self.side, "steps": r.k,
                 "sent": {self.hw.state_topic: self.published},
                 "commands": r.commands, "refused_commands": r.refused,
-                "bad_commands": self.bad_commands, "stale_steps": r.stale_steps,
+                "bad_commands": self.bad_commands, "superseded": self.superseded,
+                "stale_steps": r.stale_steps,
+                "tap": None if self.tap is None else {
+                    "messages": self.tap.messages, "batches": self.tap.batches},
                 "x": r.state.x, "v": r.state.v, "exit_code": self.exit_code,
                 "scheduling": getattr(self, "scheduling", "")}
 
