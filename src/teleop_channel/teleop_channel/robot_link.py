@@ -2,7 +2,7 @@
 
 The robot's ``sensor_msgs/JointState`` topic is a private subscription (rclpy_private), taken
 by the real-time loop at the start of each step: of the states queued since the last step
-only the newest is decoded and handed to the station's
+only the newest is decoded (teleop_channel.joint_state_wire) and handed to the station's
 :class:`~teleop_plants.external.ExternalPlant` (which picks our joints by name and gates
 them), the older ones are superseded (counted): a loop behind its schedule would otherwise
 decode a queue of states per step, each step longer than the last. After the step the
@@ -16,6 +16,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from .joint_state_wire import JointStateDecodeError, decode_joint_state
 from .rclpy_private import private_subscription, take_all
 from .topics import teleop_qos
 from .wire import wire_encode
@@ -63,10 +64,8 @@ class RobotLink:
     def __init__(self, node, plant, log, run_id: str = "", tap=None):
         from sensor_msgs.msg import JointState
         from std_msgs.msg import Float64MultiArray
-        from rclpy.serialization import deserialize_message
         self.plant, self.robot, self.log, self.tap = plant, plant.robot, log, tap
         self._stop_logged = False
-        self._joint_state, self._deserialize = JointState, deserialize_message
         self._layout, self._run_id = CommandLayout(tuple(self.robot.controller_joints)), run_id
         self.sub = node.create_subscription(JointState, self.robot.state_topic,
                                             lambda msg: None, STATE_DEPTH, raw=True)
@@ -87,11 +86,11 @@ class RobotLink:
         while queued:
             raw = queued.pop()
             try:
-                msg = self._deserialize(raw, self._joint_state)
-            except Exception:   # not a JointState: refused like a bad state
+                names, position, velocity = decode_joint_state(raw)
+            except JointStateDecodeError:   # not a JointState: refused like a bad state
                 self.undecodable += 1
                 continue
-            self.plant.on_state(msg.name, msg.position, msg.velocity)
+            self.plant.on_state(names, position, velocity)
             break
         self.superseded += len(queued)
         return n

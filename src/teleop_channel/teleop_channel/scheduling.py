@@ -110,12 +110,16 @@ def realtime_thread(priority: int = LOOP_PRIORITY) -> str:
 
 def demote_thread(k: int, lateness: float) -> str:
     """Back to normal scheduling for the calling thread (a real-time loop that fell
-    DEMOTE_AFTER s behind: the machine cannot hold the schedule, so stop preempting it)."""
+    DEMOTE_AFTER s behind: the machine cannot hold the schedule, so stop preempting it),
+    at RECORDER_WRITER_NICE: at nice 0 such a loop lost to the machine's normal load and to
+    the external robots' nice -10 loops (teleop-robot), and crawled at a tenth of real
+    time."""
     try:
         os.sched_setscheduler(0, os.SCHED_OTHER, os.sched_param(0))
     except (OSError, AttributeError):
         pass
-    return f"normal (demoted at step {k}, {lateness:.2f} s late)"
+    nice = nice_thread(RECORDER_WRITER_NICE)
+    return f"{nice} (demoted at step {k}, {lateness:.2f} s late)"
 
 
 def realtime_process(priority: int = IO_PRIORITY, *, include_main: bool = True) -> str:

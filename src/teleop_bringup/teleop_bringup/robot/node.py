@@ -19,6 +19,7 @@ import sys
 import threading
 import time
 
+from teleop_channel.joint_state_wire import encode_joint_state
 from teleop_channel.node_params import ROBOT_PARAMS, declare
 from teleop_channel.parameters import DescribedNode
 from teleop_channel.rclpy_private import destroy_private, private_subscription, take_all
@@ -64,12 +65,8 @@ class RobotNode(DescribedNode):
         self.joint = hw.joints[0]
         self.names = [*extra, self.joint]
         self._slot = hw.controller_joints.index(self.joint)     # ours in a command
-        from rclpy.serialization import serialize_message
         from sensor_msgs.msg import JointState
         from std_msgs.msg import Float64MultiArray
-        self._serialize = serialize_message
-        self._state = JointState()
-        self._state.name = self.names
         self._rest = [0.0] * len(extra)     # the extra joints, at rest
         # reliable, transient-local, 2 s at 1 kHz: a recorder behind loses nothing (a
         # joint_state_broadcaster's is volatile: docs/hardware.md)
@@ -110,13 +107,10 @@ class RobotNode(DescribedNode):
 
     def _state_bytes(self, stamp: float) -> bytes:
         """The serialized JointState of the state now, stamped ``stamp`` (s, epoch)."""
-        msg, r = self._state, self.robot     # one message, its names set once
+        r, rest = self.robot, self._rest
         sec = math.floor(stamp)
-        msg.header.stamp.sec, msg.header.stamp.nanosec = int(sec), int((stamp - sec) * 1e9)
-        msg.position = self._rest + [r.state.x]
-        msg.velocity = self._rest + [r.state.v]
-        msg.effort = self._rest + [r.tau]
-        return self._serialize(msg)
+        return encode_joint_state(int(sec), int((stamp - sec) * 1e9), self.names,
+                                  rest + [r.state.x], rest + [r.state.v], rest + [r.tau])
 
     def _publish(self, stamp: float) -> None:
         data = self._state_bytes(stamp)
