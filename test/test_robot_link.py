@@ -119,3 +119,30 @@ def test_teleop_robot_serves_states_and_holds_commands(tmp_path):
     assert proc.returncode == 130, out
     s = json.loads(summary.read_text())
     assert s["commands"] >= 1 and s["stale_steps"] >= 1 and math.isfinite(s["x"])
+
+
+def test_joint_state_bytes_are_rclpys():
+    """joint_state_wire reads what rclpy serializes and writes what rclpy reads (the
+    padding bytes aside, which rclpy leaves unset); bytes that are not a JointState are
+    refused."""
+    import pytest
+    from rclpy.serialization import deserialize_message, serialize_message
+    from sensor_msgs.msg import JointState
+    from teleop_channel.joint_state_wire import (JointStateDecodeError, decode_joint_state,
+                                                 encode_joint_state)
+    cases = [(["base_yaw", "joint1"], [0.0, 0.1], [0.0, -0.2], [0.0, 0.5], ""),
+             (["a"], [1.5], [], [], "world"), ([], [], [], [], "")]
+    for names, pos, vel, eff, frame in cases:
+        msg = JointState()
+        msg.header.stamp.sec, msg.header.stamp.nanosec = 1798070000, 123456789
+        msg.header.frame_id = frame
+        msg.name, msg.position, msg.velocity, msg.effort = names, pos, vel, eff
+        assert decode_joint_state(serialize_message(msg)) == (
+            tuple(names), tuple(pos), tuple(vel))
+        back = deserialize_message(encode_joint_state(7, 8, names, pos, vel, eff), JointState)
+        assert (list(back.name), list(back.position), list(back.velocity),
+                list(back.effort)) == (names, pos, vel, eff)
+        assert (back.header.stamp.sec, back.header.stamp.nanosec) == (7, 8)
+    for bad in (b"\x00\x01\x00\x00\x01", b"\x00\x01\x00\x00" + b"\x00" * 8 + b"\xff" * 4):
+        with pytest.raises(JointStateDecodeError):
+            decode_joint_state(bad)
