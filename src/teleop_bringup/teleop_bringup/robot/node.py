@@ -26,7 +26,8 @@ from teleop_channel.rclpy_private import destroy_private, private_subscription, 
 from teleop_channel.proc_stats import write_summary
 from teleop_channel.run_loop import run_node, wait_acked
 from teleop_channel.station_node import create_tap
-from teleop_channel.scheduling import RECORDER_WRITER_NICE, nice_thread, sleep_until
+from teleop_channel.scheduling import (DEMOTE_AFTER, RECORDER_PRIORITY, demote_thread,
+                                       realtime_thread, sleep_until)
 from teleop_channel.codec import DecodeError
 from teleop_channel.topics import RECORDER_SLACK_S, teleop_qos
 from teleop_channel.wire import wire_parse
@@ -38,6 +39,7 @@ from teleop_scenario.ros_params import declare_scenario
 
 PROG = "teleop-robot"
 STATE_DEPTH = 2000
+ROBOT_PRIORITY = RECORDER_PRIORITY      # the lowest real-time priority of a run's threads
 
 
 class RobotNode(DescribedNode):
@@ -120,11 +122,14 @@ class RobotNode(DescribedNode):
             self.tap.add(data)
 
     def _loop(self) -> None:
-        # a normal thread at nice -10 (scheduling.nice_thread), not SCHED_FIFO: two more
-        # 1 kHz real-time loops beside the stations' ran the machine out of the kernel's
-        # real-time budget (the stations' loops then stopped for seconds); at nice -10 it
-        # still comes before the machine's other normal load
-        self.scheduling = nice_thread(RECORDER_WRITER_NICE)
+        # SCHED_FIFO at ROBOT_PRIORITY where permitted: below the stations' loops (20), the
+        # relay's release thread (19), the Fast DDS threads (15) and the nodes' other
+        # threads (10), so it never delays them; above all normal load, which beside the
+        # stations' real-time threads left it a few steps a second. At priority 19 (above
+        # the stations' Fast DDS threads) the stations' loops stalled for seconds. Late:
+        # it rests as long as the step took (at most half a core), and DEMOTE_AFTER behind
+        # it goes to nice -10, as the stations' loops do (teleop_channel.scheduling)
+        self.scheduling = realtime_thread(ROBOT_PRIORITY)
         sys.setswitchinterval(0.0005)   # the loop gets the GIL back within 0.5 ms
         dt = self.scenario.dt
         t0 = time.monotonic()
@@ -132,19 +137,21 @@ class RobotNode(DescribedNode):
         try:
             while not self.done:
                 self._publish(time.time())          # the state at k dt
-                # late: rest as long as the last step took (at most half a core while
-                # catching up), as the stations' loops do (teleop_channel.scheduling)
-                sleep_until(max(t0 + (k + 1) * dt, not_before))
+                deadline = t0 + (k + 1) * dt
+                sleep_until(max(deadline, not_before))
                 started = time.monotonic()
+                if (started - deadline > DEMOTE_AFTER
+                        and self.scheduling.startswith("SCHED")):
+                    self.scheduling = demote_thread(k, started - deadline)
                 self._take_commands(started)
                 self.robot.step(started)
                 k += 1
+                now = time.monotonic()
+                not_before = now + (now - started)
                 if not all(map(math.isfinite, (self.robot.state.x, self.robot.state.v))):
                     self.get_logger().error("the plant diverged; stopping")
                     self.exit_code = Exit.DIVERGED
                     self.done = True
-                now = time.monotonic()
-                not_before = now + (now - started)
         except Exception as err:    # a dead loop must say so (not a publish after shutdown)
             if self.done or not rclpy_ok():
                 return
