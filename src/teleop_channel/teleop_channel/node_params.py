@@ -52,6 +52,15 @@ RELAY_PARAMS: dict[str, Any] = {
     "telemetry_topic": topics.CHANNEL_TELEMETRY,
 }
 
+ROBOT_PARAMS: dict[str, Any] = {
+    "side": "slave",             # master | slave: which hardware.<side> it serves
+    "command_timeout": 0.05,     # s: a command older than this is dropped (zero torque)
+    "extra_joints": "",          # comma-separated joints published besides ours
+    "summary_path": "",
+    "run_id": "",                # the run whose record tap this is (teleop-launch sets it)
+    "record_tap": False,         # also publish the states in batches on <state_topic>/record
+}
+
 
 def declare(node: Any, spec: Mapping[str, Any], name: str) -> Any:
     """``node.declare_parameter(name, spec[name]).value``."""
