@@ -60,11 +60,12 @@ def node_parameters() -> dict[str, dict[str, object]]:
     from teleop_bringup.recorder.node import RecorderNode
     from teleop_channel.relay_node import RelayNode
     from teleop_master.master_node import MasterNode
+    from teleop_scenario import hardware
     from teleop_scenario.config import flat_keys
     from teleop_slave.slave_node import SlaveNode
 
-
-    scenario = set(flat_keys())
+    # scenario keys, the optional hardware section's included (a 1-DOF node declares them)
+    scenario = set(flat_keys()) | set(hardware.flat_defaults())
     ctx = rclpy.Context()
     rclpy.init(context=ctx)
     out: dict[str, dict[str, object]] = {}
