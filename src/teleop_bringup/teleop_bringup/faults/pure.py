@@ -246,8 +246,8 @@ def _sum(faults: dict, key: str) -> int:
 
 
 def _effect(ev: dict) -> str:
-    return (f"tracking RMS {ev['tracking_rms']:.4f} rad (perfect channel "
-            f"{ev['tracking_rms_perfect']:.4f}), peak penetration "
+    return (f"free-motion tracking RMS {ev['tracking_rms']:.3g} rad (perfect channel "
+            f"{ev['tracking_rms_perfect']:.3g}), peak penetration "
             f"{ev['peak_penetration']:.4f} rad ({ev['peak_penetration_perfect']:.4f})")
 
 
