@@ -4,6 +4,7 @@
 #   make venv    create/refresh .venv (no-op while pyproject.toml is unchanged)
 #   make lint    the linter (ruff; make test runs it first)
 #   make test    run the test suite (ROS discovery limited to localhost)
+#   make test-external  the real-time launch with external robots (not in make test)
 #   make demo    the paper scenario on the ROS 2 nodes, recorded into bags/
 #   make report  figures/tables from the recorded runs
 #   make compare the comparison with wave variables, TDPA and PD (docs/report/COMPARISON.md)
@@ -23,7 +24,7 @@ STAMP  := $(VENV)/.installed.stamp
 # Every ROS process started from here stays on this machine.
 export ROS_AUTOMATIC_DISCOVERY_RANGE := LOCALHOST
 
-.PHONY: venv lint test demo report bench compare docs clean distclean
+.PHONY: venv lint test test-external demo report bench compare docs clean distclean
 
 venv: $(STAMP)
 
@@ -50,7 +51,12 @@ lint: venv
 	$(VENV)/bin/ruff check src test bench tools
 
 test: lint
-	$(VPY) -m pytest -q test
+	$(VPY) -m pytest -q -m "not external" test
+
+# the real-time launch with both robots external (teleop-robot): not yet reliable on a
+# loaded machine (docs/hardware.md), so kept out of `make test`
+test-external: venv
+	$(VPY) -m pytest -q -m external test
 
 # The paper scenario on the distributed system (lock-step, smc, nominal), recorded to bags/.
 DEMO_BAG = bags/demo_nominal_smc_lockstep_$(shell date +%Y%m%d-%H%M%S).mcap

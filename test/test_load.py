@@ -23,6 +23,7 @@ from pathlib import Path
 import pytest
 
 from helpers import wait_for
+from teleop_bringup.launch.params import NODES
 from teleop_channel.dds_profile import DDS_PRIORITY
 from teleop_channel.scheduling import (IO_PRIORITY, LOOP_PRIORITY, RECORDER_PRIORITY,
                                        RECORDER_WRITER_NICE, RELEASE_PRIORITY,
@@ -63,13 +64,17 @@ def _children(pid: int) -> dict[str, int]:
             except OSError:
                 continue
             if len(cmd) > 2 and cmd[1] == b"-m":
-                kids[cmd[2].decode().rsplit(".", 1)[-1]] = p
+                kids[cmd[2].decode()] = p          # the node's module
     return kids
+
+
+# the nodes' modules, as the launcher starts them (python -m MODULE)
+RECORDER, MASTER = NODES["recorder"][0], NODES["master"][0]
 
 
 def _expected(name: str, node: str, main: bool) -> tuple[int, int, int | None]:
     """(policy, rt priority, nice or None: any) the design gives a thread."""
-    if node == "recorder_node" and main:        # the writing thread
+    if node == RECORDER and main:               # the writing thread
         return SCHED_OTHER, 0, RECORDER_WRITER_NICE
     return (*_fifo(name, node), None)
 
@@ -81,7 +86,7 @@ def _fifo(name: str, node: str) -> tuple[int, int]:
         return SCHED_FIFO, LOOP_PRIORITY
     if name == "teleop_release":
         return SCHED_FIFO, RELEASE_PRIORITY
-    return SCHED_FIFO, RECORDER_PRIORITY if node == "recorder_node" else IO_PRIORITY
+    return SCHED_FIFO, RECORDER_PRIORITY if node == RECORDER else IO_PRIORITY
 
 
 @pytest.mark.slow
@@ -98,7 +103,7 @@ def test_realtime_run_under_cpu_load_loses_nothing(tmp_path):
                             timeout=60)
             # the loops run: every thread has its scheduling by now
             wait_for(lambda: any(n == "teleop_step" for n, _, _, _ in
-                                 _threads(kids["master_node"]).values()), timeout=60)
+                                 _threads(kids[MASTER]).values()), timeout=60)
             time.sleep(1.0)
             wrong = []
             for node, pid in kids.items():
