@@ -26,6 +26,7 @@ def test_garbage_live():
 
 
 @pytest.mark.slow
+@pytest.mark.realtime_host
 def test_realtime_link_stall():
     ev = faults_live.realtime_link_stall().evidence
     assert ev["status"] == 0

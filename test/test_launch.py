@@ -149,6 +149,7 @@ def test_ctrl_c_finishes_the_bag_and_stops_every_child(tmp_path):
 
 
 @pytest.mark.slow
+@pytest.mark.realtime_host
 def test_realtime_mode_sanity(tmp_path):
     bag = tmp_path / "rt.mcap"
     proc = launch("--mode", "realtime", "--duration", "3", "--bag", str(bag))

@@ -90,6 +90,7 @@ def _fifo(name: str, node: str) -> tuple[int, int]:
 
 
 @pytest.mark.slow
+@pytest.mark.realtime_host
 def test_realtime_run_under_cpu_load_loses_nothing(tmp_path):
     hogs = [subprocess.Popen([PY, "-c", "while True: pass"]) for _ in range(os.cpu_count() or 1)]
     bag = tmp_path / "loaded.mcap"

@@ -139,6 +139,7 @@ def test_estimated_contact_torque_tracks_mujoco_ground_truth():
 
 
 @pytest.mark.slow
+@pytest.mark.realtime_host
 def test_realtime_run_of_the_arms(tmp_path):
     """The 2-DOF scenario in real time (1/dt against the monotonic clock): every step of
     both arms recorded in order, no step started before its deadline, no sample delivered
