@@ -1,8 +1,9 @@
-"""The phase windows of a 1-DOF run, defined once from the path and the measured contact.
+"""The phase windows of a run, defined once from the path and the measured contact.
 
 Every metric and every document takes its windows from :func:`phase_windows` (the words are
 those of :mod:`teleop_runs.criteria`). From the path's start ``t_rise``, its plateau
-``t_rise + rise_time`` and its withdrawal ``t_fall`` (s), and the contact force f_e:
+``t_rise + rise_time`` and its withdrawal ``t_fall`` (s), and the contact force f_e (an
+arm's: the normal tip force; its path's times: :meth:`PathTimes.of_task_path`):
 
 - *free motion*: [t_rise, first contact) and [last release + margin, end); the margin is
   :func:`release_margin` of the run's own onset settling time (no free motion after the
@@ -13,8 +14,8 @@ those of :mod:`teleop_runs.criteria`). From the path's start ``t_rise``, its pla
 - *release*: [t_fall, last release + margin).
 
 :func:`hold_segment` decides the onset and hold from the samples of [first contact, t_fall)
-alone, so a streamed computation (:mod:`teleop_runs.metrics.one_dof`) keeps only that
-segment and gets the same windows.
+alone, so a streamed computation (:class:`teleop_runs.window_stream.WindowStream`) keeps
+only that segment and gets the same windows.
 """
 from __future__ import annotations
 
@@ -39,9 +40,25 @@ class PathTimes:
 
     @classmethod
     def of(cls, scenario) -> PathTimes:
-        """The times of a 1-DOF scenario's path."""
+        """The times of a scenario's path: a 1-DOF path's start, plateau and withdrawal; an
+        arm's task path's (:meth:`of_task_path`)."""
+        from teleop_scenario.kinds import ARM, kind
+        if kind(scenario) == ARM:
+            from teleop_scenario.arm import task_path
+            return cls.of_task_path(task_path(scenario))
         p = scenario.path
         return cls(float(p.t_rise), float(p.t_rise + p.rise_time), float(p.t_fall))
+
+    @classmethod
+    def of_task_path(cls, path) -> PathTimes:
+        """The times of an arm's task path (teleop_plants.task_path.TaskPath): its first
+        move (the start of the first segment whose waypoints differ), and the start and the
+        end of its ``hold`` segment (without one: the path's end, so no held window)."""
+        moves = [a for a, x0, x1, y0, y1 in zip(path.times, path.x, path.x[1:], path.y,
+                                               path.y[1:]) if (x0, y0) != (x1, y1)]
+        t_rise = float(moves[0]) if moves else float(path.times[-1])
+        hold = path.windows().get("hold", (path.times[-1], path.times[-1]))
+        return cls(t_rise, float(hold[0]), float(hold[1]))
 
 
 @dataclass(frozen=True)

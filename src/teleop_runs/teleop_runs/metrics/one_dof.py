@@ -20,8 +20,8 @@ thresholds those of :mod:`teleop_runs.criteria`. Units: rad, N·m, s.
 :class:`MetricsAccumulator` takes them a block of :data:`BLOCK` steps at a time, whatever
 the pieces it is fed; it keeps sums, maxima, the last max(d1, d2) steps for the delayed
 signals, and the samples of [first contact, t_fall) only (five columns: the windows of the
-onset and hold are decided on them, :func:`teleop_runs.phases.hold_segment`), so its memory
-does not grow with the run's length beyond that segment. :func:`compute_metrics` is the
+onset and hold are decided on them, :class:`teleop_runs.window_stream.WindowStream`), so its
+memory does not grow with the run's length beyond that segment. :func:`compute_metrics` is the
 same accumulator fed the whole table.
 """
 from __future__ import annotations
@@ -36,7 +36,8 @@ from teleop_scenario.config import Scenario
 
 from teleop_runs.blocks import BlockQueue
 from teleop_runs.criteria import CRITERIA
-from teleop_runs.phases import Hold, PathTimes, hold_segment
+from teleop_runs.phases import Hold, PathTimes
+from teleop_runs.window_stream import Delay, SumSq, WindowStream, rms
 
 NAN = float("nan")
 
@@ -100,66 +101,43 @@ class Metrics:
 BLOCK = 65536        # steps per block; the sums are taken block by block
 NEEDED = ("t", "x_s", "x_m", "f_e", "f_h", "f_h_hat", "f_e_hat")
 SLIDING = ("s_m", "s_s")      # only controllers with sliding variables have them
-SEGMENT = ("t", "f_e", "f_h", "f_e_hat", "f_e_T")    # kept over [first contact, t_fall)
+SEGMENT = ("f_h", "f_e_hat", "f_e_T")    # kept over [first contact, t_fall), with t and f_e
 
 
-class _Delay:
-    """x(step - d) of a signal fed block by block (NaN before the run's start)."""
-
-    def __init__(self, d: int):
-        self.d, self.tail, self.steps = d, np.empty(0), 0
-
-    def __call__(self, x: np.ndarray) -> np.ndarray:
-        n, d = len(x), self.d
-        both = np.concatenate([self.tail, x])
-        out = np.full(n, np.nan)
-        lo = max(0, d - self.steps)
-        if lo < n:
-            base = len(self.tail)
-            out[lo:] = both[base - d + lo:base - d + n]
-        self.tail = both[len(both) - d:] if d else np.empty(0)
-        self.steps += n
-        return out
-
-
-class _Sq:
-    """A running sum of squares and its count (an RMS)."""
-
-    def __init__(self):
-        self.total, self.count = 0.0, 0
-
-    def add(self, x: np.ndarray) -> None:
-        self.total += float(np.sum(np.square(x)))
-        self.count += x.size
-
-    @property
-    def rms(self) -> float:
-        return float(np.sqrt(self.total / self.count)) if self.count else NAN
-
-
-def _rms(x: np.ndarray) -> float:
-    return float(np.sqrt(np.mean(np.square(x)))) if x.size else NAN
+def _summarise(seg: dict[str, np.ndarray], hold: Hold, first: float) -> dict:
+    """The onset and hold numbers from the contact segment (``f``: f_e)."""
+    t, f_e = seg["t"], seg["f"]
+    held = t >= hold.held_start
+    onset = ~held
+    f_ht, f_et = seg["f_h"][held], seg["f_e_T"][held]
+    return {
+        "settling_time": hold.settled_at - first, "bounces": hold.bounces,
+        "hold_force_mean": float(np.mean(f_e[held])) if held.any() else NAN,
+        "hold_force_std": float(np.std(f_e[held])) if held.any() else NAN,
+        "hold_contact_fraction": float(np.mean(f_e[held] > 0.0)) if held.any() else NAN,
+        "force_ratio": (float(np.mean(f_ht) / np.mean(f_et))
+                        if held.any() and np.mean(f_et) > 0.0 else NAN),
+        "force_rms": rms(f_ht - f_et),
+        "f_e_error_onset": rms((f_e - seg["f_e_hat"])[onset]),
+        "f_e_error_held": rms((f_e - seg["f_e_hat"])[held])}
 
 
 class MetricsAccumulator:
-    """The :class:`Metrics` of a run fed in step order, a piece at a time (:meth:`add`)."""
+    """The :class:`Metrics` of a run fed in step order, a piece at a time (:meth:`add`);
+    the windows are streamed by :class:`teleop_runs.window_stream.WindowStream`."""
 
     def __init__(self, scenario: Scenario):
         self.d1, self.kp, self.kf = scenario.d1, scenario.kp, scenario.kf
         self.path = PathTimes.of(scenario)
         self.x_w = scenario.wall.x_w
-        self.steps, self.dt = 0, NAN
+        self.steps = 0
         self._queue = BlockQueue()
-        self._x_m = _Delay(scenario.d1)
-        self._f_e = _Delay(scenario.d2)
-        self._sq = {k: _Sq() for k in ("pre", "post", "f_h", "f_e")}
+        self._x_m = Delay(scenario.d1)
+        self._f_e = Delay(scenario.d2)
+        self._sq = {k: SumSq() for k in ("f_h", "f_e")}
         self._peak_pen: float | None = None
         self._peak_s: dict[str, float] | None = None   # set by the first piece
-        self._first = NAN                      # s, first contact
-        self._segment: list[dict[str, np.ndarray]] | None = None   # while in [first, t_fall)
-        self._hold: dict | None = None         # the hold's results, once decided
-        self._margin = math.inf
-        self._in_contact, self._release = False, NAN
+        self._windows = WindowStream(self.path, ("track",), SEGMENT, _summarise)
 
     def add(self, cols: Mapping[str, np.ndarray]) -> None:
         """The next steps of the run: the columns of :data:`NEEDED` and those of
@@ -176,10 +154,8 @@ class MetricsAccumulator:
 
     def _block(self, b: dict[str, np.ndarray]) -> None:
         n, t, f_e = len(b["t"]), b["t"], b["f_e"]
-        if math.isnan(self.dt) and n > 1:
-            self.dt = float(t[1] - t[0])
         track = b["x_s"] - self.kp * self._x_m(b["x_m"])
-        b["f_e_T"] = self.kf * self._f_e(f_e)
+        f_e_t = self.kf * self._f_e(f_e)
         self._sq["f_h"].add(b["f_h"] - b["f_h_hat"])
         self._sq["f_e"].add(f_e - b["f_e_hat"])
         pen = float(np.max(b["x_s"] - self.x_w))
@@ -188,79 +164,23 @@ class MetricsAccumulator:
         for c in self._peak_s:
             self._peak_s[c] = max(self._peak_s[c],
                                   float(np.max(np.abs(b[c][after]), initial=0.0)))
-        i = 0
-        if math.isnan(self._first):          # free motion before the first contact
-            touch = np.flatnonzero(f_e > 0.0)
-            i = int(touch[0]) if touch.size else n
-            pre = (t[:i] >= self.path.t_rise) & (np.arange(self.steps, self.steps + i) >= self.d1)
-            self._sq["pre"].add(track[:i][pre])
-            if i < n:
-                self._first, self._segment = float(t[i]), []
-        if self._segment is not None and i < n:   # in [first contact, t_fall)
-            j = i + int(np.count_nonzero(t[i:] < self.path.t_fall))
-            self._segment.append({c: b[c][i:j] for c in SEGMENT})
-            if j < n:
-                self._decide(self.path.t_fall)
-            i = j
-        if self._hold is not None and i < n:
-            self._after_hold(t[i:], f_e[i:] > 0.0, track[i:])
+        valid = np.arange(self.steps, self.steps + n) >= self.d1
+        self._windows.block(t, f_e, {"track": track}, valid,
+                            {"f_h": b["f_h"], "f_e_hat": b["f_e_hat"], "f_e_T": f_e_t})
         self.steps += n
-
-    def _decide(self, hold_end: float) -> None:
-        """The onset and hold from the kept segment; then the segment is dropped."""
-        seg = {c: np.concatenate([p[c] for p in self._segment]) for c in SEGMENT}
-        self._segment = None
-        t, f_e = seg["t"], seg["f_e"]
-        hold = hold_segment(t, f_e, self.path, hold_end) if len(t) else Hold()
-        self._margin = hold.margin
-        held = t >= hold.held_start
-        onset = ~held
-        f_ht, f_et = seg["f_h"][held], seg["f_e_T"][held]
-        self._hold = {
-            "settling_time": hold.settled_at - self._first, "bounces": hold.bounces,
-            "hold_force_mean": float(np.mean(f_e[held])) if held.any() else NAN,
-            "hold_force_std": float(np.std(f_e[held])) if held.any() else NAN,
-            "hold_contact_fraction": float(np.mean(f_e[held] > 0.0)) if held.any() else NAN,
-            "force_ratio": (float(np.mean(f_ht) / np.mean(f_et))
-                            if held.any() and np.mean(f_et) > 0.0 else NAN),
-            "force_rms": _rms(f_ht - f_et),
-            "f_e_error_onset": _rms((f_e - seg["f_e_hat"])[onset]),
-            "f_e_error_held": _rms((f_e - seg["f_e_hat"])[held])}
-        contacts = np.flatnonzero(f_e > 0.0)
-        self._in_contact = bool(len(f_e)) and f_e[-1] > 0.0
-        if contacts.size and not self._in_contact:
-            self._release = float(t[contacts[-1] + 1])
-
-    def _after_hold(self, t: np.ndarray, contact: np.ndarray, track: np.ndarray) -> None:
-        """Samples from t_fall on: the free motion after the last release plus the margin."""
-        touch = np.flatnonzero(contact)
-        k = 0
-        if touch.size:
-            self._sq["post"] = _Sq()
-            k = int(touch[-1]) + 1
-            self._in_contact = k == len(t)
-            self._release = NAN if self._in_contact else float(t[k])
-        elif self._in_contact:
-            self._in_contact, self._release = False, float(t[0])
-        if not self._in_contact and not math.isnan(self._release):
-            self._sq["post"].add(track[k:][t[k:] >= self._release + self._margin])
 
     def result(self, diverged: bool = False) -> Metrics:
         """The metrics of everything added so far."""
         if self._queue.n:
             self._block(self._queue.take(self._queue.n))
-        if self._segment is not None:
-            last = self._segment[-1]["t"] if self._segment[-1]["t"].size else [NAN]
-            self._decide(min(self.path.t_fall, float(last[-1]) + self.dt))
-        sq, h = self._sq, self._hold or {}
-        free = _Sq()
-        free.total, free.count = sq["pre"].total + sq["post"].total, sq["pre"].count + sq[
-            "post"].count
+        w = self._windows
+        w.finish()
+        sq, h = self._sq, w.held or {}
         peaks = self._peak_s or {}
         return Metrics(
-            tracking_rms=free.rms,
+            tracking_rms=w.free_rms("track"),
             peak_penetration=max(0.0, self._peak_pen) if self._peak_pen is not None else 0.0,
-            first_contact=self._first, settling_time=h.get("settling_time", NAN),
+            first_contact=w.first, settling_time=h.get("settling_time", NAN),
             bounces=h.get("bounces", 0),
             **{k: h.get(k, NAN) for k in ("hold_force_mean", "hold_force_std",
                                           "hold_contact_fraction", "force_ratio", "force_rms",
