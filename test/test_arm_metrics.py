@@ -1,14 +1,18 @@
 """The arm metrics read block by block (teleop_runs.metrics.arm): the block-streamed result
 equals the whole-array one, whatever the pieces fed, and the accumulator's memory is bounded
-by its block, not by the run's length."""
+by its block and the contact segment, not by the run's length. The arm's windows are the
+1-DOF ones (teleop_runs.phases) on the normal tip force: checked on synthetic traces with
+analytic answers."""
 
 from __future__ import annotations
 
 import math
 from pathlib import Path
 
+import numpy as np
 import pytest
 
+from teleop_runs.criteria import CRITERIA
 from teleop_runs.metrics.arm import ArmMetricsAccumulator, whole_run_arm_metrics
 from teleop_runs.kinds import compute_metrics, metrics_accumulator
 from teleop_runs.sim import run_reference
@@ -18,6 +22,7 @@ CONFIG = str(Path(__file__).resolve().parents[1] / "config" / "planar2.yaml")
 SHORT = ["path.times=[0.0, 0.3, 1.3, 2.3, 2.8, 3.5]", "path.x=[0.25, 0.25, 0.46, 0.46, 0.30, 0.25]",
          "path.y=[0.15, 0.15, 0.20, 0.20, 0.20, 0.15]",
          "path.phases=[start, contact, hold, release, return]"]
+SHORT_T_FALL = 2.3          # s, the end of SHORT's hold segment
 
 
 @pytest.fixture(scope="module")
@@ -30,7 +35,9 @@ def _flat(m) -> dict[str, float]:
     d = m.as_dict()
     out = {k: v for k, v in d.items() if k != "phases"}
     for name, p in d["phases"].items():
-        out.update({f"{name}.{k}": v for k, v in p.items()})
+        out.update({f"{name}.{k}": v for k, v in p.items() if k != "intervals"})
+        out.update({f"{name}.intervals.{i}": v for i, iv in enumerate(p["intervals"])
+                    for v in iv})
     return out
 
 
@@ -59,7 +66,8 @@ def test_block_streamed_equals_whole_array(run, block, sizes):
     sc, cols = run
     whole = whole_run_arm_metrics(cols, sc)
     assert whole.hold_force_mean > 1.0 and whole.peak_penetration > 0.0   # contact was made
-    assert whole.phases["hold"]["contact_share"] > 0.9
+    assert whole.phases["held_contact"]["contact_share"] > 0.9
+    assert whole.phases["free_motion"]["duration"] > 0.5
     acc = ArmMetricsAccumulator(sc, block=block)
     for piece in _pieces(cols, sizes):
         acc.add(piece)
@@ -79,7 +87,9 @@ def test_compute_and_the_kind_table_accumulator_are_the_streamed_one(run):
 
 def _held_bytes(acc: ArmMetricsAccumulator) -> int:
     held = sum(v.nbytes for p in acc._queue.pieces for v in p.values())
-    return held + (acc._tail.nbytes if acc._tail is not None else 0)
+    seg = acc._windows._segment or []
+    held += sum(v.nbytes for p in seg for v in p.values())
+    return held + sum(d.tail.nbytes for d in (acc._late, acc._wall) if d.tail is not None)
 
 
 def test_memory_does_not_grow_with_the_run_length(run):
@@ -97,5 +107,104 @@ def test_memory_does_not_grow_with_the_run_length(run):
         peaks.append(peak)
     assert peaks[0] == peaks[1]
     width = 5 + 8 * 2          # columns kept: t, both tips, 8 per-joint quantities (2 joints)
-    assert peaks[1] <= 8 * width * (block + 300) + 8 * 4 * sc.d1
+    segment = 5 * round(SHORT_T_FALL / sc.dt)     # five columns over [contact, t_fall)
+    assert peaks[1] <= 8 * (width * (block + 300) + 4 * sc.d1 + sc.d2 + segment)
     assert acc.result().tracking_rms == acc.result().tracking_rms    # a number, not NaN
+
+
+# ---- synthetic traces: the windows against analytic answers ----------------------------------
+def _synthetic(sc, f_n, p_err=None):
+    """Columns of a run whose slave sits at the start angles with a normal tip force f_n(t)
+    (N, a joint torque J_s^T (f_n, 0)), the master at the same angles (zero tracking error)
+    plus ``p_err(t)`` (m, added to the slave's tip x), the hand pushing exactly the wall's
+    force T2 later, and the observer exact."""
+    from teleop_plants.arm import tip_jacobians
+    from teleop_scenario import arm as arm_scenario
+    joints = arm_scenario.joints(sc)
+    n = sc.steps
+    t = np.arange(n) * sc.dt
+    q = np.tile(arm_scenario.initial_angles(sc, "slave"), (n, 1))
+    J = tip_jacobians(arm_scenario.arm_params(sc, "slave"), q)          # n × 2 × joints
+    f = np.stack([f_n(t), np.zeros(n)], axis=1)
+    tau_e = np.einsum("kij,ki->kj", J, f)
+    f_late = np.stack([np.concatenate([np.zeros(sc.d2), f[:n - sc.d2, 0]]), np.zeros(n)], 1)
+    tau_h = np.einsum("kij,ki->kj", J, f_late)
+    err = np.zeros(n) if p_err is None else p_err(t)
+    cols = {"t": t, "p_s_x": 0.3 + err, "p_s_y": np.full(n, 0.2), "p_m_x": np.full(n, 0.3),
+            "p_m_y": np.full(n, 0.2)}
+    for i, j in enumerate(joints):
+        for name, v in (("x_s", q[:, i]), ("x_m", q[:, i]), ("f_e", tau_e[:, i]),
+                        ("f_e_hat", tau_e[:, i]), ("f_h", tau_h[:, i]),
+                        ("f_h_hat", tau_h[:, i])):
+            cols[f"{name}__{j}"] = v
+    return cols
+
+
+# the path of the synthetic runs: first move 2 s, hold [13, 30) s (planar2.yaml's)
+SYN = ["duration=40.0"]
+
+
+def _follows_path(t):
+    """A force that merely follows the path: ramps up with the push (9-13 s), holds 5 N,
+    ramps down on the release (30-34 s)."""
+    return 5.0 * np.clip((t - 10.0) / 3.0, 0.0, 1.0) * np.clip((34.0 - t) / 4.0, 0.0, 1.0)
+
+
+def test_a_force_that_follows_the_path_has_zero_held_std():
+    from teleop_runs.phases import PathTimes
+    sc = load_scenario(CONFIG, controller="smc", overrides=SYN)
+    path = PathTimes.of(sc)
+    assert (path.t_rise, path.plateau, path.t_fall) == (2.0, 13.0, 30.0)
+    for m in (whole_run_arm_metrics(_synthetic(sc, _follows_path), sc),
+              compute_metrics(_synthetic(sc, _follows_path), sc)):
+        assert m.phases["held_contact"]["intervals"] == [[13.0, 30.0]]
+        assert m.hold_force_mean == pytest.approx(5.0, abs=1e-12)
+        assert m.hold_force_std == pytest.approx(0.0, abs=1e-12)
+        assert m.hold_contact_fraction == 1.0 and m.bounces == 0 and m.contact_onsets == 1
+        assert m.first_contact == pytest.approx(10.001)
+        assert m.settling_time == pytest.approx(12.85 - 10.001, abs=2e-3)  # within 5 % of 5 N
+        assert m.force_ratio == pytest.approx(1.0, abs=1e-12)   # the hand: the wall T2 later
+        assert m.force_rms == pytest.approx(0.0, abs=1e-12)
+        assert m.f_e_error_onset == 0.0 and m.f_e_error_held == 0.0
+        assert m.sustained_contact and not m.contact_oscillation
+
+
+def test_free_motion_excludes_the_release_transient():
+    """A 2 mm tracking error during the 0.5 s after the release must not count; the same
+    error in free motion proper does (RMS over the window, analytic)."""
+    sc = load_scenario(CONFIG, controller="smc", overrides=SYN)
+    release = 34.0                       # the force of _follows_path is zero from here on
+    base = compute_metrics(_synthetic(sc, _follows_path), sc)
+    transient = compute_metrics(_synthetic(
+        sc, _follows_path, lambda t: 0.002 * ((t >= release) & (t < release + 0.5))), sc)
+    margin = max(CRITERIA.min_margin, CRITERIA.margin_factor * base.settling_time)
+    assert margin > 0.5                  # the transient lies inside the settling margin
+    assert base.task_tracking_rms == 0.0 and transient.task_tracking_rms == 0.0
+    def bump(t):
+        return 0.002 * ((t >= 38.0) & (t < 39.0))
+    late = compute_metrics(_synthetic(sc, _follows_path, bump), sc)
+    t = np.arange(sc.steps) * sc.dt
+    free = np.zeros(sc.steps, bool)
+    for a, b in late.phases["free_motion"]["intervals"]:
+        free |= (t >= a) & (t < b)
+    assert late.phases["free_motion"]["intervals"][1][0] == pytest.approx(release + margin)
+    expected = 0.002 * np.sqrt(np.count_nonzero(bump(t) > 0) / np.count_nonzero(free))
+    assert late.task_tracking_rms == pytest.approx(expected, rel=1e-12)
+
+
+def test_an_impact_bounce_is_counted_not_lost_contact():
+    sc = load_scenario(CONFIG, controller="smc", overrides=SYN)
+
+    def bounce(t):
+        f = _follows_path(t)
+        return np.where((t >= 10.2) & (t < 10.25), 0.0, f)    # 50 ms off the wall at impact
+    for m in (whole_run_arm_metrics(_synthetic(sc, bounce), sc),
+              compute_metrics(_synthetic(sc, bounce), sc)):
+        assert m.bounces == 1 and m.contact_onsets == 2
+        assert m.hold_contact_fraction == 1.0 and m.sustained_contact
+
+
+def test_no_contact_says_so():
+    sc = load_scenario(CONFIG, controller="smc", overrides=SYN)
+    m = compute_metrics(_synthetic(sc, lambda t: np.zeros_like(t)), sc)
+    assert not m.contact and "no contact" in m.summary() and "nan" not in m.summary()

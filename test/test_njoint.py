@@ -115,7 +115,7 @@ def test_launch_csv_equals_teleop_sim_bytes(tmp_path):
     metrics = subprocess.run([PY, "-m", "teleop_analysis.bag.cli", "metrics", str(bag), *args,
                               "--json"], capture_output=True, text=True, timeout=60)
     assert metrics.returncode == 0, metrics.stderr
-    assert '"force_rms_error"' in metrics.stdout and '"phases"' in metrics.stdout
+    assert '"f_e_error_held"' in metrics.stdout and '"held_contact"' in metrics.stdout
 
 
 @pytest.mark.slow
@@ -131,11 +131,11 @@ def test_estimated_contact_torque_tracks_mujoco_ground_truth():
     contact = np.any(tau_e != 0.0, axis=1)
     scale = float(np.sqrt(np.mean(np.sum(tau_e[contact] ** 2, axis=1))))
     print(f"contact: RMS |tau_e| {scale:.3f} N·m, RMS error {m.f_e_rms_error_contact:.4f} N·m; "
-          f"hold force {m.hold_force_mean:.3f} ± {m.hold_force_std:.4f} N, tip-force RMS "
-          f"error {m.force_rms_error:.3f} N")
+          f"held force {m.hold_force_mean:.3f} ± {m.hold_force_std:.4f} N, tip-force RMS "
+          f"error onset {m.f_e_error_onset:.3f} N, held {m.f_e_error_held:.4f} N")
     assert m.f_e_rms_error_contact < 0.1 * scale
-    assert m.hold_force_mean > 1.0 and m.force_rms_error < 0.1 * m.hold_force_mean
-    assert m.phases["hold"]["force_rms_error"] < 0.02 * m.hold_force_mean
+    assert m.hold_force_mean > 1.0 and m.f_e_error_onset < 0.11 * m.hold_force_mean
+    assert m.f_e_error_held < 0.02 * m.hold_force_mean
 
 
 @pytest.mark.slow

@@ -174,14 +174,23 @@ def phase_windows(t: np.ndarray, f_e: np.ndarray, path: PathTimes,
     hold_end = min(path.t_fall, t_end)
     spans = contact_spans(f_e)
     if not spans:
-        free = ((path.t_rise, t_end),) if t_end > path.t_rise else ()
-        return Windows(free, (), (), (), hold_end=hold_end)
+        return assemble(path, t_end, hold_end)
     i0 = spans[0][0]
-    first = float(t[i0])
     seg = slice(i0, i0 + int(np.count_nonzero(t[i0:] < hold_end)))
     hold = hold_segment(t[seg], f_e[seg], path, hold_end, c)
-    released = spans[-1][1] < n
-    last_release = float(t[spans[-1][1]]) if released else NAN
+    last_release = float(t[spans[-1][1]]) if spans[-1][1] < n else NAN
+    return assemble(path, t_end, hold_end, float(t[i0]), hold, last_release)
+
+
+def assemble(path: PathTimes, t_end: float, hold_end: float, first: float = NAN,
+             hold: Hold = Hold(), last_release: float = NAN) -> Windows:
+    """The windows from the run's end ``t_end``, the hold's end, the first contact (NaN:
+    none), the hold (:func:`hold_segment`) and the last release (NaN: in contact at the
+    end), all in s: what :func:`phase_windows` and a streamed computation share."""
+    if math.isnan(first):
+        free = ((path.t_rise, t_end),) if t_end > path.t_rise else ()
+        return Windows(free, (), (), (), hold_end=hold_end)
+    released = not math.isnan(last_release)
     start = hold.held_start
     onset_end = hold_end if math.isnan(start) else start
     onset = ((first, onset_end),) if onset_end > first else ()

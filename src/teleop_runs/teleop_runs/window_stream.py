@@ -21,7 +21,7 @@ from collections.abc import Callable, Mapping, Sequence
 
 import numpy as np
 
-from teleop_runs.phases import Hold, PathTimes, hold_segment
+from teleop_runs.phases import Hold, PathTimes, Windows, assemble, hold_segment
 
 NAN = float("nan")
 
@@ -104,7 +104,7 @@ class WindowStream:
         self.held: dict | None = None    # summarise's numbers, once decided
         self._segment: list[dict[str, np.ndarray]] | None = None
         self._in_contact, self._release = False, NAN
-        self.dt = NAN
+        self.dt, self.t_last, self.hold_end = NAN, NAN, NAN
 
     def block(self, t: np.ndarray, f: np.ndarray, free: Mapping[str, np.ndarray],
               valid: np.ndarray, keep: Mapping[str, np.ndarray]) -> None:
@@ -113,6 +113,8 @@ class WindowStream:
         n = len(t)
         if math.isnan(self.dt) and n > 1:
             self.dt = float(t[1] - t[0])
+        if n:
+            self.t_last = float(t[-1])
         i = 0
         if math.isnan(self.first):          # free motion before the first contact
             touch = np.flatnonzero(f > 0.0)
@@ -136,7 +138,7 @@ class WindowStream:
     def _decide(self, hold_end: float) -> None:
         """The onset and hold from the kept segment; then the segment is dropped."""
         seg = {c: np.concatenate([p[c] for p in self._segment]) for c in self.keep}
-        self._segment = None
+        self._segment, self.hold_end = None, hold_end
         t, f = seg["t"], seg["f"]
         self.hold = hold_segment(t, f, self.path, hold_end) if len(t) else Hold()
         self.held = self.summarise(seg, self.hold, self.first)
@@ -176,3 +178,13 @@ class WindowStream:
     def last_release(self) -> float:
         """s; NaN: no contact, or in contact at the end."""
         return NAN if self._in_contact else self._release
+
+    def windows(self) -> Windows:
+        """The windows of the run fed so far (after :meth:`finish`), those
+        :func:`teleop_runs.phases.phase_windows` gives on the whole run."""
+        dt = 0.0 if math.isnan(self.dt) else self.dt
+        t_end = self.t_last + dt if not math.isnan(self.t_last) else 0.0
+        if self.hold is None:
+            return assemble(self.path, t_end, min(self.path.t_fall, t_end))
+        return assemble(self.path, t_end, self.hold_end, self.first, self.hold,
+                        self.last_release)

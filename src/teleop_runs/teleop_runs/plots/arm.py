@@ -9,7 +9,7 @@ import numpy as np
 from teleop_plants.joint_layouts import joint_field
 from teleop_scenario import arm as arm_scenario
 
-from teleop_runs.metrics.arm import contact_mask, tip_forces
+from teleop_runs.metrics.arm import tip_forces
 
 
 def contact_spans(t: np.ndarray, contact: np.ndarray) -> list[tuple[float, float]]:
@@ -26,8 +26,8 @@ def plot_arm_run(cols: Mapping[str, np.ndarray], scenario, out: str, title: str 
     joints = arm_scenario.joints(scenario)
     wall = arm_scenario.wall_spec(scenario)
     t = np.asarray(cols["t"])
-    contact = contact_mask(cols, joints)
     f_true, f_est = tip_forces(cols, scenario)
+    contact = f_true[:, 0] > 0.0          # the normal tip force (teleop_runs.metrics.arm)
     fig = plt.figure(figsize=(10, 10), constrained_layout=True)
     grid = fig.add_gridspec(3, 2)
     ax = fig.add_subplot(grid[0, 0])
