@@ -12,6 +12,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from arm_traces import SYN, follows_path, synthetic_arm_run
 from teleop_runs.criteria import CRITERIA
 from teleop_runs.metrics.arm import ArmMetricsAccumulator, whole_run_arm_metrics
 from teleop_runs.kinds import compute_metrics, metrics_accumulator
@@ -113,50 +114,13 @@ def test_memory_does_not_grow_with_the_run_length(run):
 
 
 # ---- synthetic traces: the windows against analytic answers ----------------------------------
-def _synthetic(sc, f_n, p_err=None):
-    """Columns of a run whose slave sits at the start angles with a normal tip force f_n(t)
-    (N, a joint torque J_s^T (f_n, 0)), the master at the same angles (zero tracking error)
-    plus ``p_err(t)`` (m, added to the slave's tip x), the hand pushing exactly the wall's
-    force T2 later, and the observer exact."""
-    from teleop_plants.arm import tip_jacobians
-    from teleop_scenario import arm as arm_scenario
-    joints = arm_scenario.joints(sc)
-    n = sc.steps
-    t = np.arange(n) * sc.dt
-    q = np.tile(arm_scenario.initial_angles(sc, "slave"), (n, 1))
-    J = tip_jacobians(arm_scenario.arm_params(sc, "slave"), q)          # n × 2 × joints
-    f = np.stack([f_n(t), np.zeros(n)], axis=1)
-    tau_e = np.einsum("kij,ki->kj", J, f)
-    f_late = np.stack([np.concatenate([np.zeros(sc.d2), f[:n - sc.d2, 0]]), np.zeros(n)], 1)
-    tau_h = np.einsum("kij,ki->kj", J, f_late)
-    err = np.zeros(n) if p_err is None else p_err(t)
-    cols = {"t": t, "p_s_x": 0.3 + err, "p_s_y": np.full(n, 0.2), "p_m_x": np.full(n, 0.3),
-            "p_m_y": np.full(n, 0.2)}
-    for i, j in enumerate(joints):
-        for name, v in (("x_s", q[:, i]), ("x_m", q[:, i]), ("f_e", tau_e[:, i]),
-                        ("f_e_hat", tau_e[:, i]), ("f_h", tau_h[:, i]),
-                        ("f_h_hat", tau_h[:, i])):
-            cols[f"{name}__{j}"] = v
-    return cols
-
-
-# the path of the synthetic runs: first move 2 s, hold [13, 30) s (planar2.yaml's)
-SYN = ["duration=40.0"]
-
-
-def _follows_path(t):
-    """A force that merely follows the path: ramps up with the push (9-13 s), holds 5 N,
-    ramps down on the release (30-34 s)."""
-    return 5.0 * np.clip((t - 10.0) / 3.0, 0.0, 1.0) * np.clip((34.0 - t) / 4.0, 0.0, 1.0)
-
-
 def test_a_force_that_follows_the_path_has_zero_held_std():
     from teleop_runs.phases import PathTimes
     sc = load_scenario(CONFIG, controller="smc", overrides=SYN)
     path = PathTimes.of(sc)
     assert (path.t_rise, path.plateau, path.t_fall) == (2.0, 13.0, 30.0)
-    for m in (whole_run_arm_metrics(_synthetic(sc, _follows_path), sc),
-              compute_metrics(_synthetic(sc, _follows_path), sc)):
+    for m in (whole_run_arm_metrics(synthetic_arm_run(sc, follows_path), sc),
+              compute_metrics(synthetic_arm_run(sc, follows_path), sc)):
         assert m.phases["held_contact"]["intervals"] == [[13.0, 30.0]]
         assert m.hold_force_mean == pytest.approx(5.0, abs=1e-12)
         assert m.hold_force_std == pytest.approx(0.0, abs=1e-12)
@@ -173,16 +137,16 @@ def test_free_motion_excludes_the_release_transient():
     """A 2 mm tracking error during the 0.5 s after the release must not count; the same
     error in free motion proper does (RMS over the window, analytic)."""
     sc = load_scenario(CONFIG, controller="smc", overrides=SYN)
-    release = 34.0                       # the force of _follows_path is zero from here on
-    base = compute_metrics(_synthetic(sc, _follows_path), sc)
-    transient = compute_metrics(_synthetic(
-        sc, _follows_path, lambda t: 0.002 * ((t >= release) & (t < release + 0.5))), sc)
+    release = 34.0                       # the force of follows_path is zero from here on
+    base = compute_metrics(synthetic_arm_run(sc, follows_path), sc)
+    transient = compute_metrics(synthetic_arm_run(
+        sc, follows_path, lambda t: 0.002 * ((t >= release) & (t < release + 0.5))), sc)
     margin = max(CRITERIA.min_margin, CRITERIA.margin_factor * base.settling_time)
     assert margin > 0.5                  # the transient lies inside the settling margin
     assert base.task_tracking_rms == 0.0 and transient.task_tracking_rms == 0.0
     def bump(t):
         return 0.002 * ((t >= 38.0) & (t < 39.0))
-    late = compute_metrics(_synthetic(sc, _follows_path, bump), sc)
+    late = compute_metrics(synthetic_arm_run(sc, follows_path, bump), sc)
     t = np.arange(sc.steps) * sc.dt
     free = np.zeros(sc.steps, bool)
     for a, b in late.phases["free_motion"]["intervals"]:
@@ -196,15 +160,15 @@ def test_an_impact_bounce_is_counted_not_lost_contact():
     sc = load_scenario(CONFIG, controller="smc", overrides=SYN)
 
     def bounce(t):
-        f = _follows_path(t)
+        f = follows_path(t)
         return np.where((t >= 10.2) & (t < 10.25), 0.0, f)    # 50 ms off the wall at impact
-    for m in (whole_run_arm_metrics(_synthetic(sc, bounce), sc),
-              compute_metrics(_synthetic(sc, bounce), sc)):
+    for m in (whole_run_arm_metrics(synthetic_arm_run(sc, bounce), sc),
+              compute_metrics(synthetic_arm_run(sc, bounce), sc)):
         assert m.bounces == 1 and m.contact_onsets == 2
         assert m.hold_contact_fraction == 1.0 and m.sustained_contact
 
 
 def test_no_contact_says_so():
     sc = load_scenario(CONFIG, controller="smc", overrides=SYN)
-    m = compute_metrics(_synthetic(sc, lambda t: np.zeros_like(t)), sc)
+    m = compute_metrics(synthetic_arm_run(sc, lambda t: np.zeros_like(t)), sc)
     assert not m.contact and "no contact" in m.summary() and "nan" not in m.summary()

@@ -95,3 +95,31 @@ def test_time_domain_bisection_finds_the_edge(monkeypatch):
     assert r.max_delay == pytest.approx(r.bracket[0])
     assert len(calls) <= 12
     assert ns.max_delay_time_domain(sc, lo=0.2, hi=0.5).max_delay is None
+
+
+def test_time_domain_judge_uses_the_held_window_and_the_criteria():
+    """The bisection's judge accepts a run that holds the push, and rejects one that loses
+    contact in the held window, one that oscillates there, and one that never touches; an
+    impact bounce alone is not a loss of contact (synthetic traces, teleop_runs.phases)."""
+    from arm_traces import SYN, follows_path, synthetic_arm_run
+    from teleop_runs.kinds import compute_metrics
+    sc = load_scenario(CONFIG, overrides=SYN)
+
+    def judge(f):
+        cols = synthetic_arm_run(sc, f)
+        return ns.judge_stable(compute_metrics(cols, sc), cols, sc)
+
+    def bounce(t):
+        return np.where((t >= 10.2) & (t < 10.25), 0.0, follows_path(t))
+
+    def lost(t):       # off the wall for 50 ms of every second from 20 s: never settles
+        return np.where((t >= 20.0) & (t % 1.0 < 0.05), 0.0, follows_path(t))
+
+    def oscillates(t):
+        return follows_path(t) * (1.0 + 0.5 * np.sin(2 * np.pi * 3.0 * t))
+    assert judge(follows_path)[0] and judge(bounce)[0]
+    ok, why = judge(lost)
+    assert not ok and "sustained contact" in why
+    ok, why = judge(oscillates)
+    assert not ok and "oscillation" in why
+    assert judge(lambda t: np.zeros_like(t)) == (False, "no contact")

@@ -22,7 +22,9 @@ form). Otherwise the two-port criterion does not apply to the loop; what does ap
   whatever M(q)): the paper's idealised statement, independent of the robot;
 * :func:`max_delay_time_domain`: bisection of the largest delay T1 = T2 = T (whole
   samples) for which the full nonlinear run (teleop_runs.sim, MuJoCo contact and all)
-  stays bounded and comes to rest after the release — evidence, not a certificate.
+  stays bounded, keeps sustained contact without contact oscillation in the held-contact
+  window (teleop_runs.phases, teleop_runs.criteria) and comes to rest after the release —
+  evidence, not a certificate.
 """
 from __future__ import annotations
 
@@ -170,52 +172,59 @@ REST_WINDOW = 3.0      # s at the end of the run: the arms must have come to res
 REST_SPEED = 0.05      # rad/s: the largest joint speed "at rest"
 
 
-def bounded_run(scenario, delay_steps: int) -> tuple[bool, str]:
-    """Run the scenario with T1 = T2 = delay_steps · dt: (stable, why). Stable
-    (teleop_runs.criteria, the definitions of the 1-DOF documents): not diverged, sustained
-    contact in the second half of the ``hold`` phase (the held window: f ≠ 0 during at least
-    ``contact_kept`` of it), no contact oscillation there (std of the normal force at most
-    ``oscillation_cv`` of its mean), and every joint of both arms slower than REST_SPEED
-    over the last REST_WINDOW s."""
-    from teleop_runs.criteria import CRITERIA
-    from teleop_runs.metrics.arm import contact_mask, tip_forces
-    from teleop_runs.sim import run_reference
-    from teleop_plants.joint_layouts import joint_field
+def delayed_scenario(scenario, delay_steps: int):
+    """The scenario with T1 = T2 = delay_steps · dt, its case's model kept."""
     from teleop_scenario.config import scenario_from_values
     values = {k: v for k, v in scenario.values.items()}
     values["channel"] = dict(values["channel"], T1=delay_steps * scenario.dt,
                              T2=delay_steps * scenario.dt)
     values["cases"] = {scenario.case: {"m_hat_scale": 1.0, "c_hat_scale": 1.0}}
-    sc = scenario_from_values(values)
-    result = run_reference(sc)
-    if result.diverged:
-        return False, f"diverged at t = {result.diverged_at:.3f} s"
-    cols = result.trajectory.table()
+    return scenario_from_values(values)
+
+
+def judge_stable(metrics, cols, scenario) -> tuple[bool, str]:
+    """(stable, why) of an arm run, in the words of teleop_runs.criteria and on the windows
+    of teleop_runs.phases (the 1-DOF documents' definitions): not diverged, *sustained
+    contact* in the held-contact window, no *contact oscillation* there, and every joint of
+    both arms slower than REST_SPEED over the last REST_WINDOW s."""
+    from teleop_plants.joint_layouts import joint_field
+    from teleop_runs.criteria import CRITERIA
+    m = metrics
+    if m.diverged:
+        return False, "diverged"
+    if not m.contact:
+        return False, "no contact"
+    if not m.sustained_contact:
+        share = m.hold_contact_fraction
+        return False, ("no held-contact window" if share != share else
+                       f"no sustained contact in the held window ({share:.1%} < "
+                       f"{CRITERIA.contact_kept:.0%} of it in contact)")
+    note = f", held force {m.hold_force_mean:.3g} ± {m.hold_force_std:.3g} N"
+    if m.contact_oscillation:
+        return False, (f"contact oscillation in the held window (std > "
+                       f"{CRITERIA.oscillation_cv:.0%} of the mean){note}")
     t = cols["t"]
-    joints = arm_scenario.joints(sc)
-    note = ""
-    windows = arm_scenario.task_path(sc).windows()
-    if "hold" in windows:
-        a, b = windows["hold"]
-        late = (t >= 0.5 * (a + b)) & (t <= b)
-        contact = contact_mask(cols, joints)[late]
-        if late.any() and contact.mean() < CRITERIA.contact_kept:
-            lost = int((~contact).sum())
-            return False, (f"lost contact in the held push ({lost} of the {contact.size} "
-                           f"samples of its second half)")
-        if late.any():
-            f = tip_forces({k: v[late] for k, v in cols.items()}, sc)[0][:, 0]
-            note = f", held-push force {f.mean():.3g} ± {f.std():.3g} N"
-            if not f.std() <= CRITERIA.oscillation_cv * abs(f.mean()):
-                return False, f"contact oscillation in the held push{note}"
     rest = t >= t[-1] - REST_WINDOW
     speed = 0.0
-    for j in joints:
+    for j in arm_scenario.joints(scenario):
         speed = max(speed, float(np.max(np.abs(cols[joint_field("v_m", j)][rest]))),
                     float(np.max(np.abs(cols[joint_field("v_s", j)][rest]))))
     if speed > REST_SPEED:
         return False, f"not at rest at the end (joint speed {speed:.3g} rad/s){note}"
-    return True, f"bounded, at rest at the end{note}"
+    return True, f"bounded, sustained contact, at rest at the end{note}"
+
+
+def bounded_run(scenario, delay_steps: int) -> tuple[bool, str]:
+    """Run the scenario with T1 = T2 = delay_steps · dt on the reference simulator:
+    (stable, why) by :func:`judge_stable`."""
+    from teleop_runs.kinds import compute_metrics
+    from teleop_runs.sim import run_reference
+    sc = delayed_scenario(scenario, delay_steps)
+    result = run_reference(sc)
+    if result.diverged:
+        return False, f"diverged at t = {result.diverged_at:.3f} s"
+    cols = result.trajectory.table()
+    return judge_stable(compute_metrics(cols, sc), cols, sc)
 
 
 @dataclass
