@@ -91,10 +91,10 @@ compare: venv
 # Every generated document (REPORT.md, COMPARISON.md, NJOINT.md and their CSVs) in one
 # command, a progress line per run; each records its scenario and code hashes and its
 # command in docs/report/provenance.json (test/test_provenance.py checks them).
+# teleop-report writes NJOINT.md and its CSVs from the same 2-DOF runs as REPORT.md's section.
 docs: venv
 	$(VENV)/bin/teleop-report
 	$(VENV)/bin/teleop-compare
-	$(VPY) -m teleop_analysis.njoint_report
 
 bench: venv
 	$(VPY) bench/run.py

@@ -62,10 +62,11 @@ def test_describe_without_a_readable_bag(tmp_path):
 @pytest.mark.slow
 def test_njoint_report_records_the_divergence_as_measured(tmp_path):
     from teleop_analysis import njoint_report
+    from teleop_analysis.njoint.tables import metrics_table
     sc = load_scenario(CONFIG, controller="smc", case="over", duration=1.2)
     run = njoint_report.launch(njoint_report.Run("smc", "over", sc), tmp_path, lambda s: None)
     assert run.status == 1 and run.diverged_at == pytest.approx(0.757, abs=0.01)
     assert run.divergence is not None and run.divergence.side == "slave"
-    table = njoint_report.metrics_table([run])
+    table = metrics_table([run])
     assert "DIVERGED at 0.757 s" in table and "tau_s__" in table
     assert not njoint_report.failed_runs([run])       # a measured outcome, not a failure

@@ -1,4 +1,4 @@
-"""The 2-DOF experiment of the report (issue 15): the paper's n-DOF statement, measured.
+"""The 2-DOF experiment of the report: the paper's n-DOF statement, measured.
 
 ``python -m teleop_analysis.njoint_report [--out DIR] [--duration S] [--no-max-delay]`` runs
 config/planar2.yaml through the distributed system (lock-step, the same Launcher as
@@ -6,12 +6,15 @@ teleop-report) for the controllers with an n-joint form, nominal case, and the p
 under Table 2's over/under cases; checks each bag bit-exact against the reference simulator;
 writes DIR/NJOINT.md (default docs/report/) with task-space figures (the tips' paths, master
 against slave; the contact force, MuJoCo's against the observer's), the metrics on the phase
-windows of the path, the stability analysis (teleop_analysis.njoint_stability) and a verdict
-on the paper's statement with its criterion.
+windows (teleop_runs.phases), the stability analysis (teleop_analysis.njoint_stability),
+the boundary-layer sweep (teleop_analysis.njoint.phi_sweep) and a verdict on the paper's
+statement with its criterion (teleop_analysis.njoint.verdict).
 
 A separate module and command so that teleop-report can include it without this module
 importing it: ``njoint_report.run(out, duration, max_delay, echo) -> Section`` returns the
-markdown and the figure names (the lead's hook).
+markdown, the figure names and the runs, and writes DIR/NJOINT.md, njoint_metrics.csv and
+njoint_phi_sweep.csv from those same runs, with their provenance record; so REPORT.md's
+2-DOF section and NJOINT.md are one computation.
 """
 from __future__ import annotations
 
@@ -22,22 +25,20 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
-import numpy as np
 
-from teleop_runs.criteria import CRITERIA
 from teleop_scenario.config import default_config_path
 
 from .cases import heaviest_case, reference_case
-from .provenance import stamp_written
+from .njoint import phi_sweep, tables
+from .njoint import verdict as criterion
+from .njoint.figures import fig_forces, fig_paths
+from .provenance import Provenance, stamp
 
 PROG = "njoint_report"
 CONFIG = "planar2.yaml"
 CONTROLLERS = ("impedance", "smc", "pd", "wave", "tdpa")
 CASE_CONTROLLERS = ("impedance", "smc")
-# the criterion, fixed before the runs (see _verdict)
-FORCE_LIMIT = CRITERIA.estimation          # hold-phase RMS tip-force error / mean force
-TRACK_LIMIT = CRITERIA.arm_tracking        # m, free-motion tip tracking RMS
-PENETRATION_LIMIT = CRITERIA.arm_penetration   # m
+DOCUMENTS = ("NJOINT.md", "njoint_metrics.csv", "njoint_phi_sweep.csv")
 
 
 @dataclass
@@ -68,6 +69,7 @@ class Section:
     markdown: str
     figures: list[str] = field(default_factory=list)
     runs: list[Run] = field(default_factory=list)
+    phi_rows: list = field(default_factory=list)     # njoint.phi_sweep.PhiRow
 
 
 def _scenario(controller: str, case: str, duration: float | None, overrides=()):
@@ -144,135 +146,21 @@ def launch(run: Run, bags: Path, echo) -> Run:
     return run
 
 
-# ---- figures -------------------------------------------------------------------------------
-def _plt():
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-    return plt
-
-
-def fig_paths(runs: list[Run], path: Path, wall) -> None:
-    plt = _plt()
-    fig, axes = plt.subplots(1, len(runs), figsize=(5 * len(runs), 4.6), squeeze=False,
-                             constrained_layout=True)
-    for ax, r in zip(axes[0], runs):
-        c = r.cols
-        ax.plot(c["p_d_x"], c["p_d_y"], "k:", lw=1, label="operator's target $p_d$")
-        ax.plot(c["p_m_x"], c["p_m_y"], lw=1.2, label="master tip")
-        ax.plot(c["p_s_x"], c["p_s_y"], "--", lw=1.2, label="slave tip")
-        ax.axvline(wall.x_w - wall.radius, color="r", lw=0.8, ls="--",
-                   label="wall (tip centre at contact)")
-        ax.set_title(f"{r.controller}, {r.case}")
-        ax.set_xlabel("x (m)")
-        ax.set_ylabel("y (m)")
-        ax.set_aspect("equal", adjustable="datalim")
-        ax.grid(alpha=0.3)
-        ax.legend(fontsize=7, loc="lower left")
-    fig.suptitle("End-effector paths in the arm's plane, master against slave")
-    fig.savefig(path, dpi=90)
-    plt.close(fig)
-
-
-def fig_forces(runs: list[Run], path: Path) -> None:
-    from teleop_runs.metrics.arm import contact_mask, tip_forces
-    plt = _plt()
-    fig, axes = plt.subplots(len(runs), 2, figsize=(12, 3.2 * len(runs)), squeeze=False,
-                             constrained_layout=True)
-    for row, r in zip(axes, runs):
-        c, sc = r.cols, r.scenario
-        t = c["t"]
-        f, f_hat = tip_forces(c, sc)
-        joints = sc.values["robots"]["joints"]
-        contact = contact_mask(c, joints)
-        for ax in row:
-            if contact.any():
-                a, b = t[np.argmax(contact)], t[len(contact) - 1 - np.argmax(contact[::-1])]
-                ax.axvspan(a, b, color="0.92", zorder=0)
-            ax.grid(alpha=0.3)
-        row[0].plot(t, f[:, 0], lw=1, label="normal force $f_{e,x}$, MuJoCo")
-        row[0].plot(t, f_hat[:, 0], "--", lw=1, label=r"$\hat f_{e,x}$, observer")
-        row[0].plot(t, f[:, 1], lw=1, label="$f_{e,y}$, MuJoCo")
-        row[0].plot(t, f_hat[:, 1], "--", lw=1, label=r"$\hat f_{e,y}$, observer")
-        row[0].set_ylabel("tip force (N)")
-        row[0].set_title(f"{r.controller}, {r.case}: contact force, task space")
-        for j in joints:
-            row[1].plot(t, c[f"f_e__{j}"], lw=1, label=fr"$\tau_e$ {j}, MuJoCo")
-            row[1].plot(t, c[f"f_e_hat__{j}"], "--", lw=1, label=fr"$\hat\tau_e$ {j}")
-        row[1].set_ylabel("joint torque (N·m)")
-        row[1].set_title("the same in joint space")
-        for ax in row:
-            ax.legend(fontsize=7, ncol=2, loc="lower right")
-    for ax in axes[-1]:
-        ax.set_xlabel("time (s)")
-    fig.savefig(path, dpi=90)
-    plt.close(fig)
-
-
-# ---- tables and the verdict ------------------------------------------------------------------
-def _f(x, scale=1.0, nd=3) -> str:
-    return "n/a" if x is None or x != x else f"{x * scale:.{nd}f}"
-
-
-def metrics_table(runs: list[Run]) -> str:
-    head = ("| run | bit-exact | tracking RMS free (rad) | tips (mm) | peak penetration (mm) "
-            "| hold force (N) | tip-force RMS error, contact (N) | τ_e RMS error, contact (N·m) "
-            "| τ_h RMS error (N·m) |")
-    lines = [head, "|" + "---|" * 9]
-    for r in runs:
-        m = r.metrics
-        if m is None:
-            lines.append(f"| {r.controller}, {r.case} | – | {r.note} |" + " |" * 6)
-            continue
-        lines.append(
-            f"| {r.controller}, {r.case}"
-            + (f" (DIVERGED at {r.diverged_at:.3f} s)" if m.diverged else "") + " | "
-            f"{'yes' if r.bit_exact else 'NO'} | {_f(m.tracking_rms, 1, 5)} | "
-            f"{_f(m.task_tracking_rms, 1e3, 2)} | {_f(m.peak_penetration, 1e3, 3)} | "
-            f"{_f(m.hold_force_mean)} ± {_f(m.hold_force_std)} | {_f(m.force_rms_error)} | "
-            f"{_f(m.f_e_rms_error_contact, 1, 4)} | {_f(m.f_h_rms_error, 1, 4)} |")
-    return "\n".join(lines)
-
-
-def phase_table(r: Run) -> str:
-    lines = ["| phase | window (s) | contact | tip tracking RMS, free (mm) | normal force (N) "
-             "| tip-force RMS error (N) |", "|---|---|---|---|---|---|"]
-    for name, p in r.metrics.phases.items():
-        lines.append(f"| {name} | {p['start']:g}–{p['end']:g} | {p['contact_share'] * 100:.0f} % | "
-                     f"{_f(p['task_tracking_rms'], 1e3, 2)} | {_f(p['force_mean'])} | "
-                     f"{_f(p['force_rms_error'])} |")
-    return "\n".join(lines)
-
-
-def verdict(runs: list[Run]) -> tuple[str, list[str]]:  # noqa: C901 (one table of checks)
-    """The criterion (fixed before the runs): for each of the paper's two controllers in the
-    nominal case, the run (a) stays bounded, (b) has a hold-phase tip-force RMS error at most
-    FORCE_LIMIT of the mean normal force, (c) tracks in free motion within TRACK_LIMIT, (d)
-    penetrates the wall at most PENETRATION_LIMIT, and (e) the distributed run equals the
-    reference bit for bit."""
+# ---- the verdict ---------------------------------------------------------------------------
+def verdict(runs: list[Run]) -> tuple[str, list[str]]:
+    """The criterion (:mod:`.njoint.verdict`, fixed before the runs) on each of the paper's
+    two controllers in the exact-model case: the verdict's words and one line per run."""
+    ref = reference_case(file_cases())
     rows, passed = [], []
     for r in runs:
-        if r.case != reference_case(file_cases()) or r.controller not in CASE_CONTROLLERS:
+        if r.case != ref or r.controller not in CASE_CONTROLLERS:
             continue
-        m = r.metrics
-        if m is None:
+        if r.metrics is None:
             rows.append(f"{r.controller}: no run ({r.note})")
             passed.append((r.controller, False))
             continue
-        hold = m.phases.get("hold", {})
-        ratio = (hold.get("force_rms_error", float("nan")) / m.hold_force_mean
-                 if m.hold_force_mean == m.hold_force_mean else float("nan"))
-        checks = {"bounded": not m.diverged,
-                  f"hold force error ≤ {FORCE_LIMIT:.0%}": ratio <= FORCE_LIMIT,
-                  f"free tracking ≤ {TRACK_LIMIT * 1e3:g} mm": m.task_tracking_rms <= TRACK_LIMIT,
-                  f"penetration ≤ {PENETRATION_LIMIT * 1e3:g} mm":
-                      m.peak_penetration <= PENETRATION_LIMIT,
-                  "bit-exact": bool(r.bit_exact)}
-        passed.append((r.controller, all(checks.values())))
-        rows.append(f"{r.controller}: " + ", ".join(
-            f"{k} {'✓' if v else '✗'}" for k, v in checks.items())
-            + f" (hold force error {ratio:.1%}, tips {m.task_tracking_rms * 1e3:.2f} mm, "
-              f"penetration {m.peak_penetration * 1e3:.3f} mm)")
+        passed.append((r.controller, criterion.passes(r.metrics, r.bit_exact)))
+        rows.append(f"{r.controller}: " + criterion.check_row(r.metrics, r.bit_exact))
     good = [c for c, ok in passed if ok]
     bad = [c for c, ok in passed if not ok]
     if passed and not bad:
@@ -294,13 +182,16 @@ def stability_text(scenario, max_delay: bool, echo) -> tuple[str, dict]:
 
 def run(out: Path, duration: float | None = None, max_delay: bool = True,
         echo=lambda s: print(f"{PROG}: {s}", file=sys.stderr), overrides=(),
-        bags: Path | None = None) -> Section:
-    """Run the 2-DOF experiment, write its figures into ``out``; the markdown section.
+        bags: Path | None = None, phis=phi_sweep.DEFAULT_PHIS,
+        command: str | None = None) -> Section:
+    """Run the 2-DOF experiment; write its figures and its documents into ``out``
+    (NJOINT.md, njoint_metrics.csv, njoint_phi_sweep.csv, recorded in provenance.json);
+    the markdown section.
 
     Parameters
     ----------
     out : Path
-        Folder of the figures (and of ``bags/`` unless ``bags`` is given).
+        Folder of the figures and documents (and of ``bags/`` unless ``bags`` is given).
     duration : float, optional
         s, every run's simulated time (None: the scenario file's).
     max_delay : bool
@@ -311,6 +202,10 @@ def run(out: Path, duration: float | None = None, max_delay: bool = True,
         ``section.key=value`` items applied to every run's scenario (teleop-sim's --set).
     bags : Path, optional
         Where the runs' bags go (default ``out/bags``).
+    phis : sequence of float
+        rad/s, the boundary layers of the φ sweep (reference runs, smc, exact model).
+    command : str, optional
+        The command recorded in the provenance (default: this process's command line).
     """
     from teleop_scenario.arm import wall_spec
     bags = bags if bags is not None else out / "bags"
@@ -335,13 +230,29 @@ def run(out: Path, duration: float | None = None, max_delay: bool = True,
     for ctrl in CASE_CONTROLLERS:
         text, stab[ctrl] = stability_text(_scenario(ctrl, ref, None), max_delay, echo)
         stab_lines.append(f"`{ctrl}`:\n\n```\n{text}\n```\n")
-    word, rows = verdict(runs)
+    rows = phi_sweep.run_sweep(
+        lambda extra: _scenario(phi_sweep.CONTROLLER, ref, duration, [*overrides, *extra]),
+        phis, echo) if phis else []
+    word, checks = verdict(runs)
     wall = time.monotonic() - start
-    md = _markdown(runs, base, figures, stab_lines, stab, word, rows, wall, max_delay)
-    return Section(md, figures, runs)
+    md = _markdown(runs, base, figures, stab_lines, stab, word, checks, wall, max_delay, rows)
+    section = Section(md, figures, runs, rows)
+    write_documents(out, section, command)
+    return section
 
 
-def _markdown(runs, base, figures, stab_lines, stab, word, rows, wall, max_delay) -> str:
+def write_documents(out: Path, section: Section, command: str | None = None) -> list[str]:
+    """NJOINT.md, njoint_metrics.csv and njoint_phi_sweep.csv of ``section`` into ``out``,
+    recorded in its provenance.json (the scenario file and the analysis code); their names."""
+    (out / "NJOINT.md").write_text("# " + section.markdown.lstrip("# ") + "\n")
+    tables.write_runs_csv(out / "njoint_metrics.csv", section.runs)
+    tables.write_phi_csv(out / "njoint_phi_sweep.csv", section.phi_rows)
+    stamp(out, DOCUMENTS, Provenance.now([default_config_path(CONFIG)], command))
+    return list(DOCUMENTS)
+
+
+def _markdown(runs, base, figures, stab_lines, stab, word, rows, wall, max_delay,
+              phi_rows=()) -> str:
     ref = reference_case(file_cases())
     nom = {r.controller: r for r in runs if r.case == ref and r.metrics is not None}
     v = base.values
@@ -363,38 +274,69 @@ def _markdown(runs, base, figures, stab_lines, stab, word, rows, wall, max_delay
         "",
     ]
     parts += [f"![{f}]({f})" for f in figures] + [""]
-    parts += ["### Metrics", "", metrics_table(runs), "",
-              "Tracking: free motion (no contact), |q_s − kp q_m(t − T1)| and the tips' "
-              "|p_s − p_m(t − T1)|. Forces: MuJoCo's contact torque (−qfrc_constraint) against "
-              "the observer's, in joint space and as tip forces J_s^-T τ (N). Hold force: the "
-              "normal force over the `hold` phase, mean ± standard deviation.", ""]
+    parts += ["### Metrics", "", tables.metrics_table(runs), "",
+              "The phase windows are the 1-DOF runs' (see the definitions), fed with the "
+              "normal tip force (contact: above zero) and the path's first move, and the "
+              "start and end of its `hold` segment. Tracking: over the free-motion window, "
+              "|q_s − kp q_m(t − T1)| and the tips' |p_s − p_m(t − T1)|. Held force: the "
+              "normal force over the held-contact window. Hand/wall: the hand's normal force "
+              "on the master's tip over kf times the wall's normal force T2 earlier, in held "
+              "contact. Tip-force error: MuJoCo's contact force (J_s^-T of −qfrc_constraint) "
+              "against the observer's, RMS in the contact-onset and the held window. One row "
+              "per run in `njoint_metrics.csv`.", ""]
     for ctrl in CASE_CONTROLLERS:
         if ctrl in nom:
-            parts += [f"Phase windows, {ctrl}, nominal:", "", phase_table(nom[ctrl]), ""]
+            parts += [f"Phase windows, {ctrl}, nominal:", "", tables.phase_table(
+                nom[ctrl].metrics), ""]
     parts += ["### Stability for n joints", "",
               "Linearised about the held push (teleop_analysis.njoint_stability, "
               "docs/stability.md): where M(q*) and the gravity stiffness are diagonal the loop "
               "is n 1-DOF two-ports and Llewellyn's criterion applies per joint; otherwise "
               "the two-port criterion does not apply, and the time-domain bisection of the "
               "largest delay T1 = T2 for which the full nonlinear run stays bounded, keeps "
-              "contact through the held push and comes to rest is given instead "
+              "sustained contact without contact oscillation in the held window and comes "
+              "to rest is given instead "
               + ("(run here)." if max_delay else "(not run: --no-max-delay)."), ""]
     parts += [*stab_lines, ""]
     parts += cases_text(runs, stab)
     parts += ["### Verdict", "",
               f"Criterion (fixed before the runs): for both of the paper's controllers in the "
               f"{ref} case, the distributed run equals the reference bit for bit, stays "
-              f"bounded, its hold-phase tip-force RMS error is at most {FORCE_LIMIT:.0%} of "
-              f"the mean normal force, the tips track within {TRACK_LIMIT * 1e3:g} mm RMS in "
-              f"free motion, and the slave penetrates the wall by at most "
-              f"{PENETRATION_LIMIT * 1e3:g} mm.", ""]
+              f"bounded, keeps sustained contact in the held window, its tip-force RMS error "
+              f"is at most {criterion.FORCE_LIMIT:.0%} of the held normal force both in the "
+              f"held and in the contact-onset window, the tips track within "
+              f"{criterion.TRACK_LIMIT * 1e3:g} mm RMS in free motion, and the slave "
+              f"penetrates the wall by at most {criterion.PENETRATION_LIMIT * 1e3:g} mm.", ""]
     parts += [f"* {row}" for row in rows]
-    parts += ["", f"The paper's n-DOF statement, as an implementation statement on this 2-DOF "
-              f"nonlinear arm (exact model): {word}. {_cases_sentence(runs)} "
-              f"{_stability_sentence(stab)}", "",
-              f"({len(runs)} runs, {wall:.0f} s wall; regenerate with "
+    parts += [""] + phi_text(phi_rows, base)
+    sweep = ""
+    if phi_rows:
+        holds = criterion.holds_for([r.phi for r in phi_rows], [r.ok for r in phi_rows])
+        sweep = f" Over the boundary layer of smc (the sweep above) it {holds}."
+    parts += [f"The paper's n-DOF statement, as an implementation statement on this 2-DOF "
+              f"nonlinear arm (exact model, φ = {_phi_text(base)}): {word}.{sweep} "
+              f"{_cases_sentence(runs)} {_stability_sentence(stab)}", "",
+              f"({len(runs)} runs and {len(phi_rows)} reference runs of the φ sweep, "
+              f"{wall:.0f} s wall; regenerate with `teleop-report` or "
               "`python -m teleop_analysis.njoint_report`.)", ""]
     return "\n".join(parts)
+
+
+def _phi_text(scenario) -> str:
+    phi = phi_sweep.scenario_phi(scenario)
+    return f"{phi:g} rad/s" if phi is not None else "per joint as in the scenario file"
+
+
+def phi_text(rows, base) -> list[str]:
+    """The φ sweep's table and its computed sentences ([] without a sweep)."""
+    if not rows:
+        return []
+    from teleop_scenario.config import load_scenario
+    paper = phi_sweep.scenario_phi(load_scenario(default_config_path()))
+    return ["The boundary layer φ (both arms, every joint; `njoint_phi_sweep.csv`), smc, "
+            f"{reference_case(file_cases())} case, by the same criterion (no bit-exact item: "
+            "reference runs):", "", tables.phi_table(rows), "",
+            phi_sweep.sentence(rows, phi_sweep.scenario_phi(base), paper), ""]
 
 
 def _probe(controller: str, case: str, overrides: list[str], seconds: float = 3.0) -> str:
@@ -408,18 +350,15 @@ def _probe(controller: str, case: str, overrides: list[str], seconds: float = 3.
 
 
 def _cases_sentence(runs: list[Run]) -> str:
-    """What the model-error cases did, from the runs."""
+    """What the model-error cases did, by the same criterion, from the runs."""
     ref = reference_case(file_cases())
     out = []
     for case in dict.fromkeys(r.case for r in runs if r.case != ref):
-        rs = [r for r in runs if r.case == case]
-        bad = [r.controller for r in rs if r.diverged_at is not None or not r.ok]
-        what = ("neither of the paper's controllers stays bounded" if len(bad) == len(rs)
-                else f"{', '.join(bad)} does not stay bounded" if bad
-                else "both of the paper's controllers stay bounded")
-        out.append(f"in the {case} case {what}")
-    return ("With Table 2's model errors on the arm: " + "; ".join(out) + " (above)."
-            if out else "")
+        out.append(f"in the {case} case " + ", ".join(
+            criterion.outcome(r.controller, r.metrics, r.diverged_at, r.bit_exact, r.note)
+            for r in runs if r.case == case))
+    return ("By the same criterion, with Table 2's model errors on the arm: "
+            + "; ".join(out) + "." if out else "")
 
 
 def _stability_sentence(stab: dict) -> str:
@@ -532,12 +471,9 @@ def main(argv: list[str] | None = None) -> int:
         check_output_path("--out", Path(args.out) / "NJOINT.md", make_folder=True)
         out = Path(args.out)
         out.mkdir(parents=True, exist_ok=True)
-        started = time.time()
-        section = run(out, args.duration, not args.no_max_delay)
-        (out / "NJOINT.md").write_text("# " + section.markdown.lstrip("# ") + "\n")
-        stamp_written(out, started, [default_config_path(CONFIG)],
-                      " ".join([f"python -m teleop_analysis.{PROG}", *(argv or sys.argv[1:])]))
-        print(f"{PROG}: wrote {out / 'NJOINT.md'}")
+        section = run(out, args.duration, not args.no_max_delay, command=" ".join(
+            [f"python -m teleop_analysis.{PROG}", *(sys.argv[1:] if argv is None else argv)]))
+        print(f"{PROG}: wrote " + ", ".join(str(out / d) for d in DOCUMENTS))
         failed = failed_runs(section.runs)
         if failed:
             print(f"{PROG}: {len(failed)} run(s) failed or not bit-exact: {', '.join(failed)}",
