@@ -5,6 +5,7 @@ are written from the runs with their provenance. Synthetic arm traces, no ROS.""
 from __future__ import annotations
 
 import csv
+import dataclasses
 import json
 from pathlib import Path
 
@@ -91,6 +92,12 @@ def test_phi_sweep_sentence_is_computed_from_the_sweep(good, late_estimate):
     assert "the criterion holds for φ ∈ {0.2, 0.5} rad/s (not for φ ∈ {0.05, 0.1, 1, 2} rad/s)" in text
     onset = late_estimate.f_e_error_onset / late_estimate.hold_force_mean
     assert f"{onset:.1%}" in text and "onset force error ≤ 10%" in text
+    assert "turns on that threshold" not in text          # 0 % and 29 %: far apart
+    near = [phi_sweep.PhiRow(p, dataclasses.replace(
+        good, f_e_error_onset=x * good.hold_force_mean)) for p, x in ((0.2, 0.087), (0.5, 0.108))]
+    assert ("The onset force error is 8.7–10.8% of the held force across the sweep, against "
+            "a 10% limit, within 1.3 points of it on both sides: the verdict turns on that "
+            "threshold more than on φ.") in phi_sweep.sentence(near, 0.5, 0.5)
     assert text.endswith("The default φ = 0.5 rad/s is the 1-DOF paper scenario's "
                          "(config/paper.yaml), so both robots run one boundary layer and "
                          "the criterion holds there.")

@@ -13,6 +13,8 @@ import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
+import numpy as np
+
 from teleop_analysis.report.plan import DEFAULT_PHIS
 
 from . import verdict
@@ -43,9 +45,11 @@ def phi_overrides(phi: float, joints: int) -> list[str]:
 
 
 def scenario_phi(scenario) -> float | None:
-    """The scenario's φ if both arms use one value on every joint (rad/s), else None."""
+    """The scenario's φ if both sides use one value (on every joint of an arm; rad/s), else
+    None."""
     v = scenario.values
-    phis = {float(p) for side in ("master", "slave") for p in v[side]["sliding"]["phi"]}
+    phis = {float(p) for side in ("master", "slave")
+            for p in np.atleast_1d(v[side]["sliding"]["phi"])}
     return phis.pop() if len(phis) == 1 else None
 
 
@@ -79,9 +83,16 @@ def sentence(rows: Sequence[PhiRow], default: float | None, paper: float | None)
              for r in rows if r.metrics is not None]
     parts = [f"Over the boundary layer (smc, exact model, reference simulator, "
              f"{len(rows)} runs) the criterion {verdict.holds_for(phis, ok)}."]
-    if onset:
-        parts.append(f"The onset force error is {verdict.percent_range(onset)} of the held "
-                     f"force across the sweep, against a {verdict.FORCE_LIMIT:.0%} limit.")
+    finite = [x for x in onset if x == x]
+    if finite:
+        limit = verdict.FORCE_LIMIT
+        lo, hi = min(finite), max(finite)
+        near = lo <= limit < hi and hi - lo <= 0.5 * limit    # both sides, close to it
+        parts.append(f"The onset force error is {verdict.percent_range(finite)} of the held "
+                     f"force across the sweep, against a {limit:.0%} limit"
+                     + (f", within {max(limit - lo, hi - limit) * 100:.1f} points of it on both "
+                        "sides: the verdict turns on that threshold more than on φ."
+                        if near else "."))
     misses = {c.label for r in rows if r.metrics is not None and not r.ok
               for c in verdict.missed(r.metrics)}
     if misses:

@@ -43,13 +43,14 @@ def checks(m, bit_exact: bool | None = None) -> list[Check]:
     onset = _ratio(m.f_e_error_onset, m.hold_force_mean)
     held = _ratio(m.f_e_error_held, m.hold_force_mean)
     share = m.hold_contact_fraction
+    why = "no contact" if not m.contact else "no held window"
     out = [Check("bounded", not m.diverged, "diverged" if m.diverged else "bounded"),
            Check("sustained contact", bool(m.sustained_contact),
-                 "no held window" if share != share else f"{share:.1%} of the held window"),
+                 why if share != share else f"{share:.1%} of the held window"),
            Check(f"held force error ≤ {FORCE_LIMIT:.0%}", held <= FORCE_LIMIT,
-                 f"held force error {held:.1%}"),
+                 f"held force error {held:.1%}" if held == held else why),
            Check(f"onset force error ≤ {FORCE_LIMIT:.0%}", onset <= FORCE_LIMIT,
-                 f"onset force error {onset:.1%}"),
+                 f"onset force error {onset:.1%}" if onset == onset else why),
            Check(f"free tracking ≤ {TRACK_LIMIT * 1e3:g} mm", m.task_tracking_rms <= TRACK_LIMIT,
                  f"tips {m.task_tracking_rms * 1e3:.3g} mm"),
            Check(f"penetration ≤ {PENETRATION_LIMIT * 1e3:g} mm",
@@ -69,8 +70,8 @@ def check_row(m, bit_exact: bool | None = None) -> str:
     """'bounded ✓, ... (measured values)': one run's items as one line."""
     cs = checks(m, bit_exact)
     return (", ".join(f"{c.label} {'✓' if c.ok else '✗'}" for c in cs)
-            + " (" + ", ".join(c.measured for c in cs if not c.label.startswith(
-                ("bounded", "bit-exact"))) + ")")
+            + " (" + ", ".join(dict.fromkeys(c.measured for c in cs if not c.label.startswith(
+                ("bounded", "bit-exact")))) + ")")
 
 
 def missed(m, bit_exact: bool | None = None) -> list[Check]:
@@ -89,6 +90,8 @@ def outcome(controller: str, m, diverged_at: float | None, bit_exact=None,
     bad = missed(m, bit_exact)
     if not bad:
         return f"{controller} meets the criterion"
+    if not m.contact and not m.diverged:
+        return f"{controller} stays bounded but never touches the wall"
     return (f"{controller} stays bounded but misses " if not m.diverged
             else f"{controller} misses ") + "; ".join(
                 f"{c.label} ({c.measured})" for c in bad if c.label != "bounded")
