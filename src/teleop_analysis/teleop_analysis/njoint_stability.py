@@ -323,7 +323,8 @@ def text(r: dict) -> list[str]:
         T = td["max_one_way_delay"]
         hi = td["bracket"][1]
         lines.append("  time domain: " + ("unstable at the smallest delay" if T is None else
-                     f"stable (bounded, contact kept, at rest after release) up to T1 = T2 = "
+                     "stable (bounded, sustained contact without contact oscillation in "
+                     f"the held window, at rest after release) up to T1 = T2 = "
                      f"{T * 1e3:g} ms" + (f", unstable at {hi * 1e3:g} ms" if hi else
                                          " (the largest delay tried)")
                      + f" ({len(td['evaluations'])} runs)"))
