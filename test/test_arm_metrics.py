@@ -172,3 +172,15 @@ def test_no_contact_says_so():
     sc = load_scenario(CONFIG, controller="smc", overrides=SYN)
     m = compute_metrics(synthetic_arm_run(sc, lambda t: np.zeros_like(t)), sc)
     assert not m.contact and "no contact" in m.summary() and "nan" not in m.summary()
+
+
+def test_path_times_of_a_task_path():
+    """The first move (the first segment whose waypoints differ), the hold segment's start
+    and end; without a hold segment no held window (plateau = withdrawal = the path's end)."""
+    from teleop_plants.task_path import TaskPath
+    from teleop_runs.phases import PathTimes
+    p = TaskPath((0.0, 1.0, 3.0, 5.0, 8.0), (0.2, 0.2, 0.3, 0.3, 0.2), (0.1, 0.1, 0.1, 0.1, 0.1),
+                 ("wait", "reach", "hold", "back"))
+    assert PathTimes.of_task_path(p) == PathTimes(1.0, 3.0, 5.0)
+    q = TaskPath((0.0, 2.0, 4.0), (0.2, 0.3, 0.3), (0.1, 0.1, 0.1), ("reach", "stay"))
+    assert PathTimes.of_task_path(q) == PathTimes(0.0, 4.0, 4.0)
