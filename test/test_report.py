@@ -420,3 +420,16 @@ def test_report_includes_the_2dof_experiment_with_measured_numbers(generated):
         assert "DIVERGED at 0." in rows[f"{ctrl}, over"][1], rows[f"{ctrl}, over"]
     assert "### Stability for n joints" in section and "### Verdict" in section
     assert "The paper's n-DOF statement" in section and "(not run: --no-max-delay)" in section
+    # NJOINT.md and its CSVs are written from the same runs as this section
+    njoint = (out / "NJOINT.md").read_text()
+    assert njoint.startswith("# The 2-DOF experiment")
+    assert njoint.split("\n", 1)[1].strip() in text
+    with open(out / "njoint_metrics.csv") as fh:
+        names = [row["name"] for row in csv.DictReader(fh)]
+    assert set(names) == {n[:-len(".mcap")] for n in expected}
+    with open(out / "njoint_phi_sweep.csv") as fh:
+        from teleop_analysis.report.plan import DEFAULT_PHIS
+        assert [float(r["phi_radps"]) for r in csv.DictReader(fh)] == list(DEFAULT_PHIS)
+    import json
+    record = json.loads((out / "provenance.json").read_text())
+    assert {"NJOINT.md", "njoint_metrics.csv", "njoint_phi_sweep.csv"} <= set(record)
