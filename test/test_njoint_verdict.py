@@ -54,7 +54,8 @@ def test_the_criterion_rejects_runs_that_plainly_fail(sc, good, late_estimate):
     assert m.f_e_error_held / m.hold_force_mean < verdict.FORCE_LIMIT
     assert [c.label for c in verdict.missed(m)] == ["onset force error ≤ 10%"]
     text = verdict.outcome("smc", m, None)
-    assert text == f"smc stays bounded but misses onset force error ≤ 10% (onset force error {onset:.1%})"
+    assert text == ("smc stays bounded but misses onset force error ≤ 10% "
+                    f"(onset force error {verdict.pct(onset)})")
     off = compute_metrics(synthetic_arm_run(sc, follows_path, p_err=lambda t: np.full_like(t, 0.01)), sc)
     assert [c.label for c in verdict.missed(off)] == ["free tracking ≤ 5 mm"]
 
@@ -80,7 +81,7 @@ def test_table2_cases_are_stated_by_the_criterion(sc, good, late_estimate):
     text = njoint_report._cases_sentence(runs)
     onset = late_estimate.f_e_error_onset / late_estimate.hold_force_mean
     assert (f"in the under case smc stays bounded but misses onset force error ≤ 10% "
-            f"(onset force error {onset:.1%}), impedance meets the criterion") in text
+            f"(onset force error {verdict.pct(onset)}), impedance meets the criterion") in text
     assert "in the over case smc diverges at 0.757 s" in text
     assert "stays bounded." not in text
 

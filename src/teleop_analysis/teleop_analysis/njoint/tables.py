@@ -109,7 +109,7 @@ def phi_table(rows: Sequence) -> str:
         held = verdict._ratio(m.f_e_error_held, m.hold_force_mean)
         lines.append(f"| {r.phi:g} | {_g(m.task_tracking_rms, 1e3)} | {_f(m.hold_force_mean)} "
                      f"± {_f(m.hold_force_std)} | {_f(m.hold_contact_fraction)} | "
-                     f"{_f(onset, 100, 1)} / {_f(held, 100, 1)} | "
+                     f"{_g(onset, 100, 4)} / {_g(held, 100, 4)} | "
                      + ("holds" if r.ok else "; ".join(
                          f"✗ {c.label}" for c in verdict.missed(m))
                         if r.diverged_at is None else f"diverges at {r.diverged_at:.3f} s")

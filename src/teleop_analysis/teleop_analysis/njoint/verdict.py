@@ -33,6 +33,12 @@ class Check:
     measured: str
 
 
+def pct(x: float) -> str:
+    """A fraction as a percentage to three significant figures (9.98%: no rounding onto
+    the 10 % limit)."""
+    return f"{x * 100:.3g}%"
+
+
 def _ratio(a: float, b: float) -> float:
     return a / b if b == b and b > 0 else NAN
 
@@ -46,11 +52,11 @@ def checks(m, bit_exact: bool | None = None) -> list[Check]:
     why = "no contact" if not m.contact else "no held window"
     out = [Check("bounded", not m.diverged, "diverged" if m.diverged else "bounded"),
            Check("sustained contact", bool(m.sustained_contact),
-                 why if share != share else f"{share:.1%} of the held window"),
+                 why if share != share else f"{pct(share)} of the held window"),
            Check(f"held force error ≤ {FORCE_LIMIT:.0%}", held <= FORCE_LIMIT,
-                 f"held force error {held:.1%}" if held == held else why),
+                 f"held force error {pct(held)}" if held == held else why),
            Check(f"onset force error ≤ {FORCE_LIMIT:.0%}", onset <= FORCE_LIMIT,
-                 f"onset force error {onset:.1%}" if onset == onset else why),
+                 f"onset force error {pct(onset)}" if onset == onset else why),
            Check(f"free tracking ≤ {TRACK_LIMIT * 1e3:g} mm", m.task_tracking_rms <= TRACK_LIMIT,
                  f"tips {m.task_tracking_rms * 1e3:.3g} mm"),
            Check(f"penetration ≤ {PENETRATION_LIMIT * 1e3:g} mm",
