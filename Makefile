@@ -80,20 +80,22 @@ demo: venv
 	@echo "  the timeline is the simulated time); PlotJuggler: docs/plotjuggler_layout.xml"
 
 report: venv
-	$(VENV)/bin/teleop-report
+	$(VENV)/bin/teleop-report --reuse-bags
 
 # 45 lock-step launches (the five one-sample-delay ones take most of the time), then the
 # bisection, a grid and the Bode runs on the reference simulator: 20 min measured on the
 # shared 2-core machine at a load average of 6-10 (docs/report/COMPARISON.md, Wall time)
 compare: venv
-	$(VENV)/bin/teleop-compare
+	$(VENV)/bin/teleop-compare --reuse-bags --bags docs/report/bags
 
 # Every generated document (REPORT.md, COMPARISON.md, NJOINT.md and their CSVs) in one
 # command, a progress line per run; each records its scenario and code hashes and its
-# command in docs/report/provenance.json (test/test_provenance.py checks them).
+# command in docs/report/provenance.json (test/test_provenance.py checks them). A run whose bag
+# under docs/report/bags/ was recorded from the same resolved scenario by the same recording
+# code is read again instead of launched (teleop_analysis.recorded).
 docs: venv
-	$(VENV)/bin/teleop-report
-	$(VENV)/bin/teleop-compare
+	$(VENV)/bin/teleop-report --reuse-bags
+	$(VENV)/bin/teleop-compare --reuse-bags --bags docs/report/bags
 	$(VPY) -m teleop_analysis.njoint_report
 
 bench: venv

@@ -15,8 +15,6 @@ markdown and the figure names (the lead's hook).
 """
 from __future__ import annotations
 
-import contextlib
-import io
 import sys
 import time
 from dataclasses import dataclass, field
@@ -93,41 +91,30 @@ def plan_runs(duration: float | None = None, overrides=()) -> list[Run]:
                    for c in CASE_CONTROLLERS for case in cases if case != ref]
 
 
-def launch(run: Run, bags: Path, echo) -> Run:
-    """One lock-step run through the Launcher; metrics, columns and the bit-exact check."""
+def launch(run: Run, bags: Path, echo, reuse: bool = False) -> Run:
+    """One recorded lock-step run (:func:`teleop_analysis.recorded.record`, with ``reuse``
+    an up-to-date bag read again); metrics, columns and the bit-exact check."""
     from teleop_runs.bag.reader import read_trajectory
-    from teleop_bringup.launch.cli import Launcher
     from teleop_runs.kinds import compute_metrics
     from teleop_runs.sim import run_reference
     from teleop_runs.trajectory import max_column_difference
+
+    from .recorded import record
     sc = run.scenario
     bag = bags / f"{run.name}.mcap"
-    for stale in (bag, bag.with_suffix(".log")):
-        if stale.exists():
-            stale.unlink()
-    launcher = Launcher(sc, "lockstep", bag, 120.0 + 10.0 * sc.duration, quiet=True)
-    log = io.StringIO()
-    t0 = time.monotonic()
-    with contextlib.redirect_stdout(log), contextlib.redirect_stderr(log):
-        try:
-            run.status = launcher.run()
-        except Exception as err:      # the launcher's own report failed (e.g. no telemetry)
-            run.status = 1
-            print(f"{PROG}: the launcher failed: {type(err).__name__}: {err}")
-    run.wall = time.monotonic() - t0
-    bag.with_suffix(".log").write_text(log.getvalue())
-    run.diverged_at = launcher.diverged_at
+    res = record(sc, bag, reuse=reuse)
+    run.status, run.wall, run.diverged_at = res.status, res.wall_time, res.diverged_at
     try:
         traj = read_trajectory(bag)
     except Exception as err:          # no readable trajectory: reported as such
         if run.diverged_at is not None:   # diverged before both sides' telemetry was out
             from teleop_runs.divergence import find
-            run.divergence = div = find(bag, run.diverged_at, launcher.run_id)
+            run.divergence = div = find(bag, run.diverged_at, res.run_id)
             run.note = (f"DIVERGED at {run.diverged_at:.3f} s ({div.what}), before the "
                         f"telemetry of both sides was recorded (rows: "
                         + ", ".join(f"{k} {v}" for k, v in div.rows.items()) + ")")
         else:
-            run.note = launcher.result.no_bag(err)
+            run.note = res.no_bag(err)
         echo(f"{run.name}: status {run.status}, {run.note}")
         return run
     run.cols = traj.table()
@@ -294,7 +281,7 @@ def stability_text(scenario, max_delay: bool, echo) -> tuple[str, dict]:
 
 def run(out: Path, duration: float | None = None, max_delay: bool = True,
         echo=lambda s: print(f"{PROG}: {s}", file=sys.stderr), overrides=(),
-        bags: Path | None = None) -> Section:
+        bags: Path | None = None, reuse: bool = False) -> Section:
     """Run the 2-DOF experiment, write its figures into ``out``; the markdown section.
 
     Parameters
@@ -311,6 +298,8 @@ def run(out: Path, duration: float | None = None, max_delay: bool = True,
         ``section.key=value`` items applied to every run's scenario (teleop-sim's --set).
     bags : Path, optional
         Where the runs' bags go (default ``out/bags``).
+    reuse : bool
+        Read an up-to-date bag again instead of launching (:mod:`teleop_analysis.recorded`).
     """
     from teleop_scenario.arm import wall_spec
     bags = bags if bags is not None else out / "bags"
@@ -320,7 +309,7 @@ def run(out: Path, duration: float | None = None, max_delay: bool = True,
     runs = []
     for i, r in enumerate(plan, 1):
         echo(f"run {i}/{len(plan)}: {r.name}, {r.scenario.duration:g} s simulated")
-        runs.append(launch(r, bags, echo))
+        runs.append(launch(r, bags, echo, reuse))
     ref = reference_case(file_cases())
     nominal = [r for r in runs if r.case == ref and r.cols is not None]
     base = plan[1].scenario if len(plan) > 1 else plan[0].scenario

@@ -50,6 +50,9 @@ def build_parser() -> ArgumentParser:
                    help="where the runs' bags go (default bags/, git-ignored)")
     p.add_argument("--keep-bags", action="store_true",
                    help="keep every bag (default: delete each after it has been measured)")
+    p.add_argument("--reuse-bags", action="store_true",
+                   help="read a run's bag again instead of launching it when its BAG.run.json "
+                        "names the same resolved scenario and recording code (bags are kept)")
     add_scenario_arguments(p, options=("config", "duration", "set"))   # of every run
     p.add_argument("--controllers", nargs="+", default=list(CONTROLLERS), metavar="NAME",
                    help=f"controllers to compare (default: {' '.join(CONTROLLERS)})")
@@ -122,7 +125,8 @@ def _run_matrix(args, specs, scenarios, st: Study) -> bool:
         if warning and warning not in st.warnings:
             st.warnings.append(warning)
         _say(f"run {i}/{len(specs)}: {spec.name} ({sc.duration:g} s) ...")
-        r = launch_run(spec, sc, bags / f"compare_{spec.name}.mcap", args.keep_bags)
+        r = launch_run(spec, sc, bags / f"compare_{spec.name}.mcap", args.keep_bags,
+                       reuse=args.reuse_bags)
         r.warning = warning
         if r.measures is None:
             ok = False

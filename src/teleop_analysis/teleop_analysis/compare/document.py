@@ -3,7 +3,6 @@ from __future__ import annotations
 
 import csv
 import math
-from dataclasses import asdict
 from pathlib import Path
 from collections.abc import Mapping, Sequence
 
@@ -63,7 +62,7 @@ def write_runs_csv(path: Path, results: Sequence) -> None:
                "status": r.status, "wall_time_s": round(r.wall_time, 2), "note": r.note,
                "condition_warning": bool(r.warning)}
         if r.measures is not None:
-            row.update(asdict(r.measures))
+            row.update(r.measures.columns())
         rows.append(row)
     fields = list(dict.fromkeys(k for row in rows for k in row))
     with open(path, "w", newline="") as fh:

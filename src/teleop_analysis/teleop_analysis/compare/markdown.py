@@ -179,7 +179,8 @@ def _definitions() -> list[str]:
         "",
         "- *tracking RMS*: x_s(t) − kp x_m(t − T1) over the free-motion window, "
         "`teleop_runs.metrics.one_dof`;",
-        "- *onsets*: contact onsets (the first touch, impact bounces and re-contacts); "
+        "- *onsets*: contact onsets before the path withdraws (the first touch and impact "
+        "bounces); "
         "*settling*: from the first onset until the force settled (— if it never does);",
         "- *hold force*: f_e over the held-contact window, mean ± std; *held std/mean*: "
         "their ratio;",

@@ -6,13 +6,14 @@ final rest [t_fall + fall_time, end] is the window of the drift. Units: rad, N·
 """
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, fields
 from collections.abc import Mapping
 
 import numpy as np
 
 from teleop_runs.criteria import CRITERIA
 from teleop_runs.kinds import compute_metrics
+from teleop_runs.metrics.one_dof import Metrics
 from teleop_runs.phases import PathTimes, Windows, phase_windows
 
 PASSIVE_TOL = 1e-6         # J: min network energy >= -this counts as no deficit
@@ -100,10 +101,14 @@ def target_residuals(cols: Mapping[str, np.ndarray], scenario, controller: str
 
 @dataclass
 class RunMeasures:
-    """Everything the comparison reports for one run."""
+    """Everything the comparison reports for one run: ``metrics`` (the shared metrics of
+    every document, :class:`teleop_runs.metrics.one_dof.Metrics`), the comparison's own
+    figures, and the shared ones again under the short names its tables use
+    (:data:`SHARED_ALIASES`; the CSV writes only ``metrics.columns()`` for them)."""
 
+    metrics: Metrics               # the one accumulator's metrics of this run
     tracking_rms: float            # rad, free motion: x_s - kp x_m(t - T1)
-    onsets: int                    # contact onsets (first touch plus re-contacts after bounces)
+    onsets: int                    # contact onsets before the path withdraws
     bounces: int                   # impact bounces: onsets after the first in the onset phase
     onset_time: float              # s, first contact
     settling_time: float           # s after the onset (NaN: never settles)
@@ -130,6 +135,20 @@ class RunMeasures:
     def as_dict(self) -> dict:
         return asdict(self)
 
+    def columns(self) -> dict:
+        """The CSV row: the shared metrics under their document names, then the
+        comparison's own figures."""
+        own = {f.name: getattr(self, f.name) for f in fields(self)
+               if f.name != "metrics" and f.name not in SHARED_ALIASES}
+        return {**self.metrics.columns(), **own}
+
+
+# RunMeasures' short names of the shared metrics (values straight from ``metrics``)
+SHARED_ALIASES = ("tracking_rms", "onsets", "bounces", "onset_time", "settling_time",
+                  "peak_penetration", "hold_force_mean", "hold_force_std",
+                  "held_contact_fraction", "force_error_rms", "force_ratio",
+                  "f_e_error_onset", "f_e_error_held", "diverged")
+
 
 def failure_mode(cols: Mapping[str, np.ndarray], scenario, diverged: bool) -> str:
     """The verdict of one run (teleop_runs.criteria): "diverged", "no contact", "contact
@@ -154,9 +173,6 @@ def measure(cols: Mapping[str, np.ndarray], scenario, controller: str,
     t, f_e = np.asarray(cols["t"]), np.asarray(cols["f_e"])
     x_m, x_s = np.asarray(cols["x_m"]), np.asarray(cols["x_s"])
     w = windows(cols, scenario)
-    contact = f_e > 0.0
-    rises = np.flatnonzero(np.diff(contact.astype(int)) == 1) + 1
-    onsets = int(rises.size + (1 if contact.size and contact[0] else 0))
     held = w.mask("held_contact", t)
     rest = t >= scenario.path.t_fall + scenario.path.fall_time
     fe_T = scenario.kf * _delayed(f_e, scenario.d2)
@@ -165,7 +181,8 @@ def measure(cols: Mapping[str, np.ndarray], scenario, controller: str,
     r_m, r_s = target_residuals(cols, scenario, controller)
     kp = scenario.kp
     return RunMeasures(
-        tracking_rms=base.tracking_rms, onsets=onsets, bounces=base.bounces,
+        metrics=base, tracking_rms=base.tracking_rms, onsets=base.contact_onsets,
+        bounces=base.bounces,
         onset_time=base.first_contact, settling_time=base.settling_time,
         peak_penetration=base.peak_penetration, hold_force_mean=base.hold_force_mean,
         hold_force_std=base.hold_force_std, held_contact_fraction=base.hold_contact_fraction,

@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import contextlib
 import io
-import time
 from dataclasses import dataclass, field
 from pathlib import Path
 from collections.abc import Callable
@@ -86,48 +85,27 @@ def _overlay(cols: dict, scenario) -> dict:
 
 
 def launch_run(spec: RunSpec, scenario, bag: Path, keep_bag: bool,
-               fraction: Callable[[Callable[[], float]], None] | None = None) -> RunResult:
-    """One lock-step launch; the launcher's output goes to BAG.log."""
+               fraction: Callable[[Callable[[], float]], None] | None = None,
+               reuse: bool = False) -> RunResult:
+    """One recorded lock-step run (:func:`teleop_analysis.recorded.record`; with ``reuse``
+    an up-to-date bag is read again); the launcher's output goes to BAG.log."""
     from teleop_runs.bag.reader import read_trajectory
-    from teleop_bringup.launch.cli import Launcher
-    from teleop_scenario.cli import Exit
+
+    from ..recorded import record
 
     out = RunResult(spec, scenario)
-    for stale in (bag, bag.with_suffix(".log")):
-        if stale.exists():
-            stale.unlink()
-    d = min(scenario.d1, scenario.d2)
-    launcher = Launcher(scenario, "lockstep", bag, 120.0 + scenario.duration * (2.0 + 10.0 / d),
-                        quiet=True)
-    if fraction is not None:
-        def progress() -> float:
-            m = launcher.children.get("master")
-            return m.progress[0] / m.progress[1] if m is not None and m.progress else 0.0
-        fraction(progress)
-    log = io.StringIO()
-    start = time.monotonic()
-    with contextlib.redirect_stdout(log), contextlib.redirect_stderr(log):
-        status = launcher.run()
-    out.wall_time = time.monotonic() - start
-    bag.with_suffix(".log").write_text(log.getvalue())
-    if status == Exit.INTERRUPTED:
-        raise KeyboardInterrupt
-    out.status = status
-    diverged = launcher.result.diverged_at is not None
+    res = record(scenario, bag, reuse=reuse, on_start=fraction)
+    out.wall_time, out.status = res.wall_time, res.status
     try:
         traj = read_trajectory(bag)
     except Exception as err:      # no readable bag: a failed run, reported as such
-        out.note = launcher.result.no_bag(err)
+        out.note = res.no_bag(err)
         return out
     cols = traj.table()
-    out.measures = measure(cols, scenario, spec.controller, diverged=diverged)
+    out.measures = measure(cols, scenario, spec.controller, diverged=res.diverged)
     out.overlay = _overlay(cols, scenario)
-    if status != Exit.OK and not diverged:
-        tail = [ln for ln in log.getvalue().splitlines() if ln.strip()][-1:]
-        out.note = f"status {status}" + (f": {tail[0].strip()}" if tail else "")
-    if diverged:
-        out.note = f"diverged at t = {launcher.result.diverged_at:.3f} s"
-    if not keep_bag and not out.note.startswith("status"):
-        bag.unlink(missing_ok=True)
-        bag.with_suffix(".log").unlink(missing_ok=True)
+    out.note = (f"diverged at t = {res.diverged_at:.3f} s" if res.diverged else res.note)
+    if not (keep_bag or reuse) and not res.note:
+        for f in (bag, bag.with_suffix(".log"), bag.with_suffix(".run.json")):
+            f.unlink(missing_ok=True)
     return out

@@ -50,6 +50,10 @@ def build_parser() -> ArgumentParser:
                    help="the boundary-layer sweep's φ_m = φ_s in rad/s (smc, nominal case, "
                         "default delay; default: "
                         f"{' '.join(ms(x) for x in DEFAULT_PHIS)}); each must be > 0")
+    p.add_argument("--reuse-bags", action="store_true",
+                   help="read a run's bag again instead of launching it when its BAG.run.json "
+                        "names the same resolved scenario and recording code "
+                        "(teleop_analysis.recorded)")
     # --config and --set (every run; case and controller are set by the matrix)
     add_scenario_arguments(p, options=("config", "duration", "set"))
     p.add_argument("--no-transparency", action="store_true",
@@ -89,7 +93,8 @@ def _run_njoint(args, out: Path, bags: Path, n_runs: int):
     return njoint_report.run(out, args.njoint_duration, not args.no_njoint_max_delay,
                              echo=lambda line: print(f"{PROG}: 2-DOF: {line}",
                                                      file=sys.stderr, flush=True),
-                             overrides=args.njoint_overrides, bags=bags)
+                             overrides=args.njoint_overrides, bags=bags,
+                             reuse=args.reuse_bags)
 
 
 def _prepare(out: Path) -> Path:
@@ -117,7 +122,7 @@ def main(argv: list[str] | None = None) -> int:
     start = time.monotonic()
     progress = Progress(plan.runs_to_make())
     try:
-        runs = run_plan(plan, bags, progress)
+        runs = run_plan(plan, bags, progress, reuse=args.reuse_bags)
         progress.close()
         njoint = (_run_njoint(args, out, bags, len(njoint_plan)) if njoint_plan is not None
                   else None)

@@ -21,11 +21,11 @@ from collections.abc import Mapping
 
 import numpy as np
 
+from teleop_runs.kinds import compute_metrics
 from teleop_runs.phases import PathTimes, Windows, contact_spans, phase_windows
 
 from .text import ratio
 
-REACHING_TIME = 1.0     # s; peak |s| is taken after it (the sliding variables start at 0)
 WINDOWS = ("free_motion", "contact_onset", "held_contact", "release")
 WINDOW_TITLES = {"free_motion": "free motion", "contact_onset": "contact onset",
                  "held_contact": "held contact", "release": "release"}
@@ -99,27 +99,22 @@ def impedance_residuals(cols: Mapping[str, np.ndarray],
 
 def contact_events(t: np.ndarray, f_e: np.ndarray, x_s: np.ndarray, x_w: float,
                    w: Windows) -> dict[str, float]:
-    """Contact onsets, losses, settling, peaks at onset, time in contact."""
+    """The report's own contact figures (the shared ones are
+    :meth:`teleop_runs.metrics.one_dof.Metrics.columns`): re-contacts after the withdrawal,
+    time out of contact after the first, peaks in the onset window, time in contact."""
     t, f_e, x_s = (np.asarray(a, float) for a in (t, f_e, x_s))
     dt = float(t[1] - t[0]) if len(t) > 1 else 0.0
     starts = [float(t[a]) for a, _ in contact_spans(f_e)]
     onset = w.mask("contact_onset", t)
-    held = w.mask("held_contact", t)
     between = (t >= w.first_contact) & (t < w.hold_end)
     return {
-        "contact_onsets": float(sum(s < w.hold_end for s in starts)),
-        "impact_bounces": float(w.hold.bounces),
         "release_recontacts": float(max(0, sum(s >= w.hold_end for s in starts))),
         "loss_of_contact_s": float(np.count_nonzero(between & (f_e <= 0.0)) * dt),
-        "settling_time_s": w.settled_at - w.first_contact,
         "peak_force_onset_Nm": float(f_e[onset].max()) if onset.any() else NAN,
         "peak_penetration_onset_rad": (float(max(0.0, np.max(x_s[onset] - x_w)))
                                        if onset.any() else NAN),
         "time_in_contact_s": float(np.count_nonzero(f_e > 0.0) * dt),
         "held_force_Nm": w.held_force,
-        "held_force_mean_Nm": float(np.mean(f_e[held])) if held.any() else NAN,
-        "held_force_std_Nm": float(np.std(f_e[held])) if held.any() else NAN,
-        "held_contact_fraction": float(np.mean(f_e[held] > 0.0)) if held.any() else NAN,
     }
 
 
@@ -139,31 +134,21 @@ class RunMetrics:
     values: dict[str, float] = field(default_factory=dict)
 
 
-def _whole_run(cols: Mapping[str, np.ndarray], st: Setting) -> dict[str, float]:
-    t, f_e, f_h, x_s = (np.asarray(cols[c], float) for c in ("t", "f_e", "f_h", "x_s"))
-    after = t > REACHING_TIME
-    out = {"f_h_rms_Nm": rms(f_h), "f_e_rms_Nm": rms(f_e),
-           "f_h_rms_error_Nm": rms(f_h - np.asarray(cols["f_h_hat"])),
-           "f_e_rms_error_Nm": rms(f_e - np.asarray(cols["f_e_hat"])),
-           "peak_penetration_rad": float(max(0.0, np.max(x_s - st.x_w))) if len(x_s) else 0.0,
-           "peak_s_m_radps": float(np.max(np.abs(np.asarray(cols["s_m"])[after]), initial=0.0)),
-           "peak_s_s_radps": float(np.max(np.abs(np.asarray(cols["s_s"])[after]), initial=0.0))}
-    out["f_h_rel_error"] = ratio(out["f_h_rms_error_Nm"], out["f_h_rms_Nm"])
-    out["f_e_rel_error"] = ratio(out["f_e_rms_error_Nm"], out["f_e_rms_Nm"])
-    return out
-
-
-def run_metrics(cols: Mapping[str, np.ndarray], st: Setting,
-                reference: Reference | None = None) -> RunMetrics:
-    """Every metric of one run; with REFERENCE also the deviation of x_s from it per window
+def run_metrics(cols: Mapping[str, np.ndarray], scenario,
+                reference: Reference | None = None, diverged: bool = False) -> RunMetrics:
+    """Every metric of one run: the shared ones (:func:`teleop_runs.kinds.compute_metrics`,
+    under :meth:`~teleop_runs.metrics.one_dof.Metrics.columns`' names, the same numbers as
+    every other document), then the report's own (contact events, residuals per window, the
+    relative estimation errors); with REFERENCE also the deviation of x_s from it per window
     (on the reference run's windows)."""
+    st = Setting.from_scenario(scenario)
     t, f_e, x_s = (np.asarray(cols[c], float) for c in ("t", "f_e", "x_s"))
     w = phase_windows(t, f_e, st.path)
-    out = {"first_contact_s": w.first_contact, "settled_at_s": w.settled_at,
-           "hold_end_s": w.hold_end, "last_release_s": w.last_release}
+    out = compute_metrics(cols, scenario, diverged).columns()
+    out.pop("diverged")
+    out.update({"settled_at_s": w.settled_at, "hold_end_s": w.hold_end,
+                "last_release_s": w.last_release})
     out.update(contact_events(t, f_e, x_s, st.x_w, w))
-    track = x_s - st.kp * delayed(np.asarray(cols["x_m"], float), st.d1)
-    out["tracking_rms_free_motion_rad"] = rms(track[w.mask("free_motion", t)])
     i_m, i_s = impedance_residuals(cols, st)
     for name in WINDOWS:
         m = w.mask(name, t)
@@ -175,7 +160,9 @@ def run_metrics(cols: Mapping[str, np.ndarray], st: Setting,
         dev = x_s[:n] - np.asarray(reference.x_s[:n], float)
         for name in WINDOWS:
             out[f"x_s_deviation_{name}_rad"] = rms(dev[reference.windows.mask(name, t[:n])])
-    out.update(_whole_run(cols, st))
+    out["f_h_rms_Nm"], out["f_e_rms_Nm"] = rms(cols["f_h"]), rms(cols["f_e"])
+    out["f_h_rel_error"] = ratio(out["f_h_rms_error_Nm"], out["f_h_rms_Nm"])
+    out["f_e_rel_error"] = ratio(out["f_e_rms_error_Nm"], out["f_e_rms_Nm"])
     return RunMetrics(w, out)
 
 

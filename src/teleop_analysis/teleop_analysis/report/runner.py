@@ -6,17 +6,14 @@ metrics; only the Table 2 runs keep their trajectory (the figures need it).
 """
 from __future__ import annotations
 
-import contextlib
-import io
 import sys
 import threading
 import time
 from pathlib import Path
 from collections.abc import Callable
 
-from .metrics import Reference, Setting, run_metrics
+from .metrics import Reference, run_metrics
 from .plan import PROPOSED, Plan, RunSpec
-from teleop_scenario.cli import Exit
 
 from .results import ReportRuns, RunOutcome
 from .text import ms
@@ -91,75 +88,55 @@ def _label(spec: RunSpec, out: RunOutcome, duration: float) -> str:
             + ("" if spec.phi is None else f" φ={ms(spec.phi)} rad/s") + f", {duration:g} s")
 
 
-def _launch(scenario, bag: Path, progress: Progress, label: str):
-    """Run the launcher quietly, its output into BAG.log; (status, LaunchResult, log text)."""
-    from teleop_bringup.launch.cli import Launcher
-
-    d = min(scenario.d1, scenario.d2)
-    timeout = 120.0 + scenario.duration * (2.0 + 10.0 / d)
-    launcher = Launcher(scenario, "lockstep", bag, timeout, quiet=True)
-
-    def fraction() -> float:
-        m = launcher.children.get("master")
-        if m is None or m.progress is None:
-            return 0.0
-        k, n = m.progress
-        return k / n if n else 0.0
-
-    progress.begin(label, fraction)
-    log = io.StringIO()
-    with contextlib.redirect_stdout(log), contextlib.redirect_stderr(log):
-        status = launcher.run()
-    bag.with_suffix(".log").write_text(log.getvalue())
-    return status, launcher.result, log.getvalue()
-
-
 def launch_run(spec: RunSpec, scenario, bag: Path, progress: Progress,
-               keep_traj: bool, reference: Reference | None = None) -> RunOutcome:
-    """One run through the Launcher (lock-step), reduced to a :class:`RunOutcome`: its
-    metrics (deviations against REFERENCE), and for an excitation run its H1 estimates."""
+               keep_traj: bool, reference: Reference | None = None,
+               reuse: bool = False) -> RunOutcome:
+    """One recorded lock-step run (:func:`teleop_analysis.recorded.record`; with ``reuse``
+    an up-to-date bag is read again instead), reduced to a :class:`RunOutcome`: its metrics
+    (deviations against REFERENCE), and for an excitation run its H1 estimates."""
     from teleop_runs.bag.reader import read_trajectory
 
+    from ..recorded import record
     from .transparency import measure
 
     out = RunOutcome(spec, bag.stem, scenario, bag)
-    for stale in (bag, bag.with_suffix(".log")):     # this report's own previous output
-        if stale.exists():
-            stale.unlink()
-    status, res, log = _launch(scenario, bag, progress, _label(spec, out, scenario.duration))
-    out.status, out.diverged_at, out.wall_time = status, res.diverged_at, res.wall_time
-    if status == Exit.INTERRUPTED:
-        progress.end("interrupted")
-        raise KeyboardInterrupt
+    label = _label(spec, out, scenario.duration)
+    started = []
+
+    def begin(fraction) -> None:
+        started.append(True)
+        progress.begin(label, fraction)
+    res = record(scenario, bag, reuse=reuse, on_start=begin)
+    if not started:
+        progress.begin(label + " (bag reused)", lambda: 0.0)
+    out.status, out.diverged_at, out.wall_time = res.status, res.diverged_at, res.wall_time
     try:
         traj = read_trajectory(bag)
     except Exception as err:     # no readable bag: a failed run, reported as such
         out.note = res.no_bag(err)
-        progress.end(f"FAILED (status {status}): {out.note}")
+        progress.end(f"FAILED (status {res.status}): {out.note}")
         return out
     cols = traj.table()
-    out.metrics = run_metrics(cols, Setting.from_scenario(scenario), reference)
+    out.metrics = run_metrics(cols, scenario, reference, res.diverged)
     if spec.excitation is not None and not out.diverged:
         out.transparency = measure(cols, scenario)
-    if status != Exit.OK and not out.diverged:
-        tail = [ln for ln in log.splitlines() if ln.strip()][-1:]
-        out.note = f"status {status}" + (f": {tail[0].strip()}" if tail else "")
+    out.note = res.note
     if keep_traj:
         out.traj = traj
     state = (f"DIVERGED at t = {out.diverged_at:.3f} s" if out.diverged
              else "ok" if not out.note else f"FAILED ({out.note})")
-    progress.end(f"{state}, {out.wall_time:.1f} s wall")
+    progress.end(f"{state}, {out.wall_time:.1f} s wall" + (" (reused)" if res.reused else ""))
     return out
 
 
-def run_plan(plan: Plan, bags: Path, progress: Progress) -> ReportRuns:
+def run_plan(plan: Plan, bags: Path, progress: Progress, reuse: bool = False) -> ReportRuns:
     """Every run of the plan, Table 2 first (reference case first per controller: the
     deviations need it); KeyboardInterrupt propagates."""
     runs = ReportRuns()
 
     def one(spec: RunSpec, sc, keep: bool = False, ref: Reference | None = None) -> RunOutcome:
         r = launch_run(spec, sc, bags / f"{spec.name(plan.default_ms)}.mcap", progress,
-                       keep_traj=keep, reference=ref)
+                       keep_traj=keep, reference=ref, reuse=reuse)
         runs.order.append(r)
         return r
 
@@ -170,8 +147,8 @@ def run_plan(plan: Plan, bags: Path, progress: Progress) -> ReportRuns:
         r = one(spec, sc, True, refs.get(spec.controller))
         if spec.case == plan.reference and r.reference() is not None:
             refs[spec.controller] = r.reference()
-            r.metrics = run_metrics(r.traj.table(), Setting.from_scenario(sc),
-                                    refs[spec.controller])    # its own deviations: 0
+            r.metrics = run_metrics(r.traj.table(), sc, refs[spec.controller],
+                                    r.diverged)    # its own deviations: 0
         runs.matrix[(spec.case, spec.controller)] = r
     for spec, sc in plan.sweep:
         key = (spec.controller, spec.delay_ms)

@@ -6,8 +6,9 @@ thresholds those of :mod:`teleop_runs.criteria`. Units: rad, N·m, s.
 
 - ``tracking_rms``: RMS of x_s(t) - kp x_m(t - T1) over the free-motion window;
 - ``peak_penetration``: max(x_s - x_w, 0) over the run;
-- ``first_contact``, ``settling_time``, ``bounces``: the contact onset (NaN: no contact),
-  seconds until the force settled (NaN: never), impact bounces in the onset phase;
+- ``first_contact``, ``settling_time``, ``bounces``, ``contact_onsets``: the contact onset
+  (NaN: no contact), seconds until the force settled (NaN: never), impact bounces in the
+  onset phase, and every contact onset before the path withdraws (the first included);
 - ``hold_force_mean`` / ``hold_force_std`` / ``hold_contact_fraction``: f_e over the
   held-contact window (all its samples: a loss of contact counts as zero force);
 - ``force_ratio`` / ``force_rms``: force transmission in held contact, mean f_h over mean
@@ -16,6 +17,9 @@ thresholds those of :mod:`teleop_runs.criteria`. Units: rad, N·m, s.
 - ``f_h_rms_error``, ``f_e_rms_error``: RMS of f - f̂ over the run;
 - ``peak_s_m`` / ``peak_s_s``: max |s| of each side after the reaching time (NaN for a
   controller without sliding variables).
+
+:meth:`Metrics.columns` names each with its unit (:data:`COLUMNS`): the one vocabulary of
+every document's tables and CSVs (``tracking_rms_free_motion_rad``, ``held_force_mean_Nm``, ...).
 
 :class:`MetricsAccumulator` takes them a block of :data:`BLOCK` steps at a time, whatever
 the pieces it is fed; it keeps sums, maxima, the last max(d1, d2) steps for the delayed
@@ -36,7 +40,7 @@ from teleop_scenario.config import Scenario
 
 from teleop_runs.blocks import BlockQueue
 from teleop_runs.criteria import CRITERIA
-from teleop_runs.phases import Hold, PathTimes, hold_segment
+from teleop_runs.phases import Hold, PathTimes, contact_spans, hold_segment
 
 NAN = float("nan")
 
@@ -48,6 +52,7 @@ class Metrics:
     first_contact: float
     settling_time: float
     bounces: int
+    contact_onsets: int
     hold_force_mean: float
     hold_force_std: float
     hold_contact_fraction: float
@@ -63,6 +68,11 @@ class Metrics:
 
     def as_dict(self) -> dict:
         return asdict(self)
+
+    def columns(self) -> dict[str, float | int | bool]:
+        """The metrics under their document names (:data:`COLUMNS`), in that order."""
+        d = asdict(self)
+        return {col: d[field] for field, col in COLUMNS.items()}
 
     @property
     def contact(self) -> bool:
@@ -96,6 +106,28 @@ class Metrics:
                    if self.peak_s_m == self.peak_s_m else "")
                 + (" | DIVERGED" if self.diverged else ""))
 
+
+# field -> the name every table, CSV and document uses for it (unit suffix: rad, N·m, s)
+COLUMNS = {
+    "tracking_rms": "tracking_rms_free_motion_rad",
+    "peak_penetration": "peak_penetration_rad",
+    "first_contact": "first_contact_s",
+    "settling_time": "settling_time_s",
+    "bounces": "impact_bounces",
+    "contact_onsets": "contact_onsets",
+    "hold_force_mean": "held_force_mean_Nm",
+    "hold_force_std": "held_force_std_Nm",
+    "hold_contact_fraction": "held_contact_fraction",
+    "force_ratio": "force_ratio",
+    "force_rms": "force_rms_error_Nm",
+    "f_e_error_onset": "f_e_error_onset_Nm",
+    "f_e_error_held": "f_e_error_held_Nm",
+    "f_h_rms_error": "f_h_rms_error_Nm",
+    "f_e_rms_error": "f_e_rms_error_Nm",
+    "peak_s_m": "peak_s_m_radps",
+    "peak_s_s": "peak_s_s_radps",
+    "diverged": "diverged",
+}
 
 BLOCK = 65536        # steps per block; the sums are taken block by block
 NEEDED = ("t", "x_s", "x_m", "f_e", "f_h", "f_h_hat", "f_e_hat")
@@ -218,6 +250,7 @@ class MetricsAccumulator:
         f_ht, f_et = seg["f_h"][held], seg["f_e_T"][held]
         self._hold = {
             "settling_time": hold.settled_at - self._first, "bounces": hold.bounces,
+            "contact_onsets": len(contact_spans(f_e)),
             "hold_force_mean": float(np.mean(f_e[held])) if held.any() else NAN,
             "hold_force_std": float(np.std(f_e[held])) if held.any() else NAN,
             "hold_contact_fraction": float(np.mean(f_e[held] > 0.0)) if held.any() else NAN,
@@ -261,7 +294,7 @@ class MetricsAccumulator:
             tracking_rms=free.rms,
             peak_penetration=max(0.0, self._peak_pen) if self._peak_pen is not None else 0.0,
             first_contact=self._first, settling_time=h.get("settling_time", NAN),
-            bounces=h.get("bounces", 0),
+            bounces=h.get("bounces", 0), contact_onsets=h.get("contact_onsets", 0),
             **{k: h.get(k, NAN) for k in ("hold_force_mean", "hold_force_std",
                                           "hold_contact_fraction", "force_ratio", "force_rms",
                                           "f_e_error_onset", "f_e_error_held")},
