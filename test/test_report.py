@@ -149,9 +149,12 @@ GOOD = {"tracking_rms_free_motion_rad": 1e-4, "contact_onsets": 1.0, "settling_t
         "held_force_std_Nm": 1e-3, "peak_force_onset_Nm": 6.6,
         "peak_penetration_onset_rad": 0.0066, "f_h_rel_error": 0.02, "f_e_rel_error": 0.02,
         "f_h_rms_error_Nm": 0.08, "f_e_rms_error_Nm": 0.08,
-        **{f"x_s_deviation_{w}_rad": 0.0 for w in metrics.WINDOWS}}
+        "f_e_error_onset_Nm": 0.2, "f_e_error_held_Nm": 2e-5,
+        "peak_alpha_m_Nm": 0.5, "peak_alpha_s_Nm": 1.2,
+        **{f"x_s_deviation_{w}_rad": 0.0 for w in metrics.WINDOWS},
+        **{f"impedance_residual_slave_rms_{w}_Nm": 1e-3 for w in metrics.WINDOWS}}
 LIMIT_CYCLE = {"contact_onsets": 8.0, "settling_time_s": float("nan"), "held_contact_fraction": 0.8,
-               "f_h_rel_error": 0.3, "f_e_rel_error": 0.3}
+               "f_h_rel_error": 0.3, "f_e_rel_error": 0.3, "f_e_error_held_Nm": 2.0}
 
 
 def _outcome(case, controller, delay, *, diverged_at=None, phi=None, **values):
@@ -196,7 +199,7 @@ def test_tracking_and_contact_follow_the_windows_and_the_sweeps():
     runs.sweep[("smc", 200.0)] = _outcome("nominal", "smc", 200, diverged_at=12.5,
                                           tracking_rms_free_motion_rad=0.5)
     cl = claims.judge(runs, 1.5, "T1 = T2 = 50 ms")
-    assert len(cl) == 7
+    assert len(cl) == 10
     v1 = _claim(cl, "Free-motion tracking").verdict
     assert v1.startswith("**holds only when T1 = T2 ≤ 50 ms**") and "fails at 200" in v1
     assert any("diverged at 12.50 s" in ln for ln in _claim(cl, "Free-motion").numbers)
@@ -233,7 +236,9 @@ def test_each_threshold_rejects_a_counter_example_and_accepts_a_good_run():
     """Claim 1: the nominal runs' free-motion tracking passes, a run that lets the release
     transient in (the old window, 1.07 mrad) fails; claims 3 and 4: an impact bounce at the
     onset passes, a loss of contact in the held window fails, so does a force that never
-    settles; claim 5: 2 % estimation error passes, 30 % fails."""
+    settles; claim 5: 2 % estimation error passes, 30 % of f_h fails, and so does an f_e
+    estimate 20 % of the held force off at the contact onset (the whole-run RMS would not
+    show it)."""
     lim = THRESHOLDS["tracking"] * 1.5
     for v, ok in ((1.86e-7, True), (1.28e-5, True), (1.07e-3, False)):
         r = _outcome("nominal", "smc", 50, tracking_rms_free_motion_rad=v)
@@ -244,7 +249,66 @@ def test_each_threshold_rejects_a_counter_example_and_accepts_a_good_run():
     assert check_contact(lost).passed is False
     assert check_contact(_outcome("nominal", "smc", 50, **LIMIT_CYCLE)).passed is False
     assert check_estimation(_outcome("nominal", "smc", 50)).passed is True
-    assert check_estimation(_outcome("nominal", "smc", 50, f_e_rel_error=0.3)).passed is False
+    assert check_estimation(_outcome("nominal", "smc", 50, f_h_rel_error=0.3)).passed is False
+    late = _outcome("nominal", "smc", 50, f_e_error_onset_Nm=0.2 * 6.9, f_e_rel_error=0.02)
+    assert check_estimation(late).passed is False
+
+
+def test_fig4_claim_needs_a_large_growth_that_fails_the_tracking_criterion():
+    """Claim 8 accepts off-nominal tracking 139× and 36× the nominal run's (both failing
+    claim 1's 0.15 mrad) and rejects a case that grows only 5× (within the criterion)."""
+    runs = _runs()
+    nominal = dict(tracking_rms_free_motion_rad=1.28e-5)
+    runs.matrix[("nominal", "impedance")] = _outcome("nominal", "impedance", 50, **nominal)
+    runs.matrix[("over", "impedance")] = _outcome("over", "impedance", 50,
+                                                  tracking_rms_free_motion_rad=1.77e-3)
+    runs.matrix[("under", "impedance")] = _outcome("under", "impedance", 50,
+                                                   tracking_rms_free_motion_rad=4.55e-4)
+    v = _claim(claims.judge(runs, 1.5, "x"), "Fig. 4").verdict
+    assert v.startswith("**holds**") and "138× (over)" in v and "35.5× (under)" in v
+    runs.matrix[("under", "impedance")] = _outcome("under", "impedance", 50,
+                                                   tracking_rms_free_motion_rad=6.4e-5)
+    v = _claim(claims.judge(runs, 1.5, "x"), "Fig. 4").verdict
+    assert v.startswith("**does not hold**: under")
+
+
+def test_sliding_impedance_claim_compares_the_target_residuals():
+    """Claim 9 holds when smc's slave residual is at most the impedance law's everywhere and
+    fails when it is larger in one case-window."""
+    runs = _runs(**{f"impedance_residual_slave_rms_{w}_Nm": 5e-4 for w in metrics.WINDOWS})
+    assert _claim(claims.judge(runs, 1.5, "x"), "The desired impedance").verdict.startswith(
+        "**holds**")
+    runs.matrix[("over", "smc")] = _outcome("over", "smc", 50, **{
+        "impedance_residual_slave_rms_held_contact_Nm": 2e-3})
+    cl = _claim(claims.judge(runs, 1.5, "x"), "The desired impedance")
+    assert cl.verdict.startswith("**does not hold**") and "in 1 of 6 case-windows" in cl.verdict
+
+
+def test_gain_condition_claim_checks_the_measured_alpha_against_k_g():
+    """Claim 10 passes with max |α| 1.2 N·m < K_g = 2 N·m and fails at 2.5 N·m."""
+    runs = _runs()
+    cl = _claim(claims.judge(runs, 1.5, "x"), "The switching gains")
+    assert cl.verdict.startswith("**holds**") and "largest 1.2 N·m" in cl.verdict
+    runs.matrix[("under", "smc")] = _outcome("under", "smc", 50, peak_alpha_s_Nm=2.5)
+    v = _claim(claims.judge(runs, 1.5, "x"), "The switching gains").verdict
+    assert v.startswith("**does not hold**") and "1 of 6 side-runs" in v
+
+
+def test_sliding_disturbance_of_a_known_surface():
+    """α = −(m ṡ + K_g sat(s/φ)): for s(t) = a t on a smc run the peak |α| after the
+    reaching time is m a + K_g min(1, a t_end / φ)."""
+    sc = load_scenario(case="nominal", controller="smc")
+    t = np.arange(0, 3.0, sc.dt)
+    a = 0.1
+    cols = {"t": t, "s_m": a * t, "s_s": a * t}
+    am, as_ = metrics.sliding_disturbance(cols, sc)
+    v = sc.values
+    for got, side in ((am, "master"), (as_, "slave")):
+        m, k_g, phi = v[side]["plant"]["m"], v[side]["sliding"]["k_g"], v[side]["sliding"]["phi"]
+        assert got == pytest.approx(m * a + k_g * min(1.0, a * t[-1] / phi), rel=1e-9)
+    imp = load_scenario(case="nominal", controller="impedance")
+    assert metrics.sliding_disturbance(cols, imp)[1] == pytest.approx(v["slave"]["plant"]["m"] * a)
+    assert all(math.isnan(x) for x in metrics.sliding_disturbance({"t": t}, sc))
 
 
 def test_robustness_is_judged_comparatively_with_the_ratio():

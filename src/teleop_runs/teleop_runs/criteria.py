@@ -54,7 +54,12 @@ class Criteria:
         1e-4 of 1.5 rad is 0.15 mrad, ten times the impedance law's nominal 13 µrad, so a
         run that lets the release transient into free motion, about 1 mrad, fails).
     estimation : float
-        Claim 5: RMS(f - f̂) at most this fraction of RMS(f), for f_h and f_e.
+        Claim 5: RMS(f_h - f̂_h) at most this fraction of RMS(f_h) over the run, and
+        RMS(f_e - f̂_e) at most this fraction of the held force in the contact-onset window
+        and in the held-contact window (dimensionless).
+    degradation : float
+        Claim 8 (Fig. 4): an off-nominal case's free-motion tracking RMS at least this
+        multiple of the nominal run's counts as grown "to a great extent" (dimensionless).
     robust_ratio : float
         Claim 2: the sliding-mode run's deviation from its nominal run at most this multiple
         of the impedance law's.
@@ -75,6 +80,7 @@ class Criteria:
     x_bound: float = 10.0
     tracking_fraction: float = 1e-4
     estimation: float = 0.10
+    degradation: float = 10.0
     robust_ratio: float = 0.5
     arm_tracking: float = 0.005
     arm_penetration: float = 0.002

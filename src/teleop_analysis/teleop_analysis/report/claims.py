@@ -8,13 +8,13 @@ from collections.abc import Callable, Iterable
 
 from ..cases import reference_case
 from .metrics import WINDOW_TITLES, WINDOWS
-from .plan import BASELINE, PROPOSED
+from .plan import BASELINE, FLIP_OVERRIDES, PROPOSED
 from .results import ReportRuns, RunOutcome
 from .stability import FormFinding
-from .text import count_word, fmt, ms, ratio
+from .text import count_word, fmt, ms, pct, ratio
 from .transparency import AGREEMENT, COHERENCE_MIN
-from .verdicts import (MARK, THRESHOLDS, Check, Claim, check_contact, check_estimation,
-                       check_tracking, criteria_text, phi_text, verdict)
+from .verdicts import (MARK, THRESHOLDS, Check, Claim, check_contact, check_degraded,
+                       check_estimation, check_tracking, criteria_text, phi_text, verdict)
 
 
 @dataclass
@@ -26,6 +26,7 @@ class Judging:
     default_label: str
     findings: list[FormFinding] = field(default_factory=list)
     comparisons: dict = field(default_factory=dict)   # (controller, condition) -> Comparison
+    flip: FormFinding | None = None     # the derived loop with plan.FLIP_OVERRIDES
 
     def __post_init__(self):
         some = next(iter(self.runs.matrix.values()), None)
@@ -135,7 +136,8 @@ def claim_robustness(j: Judging) -> Claim:
         qs = ", ".join(f"{c} {fmt(deviation_ratios(j, c)['free_motion'][2])}"
                        for c in judged)
         head = (f"**does not hold**: the sliding mode does not reduce the deviation Table 2 "
-                f"causes in free motion (ratio {PROPOSED}/{BASELINE}: {qs})")
+                f"causes in free motion (ratio {PROPOSED}/{BASELINE}: {qs})"
+                + mechanism_clause(j))
     base_dev = [deviation_ratios(j, c)["free_motion"][1] for c in j.off_nominal()]
     return Claim(
         "Robustness of the sliding-mode controller under Table 2 (comparative)",
@@ -147,7 +149,57 @@ def claim_robustness(j: Judging) -> Claim:
         + [f"size of the degradation: the {BASELINE} law's free-motion deviation is at most "
            f"{fmt(max(base_dev, default=float('nan')))} rad, against the tracking threshold "
            f"{j.track_lim:.4g} rad",
-           "sweep: none varies it (Table 2 runs at the default delay and φ only)"])
+           "sweep: none varies it (Table 2 runs at the default delay and φ only)"]
+        + ablation_lines(j))
+
+
+def observer_share(case_run: RunOutcome | None, ablated: RunOutcome | None) -> float:
+    """The share of a case's free-motion deviation that the slave observer's wrong model
+    accounts for: 1 − (deviation with the observer at the true plant) / (deviation), NaN
+    when either is missing."""
+    if not (case_run and case_run.ok and ablated and ablated.ok):
+        return float("nan")
+    d, d_true = (r.value("x_s_deviation_free_motion_rad") for r in (case_run, ablated))
+    return 1.0 - d_true / d if d > 0 else float("nan")
+
+
+def mechanism_clause(j: Judging) -> str:
+    """'; with the slave observer's model at the true plant ...': the ablation's shares of
+    the sliding-mode run's deviation, '' without ablation runs."""
+    shares = {c: observer_share(j.proposed.get(c), j.runs.ablation.get((c, PROPOSED)))
+              for c in j.off_nominal()}
+    shares = {c: v for c, v in shares.items() if not math.isnan(v)}
+    if not shares:
+        return ""
+    return ("; the observer ablation shows why: the slave observer's wrong model accounts "
+            f"for {', '.join(f'{pct(v)} ({c})' for c, v in shares.items())} of the "
+            f"{PROPOSED} run's deviation, an error in the force estimate f̂_e that both laws "
+            "feed forward alike and that the sliding term, which drives the target residual "
+            "computed with f̂_e to zero, cannot see")
+
+
+def ablation_lines(j: Judging) -> list[str]:
+    """Claim 2's mechanism: each off-nominal case again with the slave observer's model at
+    the true plant (the controller's model keeps the case's error)."""
+    if not j.runs.ablation:
+        return []
+    out = ["mechanism (observer ablation: the same cases with the slave observer's model "
+           "held at the true plant, the controller's model still scaled):"]
+    for case in j.off_nominal():
+        parts = []
+        for ctrl, runs in ((BASELINE, j.baseline), (PROPOSED, j.proposed)):
+            abl = j.runs.ablation.get((case, ctrl))
+            if abl is None or not abl.ok:
+                continue
+            share = observer_share(runs.get(case), abl)
+            key = "x_s_deviation_free_motion_rad"
+            parts.append(f"{ctrl}: free-motion deviation {fmt(runs[case].value(key))}"
+                         f" rad → {fmt(abl.value(key))} rad with "
+                         f"the true observer model, so the observer's model error accounts for "
+                         f"{pct(share)} of it")
+        if parts:
+            out.append(f"{case}: " + "; ".join(parts))
+    return out
 
 
 def claim_contact(j: Judging) -> Claim:
@@ -291,9 +343,13 @@ def claim_stability(j: Judging) -> Claim:
     lines.append(f"every run of this report: {sum(r.diverged for r in others)} of {len(others)} "
                  "diverged (absolute stability is sufficient, not necessary: the terminations "
                  "here are one operator model and one wall)")
-    lines.append("what would flip it (docs/stability.md, stability map): slower observers "
-                 "L_h = L_e = 2 /s with k̄s = 2 make the derived loop of the impedance law "
-                 "absolutely stable up to T1 + T2 = 0.176 s over the full band")
+    if j.flip is not None:
+        f = j.flip
+        what = (f"absolutely stable up to T1 + T2 = {duration_text(f.max_round_trip)}"
+                if f.holds_without_delay else "still not absolutely stable at T1 + T2 = 0")
+        lines.append(f"what would flip it (docs/stability.md, stability map): with "
+                     f"{', '.join(FLIP_OVERRIDES)} the derived loop of the {BASELINE} law is "
+                     f"{what} over the full band (computed in this run)")
     return Claim("Absolute stability of Table 1 (Llewellyn)",
                  'Secs. 3.6-3.9 and 4: "we must choose these parameters to satisfy absolute '
                  "stability conditions. Therefore, the impedance parameters and force "
@@ -364,6 +420,112 @@ def claim_transparency(j: Judging) -> Claim:
                   f"within {AGREEMENT:.0%} where γ² ≥ {COHERENCE_MIN:g}"] + lines)
 
 
+def claim_fig4(j: Judging) -> Claim:
+    """8. Fig. 4: the impedance law's tracking degrades "to a great extent" under Table 2."""
+    nominal = j.baseline.get(j.reference)
+    off = [r for c in j.off_nominal() if (r := j.baseline.get(c)) is not None and r.ok]
+    if nominal is None or not nominal.ok or not off:
+        head, checks = "cannot be judged: the runs it needs produced no readable bag", []
+    else:
+        checks = [check_degraded(r, nominal, j.track_lim) for r in off]
+        key = "tracking_rms_free_motion_rad"
+        marks = [c.passed for c in checks]
+        if None in marks:
+            head = "cannot be judged: a run has no free-motion tracking value"
+        elif all(marks):
+            head = (f"**holds**: in every off-nominal case the {BASELINE} law's free-motion "
+                    "tracking fails the tracking criterion and is "
+                    + ", ".join(f"{fmt(c.run.value(key) / nominal.value(key), 3)}×"
+                                f" ({c.run.spec.case})" for c in checks)
+                    + " the nominal run's")
+        else:
+            head = ("**does not hold**: " + ", ".join(c.run.spec.case for c in checks
+                                                      if not c.passed)
+                    + f" stays within the criterion or below {THRESHOLDS['degradation']:g}× "
+                    "the nominal run's tracking")
+    return Claim(
+        "Fig. 4: the impedance law's tracking under uncertainty",
+        'Sec. 4 / Fig. 4: "tracking performance is not achieved properly in free motion when '
+        'there are uncertainties ... the tracking error between other cases and nominal slave '
+        'trajectory is grown to a great extent"',
+        head, [f"criterion: {j.criteria['degradation']} (tracking criterion: "
+               f"{j.criteria['tracking']})"] + j.lines(checks))
+
+
+RESIDUAL_WINDOWS = ("free_motion", "held_contact")
+
+
+def claim_sliding_impedance(j: Judging) -> Claim:
+    """9. The sliding surface makes the slave show its desired impedance (eqs. 24-28)."""
+    rows, marks = [], []
+    for case in j.cases:
+        p, b = j.proposed.get(case), j.baseline.get(case)
+        if not (p and p.ok and b and b.ok):
+            continue
+        parts = []
+        for w in RESIDUAL_WINDOWS:
+            key = f"impedance_residual_slave_rms_{w}_Nm"
+            rp, rb = p.value(key), b.value(key)
+            ok = None if math.isnan(rp) or math.isnan(rb) else rp <= rb
+            marks.append(ok)
+            parts.append(f"{WINDOW_TITLES[w]} {fmt(rp)} N·m ({PROPOSED}) vs {fmt(rb)} N·m "
+                         f"({BASELINE}) → {MARK[ok]}")
+        rows.append(f"{case}: " + "; ".join(parts))
+    judged = [m for m in marks if m is not None]
+    if not judged:
+        head = "cannot be judged: the runs it needs produced no readable bag"
+    elif all(judged):
+        head = (f"**holds**: the {PROPOSED} run's slave target residual is at most the "
+                f"{BASELINE} law's in every Table 2 case, in free motion and in held contact")
+    else:
+        worse = sum(not m for m in judged)
+        head = (f"**does not hold**: the {PROPOSED} run's slave target residual is larger "
+                f"than the {BASELINE} law's in {worse} of {len(judged)} case-windows (the "
+                "residual uses the true f_e; the sliding surface is built on f̂_e, so the "
+                "sliding mode enforces the target on the estimate, not on the true force)")
+    return Claim(
+        "The desired impedance from the sliding surface",
+        'Sec. 3.4-3.5: "the desired impedance control is the same as the sliding surface ... '
+        'the slave robot demonstrates the desired behavior" (eqs. 24-28)',
+        head, [f"criterion: {j.criteria['sliding_impedance']}"] + rows)
+
+
+def claim_gain_conditions(j: Judging) -> Claim:
+    """10. The switching gains meet the conditions (30) and (33) on the measured α(t)."""
+    rows, marks = [], []
+    for case in j.cases:
+        r = j.proposed.get(case)
+        if not (r and r.ok) or r.diverged:
+            continue
+        parts = []
+        for side, key in (("master", "peak_alpha_m_Nm"), ("slave", "peak_alpha_s_Nm")):
+            k_g = float(r.scenario.values[side]["sliding"]["k_g"])
+            a = r.value(key)
+            ok = None if math.isnan(a) else a < k_g
+            marks.append(ok)
+            parts.append(f"{side}: max |α| {fmt(a, 3)} N·m against K_g = {k_g:g} N·m "
+                         f"→ {MARK[ok]}")
+        rows.append(f"{r.name}: " + "; ".join(parts))
+    judged = [m for m in marks if m is not None]
+    if not judged:
+        head = "cannot be judged: no sliding-mode run with recorded sliding variables"
+    elif all(judged):
+        peaks = [r.value(k) for c in j.cases if (r := j.proposed.get(c)) and r.ok
+                 for k in ("peak_alpha_m_Nm", "peak_alpha_s_Nm")]
+        head = (f"**holds**: on both sides of every Table 2 run of {PROPOSED}, max |α(t)| "
+                f"after the reaching time stays below K_g (largest {fmt(max(peaks), 3)} N·m)")
+    else:
+        head = (f"**does not hold**: max |α(t)| reaches K_g in {sum(not m for m in judged)} "
+                f"of {len(judged)} side-runs")
+    return Claim(
+        "The switching gains' conditions (30) and (33)",
+        'Sec. 3.5: "K_gm ≥ m_m(μ_m + |α_m(t)|)" (30) and "K_gs ≥ m_s(μ_s + |α_s(t)|)" (33), '
+        "with α the lumped uncertainty of the sliding dynamics (28)-(29), (31)-(32)",
+        head, [f"criterion: {j.criteria['gain_conditions']} (the printed m(μ + |α|) mixes "
+               "units; with α a torque the sliding condition s ṡ ≤ −μ|s| needs K_g ≥ m μ + "
+               "|α|)"] + rows)
+
+
 TRANSPARENCY_PAPER = ('Abstract: "the absolute stability criterion is used to investigate the '
                       "stability of the closed-loop teleoperation system along with "
                       'transparency" (perfect transparency: Z_t = Z_e, Lawrence 1993)')
@@ -371,9 +533,10 @@ TRANSPARENCY_PAPER = ('Abstract: "the absolute stability criterion is used to in
 
 def judge(runs: ReportRuns, x_w: float, default_label: str,
           findings: list[FormFinding] | None = None,
-          comparisons: dict | None = None) -> list[Claim]:
+          comparisons: dict | None = None, flip: FormFinding | None = None) -> list[Claim]:
     """The verdict on each claim, in the order REPORT.md numbers them."""
-    j = Judging(runs, x_w, default_label, list(findings or []), dict(comparisons or {}))
+    j = Judging(runs, x_w, default_label, list(findings or []), dict(comparisons or {}), flip)
     return [claim_tracking(j), claim_robustness(j), claim_contact(j),
             claim_baseline_contact(j), claim_estimation(j), claim_stability(j),
-            claim_transparency(j)]
+            claim_transparency(j), claim_fig4(j), claim_sliding_impedance(j),
+            claim_gain_conditions(j)]

@@ -136,7 +136,8 @@ def main(argv: list[str] | None = None) -> int:
     figures = draw_figures(plan, runs, out, comps)
     doc = Document(plan, runs, [], figures, argv, 0.0, comps,
                    njoint.markdown if njoint is not None else "")
-    doc.claims = judge(runs, plan.base.wall.x_w, doc.default_label, plan.findings, comps)
+    doc.claims = judge(runs, plan.base.wall.x_w, doc.default_label, plan.findings, comps,
+                       plan.flip)
     write_tables(out, plan, runs, comps, doc.default_label)
     doc.total_wall = time.monotonic() - start
     write_report(out, doc)

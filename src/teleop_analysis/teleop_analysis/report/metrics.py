@@ -134,6 +134,28 @@ class RunMetrics:
     values: dict[str, float] = field(default_factory=dict)
 
 
+def sliding_disturbance(cols: Mapping[str, np.ndarray], scenario) -> tuple[float, float]:
+    """Peak |α(t)| of each side after the reaching time (N·m), from the recorded sliding
+    variables: the closed loop on the surface is m ṡ + α + K_g sat(s/φ) = 0 (eqs. 28, 31),
+    so α = −(m ṡ + K_g sat(s/φ)) with m the true inertia and ṡ the central difference of the
+    recorded s (``numpy.gradient``); K_g = 0 for the impedance law (no switching term).
+    (NaN, NaN) for a run without sliding variables."""
+    if "s_m" not in cols or "s_s" not in cols:
+        return NAN, NAN
+    from teleop_runs.criteria import CRITERIA
+    t = np.asarray(cols["t"], float)
+    after = t > CRITERIA.reaching_time
+    out = []
+    for side, col in (("master", "s_m"), ("slave", "s_s")):
+        v = scenario.values[side]
+        m, phi = float(v["plant"]["m"]), float(v["sliding"]["phi"])
+        k_g = float(v["sliding"]["k_g"]) if scenario.controller == "smc" else 0.0
+        s = np.asarray(cols[col], float)
+        alpha = -(m * np.gradient(s, scenario.dt) + k_g * np.clip(s / phi, -1.0, 1.0))
+        out.append(float(np.max(np.abs(alpha[after]), initial=0.0)) if after.any() else NAN)
+    return out[0], out[1]
+
+
 def run_metrics(cols: Mapping[str, np.ndarray], scenario,
                 reference: Reference | None = None, diverged: bool = False) -> RunMetrics:
     """Every metric of one run: the shared ones (:func:`teleop_runs.kinds.compute_metrics`,
@@ -160,6 +182,7 @@ def run_metrics(cols: Mapping[str, np.ndarray], scenario,
         dev = x_s[:n] - np.asarray(reference.x_s[:n], float)
         for name in WINDOWS:
             out[f"x_s_deviation_{name}_rad"] = rms(dev[reference.windows.mask(name, t[:n])])
+    out["peak_alpha_m_Nm"], out["peak_alpha_s_Nm"] = sliding_disturbance(cols, scenario)
     out["f_h_rms_Nm"], out["f_e_rms_Nm"] = rms(cols["f_h"]), rms(cols["f_e"])
     out["f_h_rel_error"] = ratio(out["f_h_rms_error_Nm"], out["f_h_rms_Nm"])
     out["f_e_rel_error"] = ratio(out["f_e_rms_error_Nm"], out["f_e_rms_Nm"])

@@ -18,7 +18,8 @@ def _md(path: Path, title: str, body: str) -> None:
 
 def write_tables(out: Path, plan, runs, comparisons: dict, default_label: str) -> None:
     """metrics, windows, contact, impedance (Table 2 runs), robustness, sweep, phi_sweep,
-    stability and transparency, each as .csv and .md."""
+    stability and transparency, each as .csv and .md; ablation (the observer ablation's
+    runs) as .csv."""
     t2 = matrix_runs(runs, plan.controllers, plan.cases)
     sweep = [runs.sweep[k] for k in sorted(runs.sweep)]
     phis = [runs.phis[p] for p in sorted(runs.phis)]
@@ -26,6 +27,8 @@ def write_tables(out: Path, plan, runs, comparisons: dict, default_label: str) -
     write_csv(out / "metrics.csv", t2, METRICS_COLUMNS)
     write_csv(out / "sweep.csv", sweep, METRICS_COLUMNS)
     write_csv(out / "phi_sweep.csv", phis, METRICS_COLUMNS)
+    ablation = [runs.ablation[k] for k in sorted(runs.ablation)]
+    write_csv(out / "ablation.csv", ablation, METRICS_COLUMNS)
     write_csv(out / "windows.csv", t2, ident + WINDOW_COLUMNS)
     write_csv(out / "contact.csv", t2, ident + CONTACT_COLUMNS)
     write_csv(out / "impedance.csv", t2, ident + RESIDUAL_COLUMNS)

@@ -8,6 +8,10 @@
 * the stability runs: the proposed controller, reference case, at each round-trip delay the
   absolute-stability criterion certifies (:mod:`.stability`), in whole samples (a delay the
   delay sweep has reuses its run);
+* the observer ablation: every off-nominal Table 2 case of the paper's two controllers again,
+  with the slave observer's model held at the true plant (``slave.observer.m_hat``/``c_hat``
+  = ``slave.plant``) while the controller's model keeps the case's error: what the
+  observer's wrong model contributes to the case's deviation;
 * the transparency runs: every controller with the scenario's ``excitation`` enabled, in
   free space (the path held at 0) and against the wall (the path held at its level); they
   last the excitation's ``t_start`` + ``periods``·P whatever ``duration``.
@@ -17,13 +21,14 @@ Case names come from the scenario file only; controller names from the one regis
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from collections.abc import Sequence
 
 from teleop_control.paper import CONTROLLER_NAMES as CONTROLLERS
 from teleop_scenario.config import Scenario, load_scenario
 
 from . import stability
+from ..hybrid import LoopModel
 
 from ..cases import reference_case
 from .text import ms
@@ -38,6 +43,10 @@ assert PROPOSED in CONTROLLERS and BASELINE in CONTROLLERS
 
 
 EXCITATION_CONDITIONS = ("free_space", "wall")
+# what would flip the stability verdict (docs/stability.md, the stability map): slower
+# observers and a softer slave target
+FLIP_OVERRIDES = ("master.observer.gain=2.0", "slave.observer.gain=2.0",
+                  "slave.impedance.k_bar=2.0")
 
 
 @dataclass
@@ -49,6 +58,7 @@ class RunSpec:
     delay_ms: float | None          # T1 = T2 in ms; None: the scenario's own delays
     phi: float | None = None        # φ_m = φ_s in rad/s; None: the scenario's own
     excitation: str | None = None   # one of EXCITATION_CONDITIONS; None: no excitation
+    true_observer: bool = False     # the slave observer's model held at the true plant
 
     def name(self, default_ms: tuple[float, float]) -> str:
         """The run's name (and its bag's stem), e.g. ``nominal_smc_T50ms_phi0.5``."""
@@ -56,7 +66,8 @@ class RunSpec:
         tag = f"T{ms(t1)}ms" if t1 == t2 else f"T1_{ms(t1)}ms_T2_{ms(t2)}ms"
         phi = "" if self.phi is None else f"_phi{ms(self.phi)}"
         exc = "" if self.excitation is None else f"_exc_{self.excitation}"
-        return f"{self.case}_{self.controller}_{tag}{phi}{exc}"
+        obs = "_true_observer" if self.true_observer else ""
+        return f"{self.case}_{self.controller}_{tag}{phi}{exc}{obs}"
 
 
 @dataclass
@@ -74,7 +85,9 @@ class Plan:
     phi: list[tuple[RunSpec, Scenario]]
     stability: list[tuple[RunSpec, Scenario]] = field(default_factory=list)
     excitation: list[tuple[RunSpec, Scenario]] = field(default_factory=list)
+    ablation: list[tuple[RunSpec, Scenario]] = field(default_factory=list)
     findings: list[stability.FormFinding] = field(default_factory=list)
+    flip: stability.FormFinding | None = None     # FLIP_OVERRIDES' derived impedance loop
     reuse_delays: set[float] = field(default_factory=set)
     reuse_phis: set[float] = field(default_factory=set)
 
@@ -96,7 +109,7 @@ class Plan:
         return (len(self.matrix) + sum(s.delay_ms not in self.reuse_delays for s, _ in self.sweep)
                 + sum(s.phi not in self.reuse_phis for s, _ in self.phi)
                 + sum(s.delay_ms not in self.delays for s, _ in self.stability)
-                + len(self.excitation))
+                + len(self.excitation) + len(self.ablation))
 
 
 def scenario_overrides(delay_ms: float | None, phi: float | None) -> list[str]:
@@ -118,6 +131,13 @@ def excitation_overrides(sc: Scenario, condition: str) -> list[str]:
     t_end = round(t_end / sc.dt) * sc.dt
     out = ["excitation.enabled=true", f"duration={t_end!r}", f"path.t_fall={t_end!r}"]
     return out + (["path.level=0.0"] if condition == "free_space" else [])
+
+
+def true_observer_overrides(sc: Scenario) -> list[str]:
+    """The ``--set`` items that hold the slave observer's model at the true plant."""
+    plant = sc.values["slave"]["plant"]
+    return [f"slave.observer.m_hat={float(plant['m'])!r}",
+            f"slave.observer.c_hat={float(plant['c'])!r}"]
 
 
 def make_plan(config: str | None, overrides: Sequence[str], duration: float | None,
@@ -145,8 +165,15 @@ def make_plan(config: str | None, overrides: Sequence[str], duration: float | No
     plan = Plan(base, cases, ref, tuple(controllers), delays, phis, matrix, sweep, phi_runs)
     plan.findings = stability.analyse(base, [c for c in (PROPOSED, BASELINE)
                                              if c in controllers])
+    if BASELINE in controllers:
+        flip = LoopModel.from_scenario(scenario(ref, BASELINE, extra=FLIP_OVERRIDES))
+        plan.flip = stability.finding(replace(flip, controller=BASELINE), "derived", "full")
     plan.stability = [(RunSpec(ref, PROPOSED, d), scenario(ref, PROPOSED, d))
                       for d in stability.delays_to_run(plan.findings, PROPOSED)]
+    plan.ablation = [(RunSpec(case, ctrl, None, true_observer=True),
+                      scenario(case, ctrl, extra=true_observer_overrides(base)))
+                     for ctrl in (BASELINE, PROPOSED) if ctrl in controllers
+                     for case in cases if case != ref]
     if transparency:
         plan.excitation = [
             (RunSpec(ref, ctrl, None, None, cond),

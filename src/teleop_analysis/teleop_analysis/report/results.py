@@ -90,6 +90,7 @@ class ReportRuns:
     phis: dict[float, RunOutcome] = field(default_factory=dict)
     stability: dict[float, RunOutcome] = field(default_factory=dict)    # by T1 = T2 (ms)
     excitation: dict[tuple[str, str], RunOutcome] = field(default_factory=dict)
+    ablation: dict[tuple[str, str], RunOutcome] = field(default_factory=dict)  # (case, ctrl)
     order: list[RunOutcome] = field(default_factory=list)     # as run (each once)
 
     def failed(self) -> list[str]:

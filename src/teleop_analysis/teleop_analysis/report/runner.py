@@ -164,6 +164,8 @@ def run_plan(plan: Plan, bags: Path, progress: Progress, reuse: bool = False) ->
     for spec, sc in plan.stability:
         reused = runs.sweep.get((PROPOSED, spec.delay_ms))
         runs.stability[spec.delay_ms] = reused if reused is not None else one(spec, sc)
+    for spec, sc in plan.ablation:
+        runs.ablation[(spec.case, spec.controller)] = one(spec, sc, ref=refs.get(spec.controller))
     for spec, sc in plan.excitation:
         runs.excitation[(spec.controller, spec.excitation)] = one(spec, sc)
     return runs

@@ -85,7 +85,10 @@ CONTACT_COLUMNS = [Column(k, h) for k, h in (
     ("settling_time_s", "settling time (s)"), ("peak_force_onset_Nm", "peak force at onset (N·m)"),
     ("peak_penetration_onset_rad", "peak penetration at onset (rad)"),
     ("time_in_contact_s", "time in contact (s)"), ("held_force_mean_Nm", "held force mean (N·m)"),
-    ("held_force_std_Nm", "held force std (N·m)"))]
+    ("held_force_std_Nm", "held force std (N·m)"), ("impact_bounces", "impact bounces"),
+    ("held_contact_fraction", "in contact, share of the held window"),
+    ("force_ratio", "hand/wall force ratio, held"),
+    ("force_rms_error_Nm", "RMS f_h − kf f_e^T, held (N·m)"))]
 RESIDUAL_COLUMNS = [Column(f"impedance_residual_{side}_rms_{w}_Nm",
                            f"RMS I_{side[0]} {WINDOW_TITLES[w]} (N·m)")
                     for side in ("master", "slave") for w in WINDOWS]
@@ -97,10 +100,14 @@ ESTIMATION_COLUMNS = [
     Column("f_h_rel_error", "f_h rel. error"),
     Column("f_e_rms_error_Nm", "f_e RMS error (N·m)",
            md=lambda r: f"{fmt(r.value('f_e_rms_error_Nm'))} ({pct(r.value('f_e_rel_error'))})"),
-    Column("f_e_rel_error", "f_e rel. error")]
+    Column("f_e_rel_error", "f_e rel. error"),
+    Column("f_e_error_onset_Nm", "f_e RMS error, contact onset (N·m)"),
+    Column("f_e_error_held_Nm", "f_e RMS error, held contact (N·m)")]
 TAIL = [Column("peak_penetration_rad", "peak penetration (rad)"),
         Column("peak_s_m_radps", "peak \\|s_m\\| (rad/s)"),
         Column("peak_s_s_radps", "peak \\|s_s\\| (rad/s)"),
+        Column("peak_alpha_m_Nm", "peak \\|α_m\\| (N·m)"),
+        Column("peak_alpha_s_Nm", "peak \\|α_s\\| (N·m)"),
         Column("wall_time_s", "wall time (s)", lambda r: round(r.wall_time, 2)),
         Column("bag", "bag", lambda r: f"bags/{r.bag.name}"),
         Column("note", "note", lambda r: r.note)]

@@ -22,7 +22,8 @@ THRESHOLDS = {
     "robust_ratio": CRITERIA.robust_ratio,       # claim 2
     "contact_kept": CRITERIA.contact_kept,       # sustained contact in the held window ...
     "settling_band": CRITERIA.settling_band,     # ... and the force settles
-    "estimation": CRITERIA.estimation,           # RMS(f - f_hat) / RMS(f), f_h and f_e
+    "estimation": CRITERIA.estimation,           # force-estimation errors, relative
+    "degradation": CRITERIA.degradation,         # claim 8: off-nominal / nominal tracking
 }
 MARK = {True: "pass", False: "FAIL", None: "n/a"}
 
@@ -97,14 +98,34 @@ def check_contact(r: RunOutcome) -> Check:
 
 
 def check_estimation(r: RunOutcome) -> Check:
-    """RMS estimation error of f_h and f_e within the threshold of their RMS."""
+    """The force estimates: RMS(f_h − f̂_h) within the threshold of RMS f_h over the run, and
+    RMS(f_e − f̂_e) within the threshold of the held force in the contact-onset window (the
+    transient, where the observer's lag shows) and in the held-contact window."""
     if r.diverged:
         return _diverged(r)
-    eh, ee = r.value("f_h_rel_error"), r.value("f_e_rel_error")
-    lim = THRESHOLDS["estimation"]
-    text = (f"RMS error f_h {fmt(r.value('f_h_rms_error_Nm'))} N·m ({pct(eh)} of RMS f_h), "
-            f"f_e {fmt(r.value('f_e_rms_error_Nm'))} N·m ({pct(ee)} of RMS f_e)")
-    return Check(r, all_le([(eh, lim), (ee, lim)]), text)
+    v, lim = r.value, THRESHOLDS["estimation"]
+    held = v("held_force_mean_Nm")
+    eh = v("f_h_rel_error")
+    onset, hold = v("f_e_error_onset_Nm"), v("f_e_error_held_Nm")
+    ro, rh = (x / held if held > 0 else float("nan") for x in (onset, hold))
+    text = (f"RMS error f_h {fmt(v('f_h_rms_error_Nm'))} N·m ({pct(eh)} of RMS f_h); "
+            f"f_e at contact onset {fmt(onset)} N·m ({pct(ro)} of the held force "
+            f"{fmt(held)} N·m), in held contact {fmt(hold)} N·m ({pct(rh)})")
+    return Check(r, all_le([(eh, lim), (ro, lim), (rh, lim)]), text)
+
+
+def check_degraded(r: RunOutcome, nominal: RunOutcome, limit: float) -> Check:
+    """Fig. 4's statement on one off-nominal run: its free-motion tracking RMS fails the
+    tracking criterion (LIMIT, rad) and is at least the degradation factor × the nominal
+    run's."""
+    if r.diverged:
+        return Check(r, True, f"diverged at {r.diverged_at:.2f} s")
+    v, v0 = r.value("tracking_rms_free_motion_rad"), nominal.value("tracking_rms_free_motion_rad")
+    q = v / v0 if v0 > 0 else float("nan")
+    passed = (None if math.isnan(q) or math.isnan(v) else
+              bool(v > limit and q >= THRESHOLDS["degradation"]))
+    return Check(r, passed, f"free-motion tracking RMS {fmt(v)} rad = {fmt(q, 3)} × the "
+                 f"nominal run's {fmt(v0)} rad")
 
 
 # ---- conditions on a swept value -----------------------------------------------------------
@@ -211,6 +232,16 @@ def criteria_text(x_w: float) -> dict[str, str]:
                    "held-contact window (impact bounces at the onset are counted, not failed), "
                    f"and the contact force settles within ±{THRESHOLDS['settling_band']:.0%} "
                    "of its held value before the path withdraws",
-        "estimation": f"RMS(f − f̂) ≤ {THRESHOLDS['estimation']:.0%} of RMS(f) over the run, "
-                      "for the operator force f_h and the environment force f_e",
+        "estimation": f"RMS(f_h − f̂_h) ≤ {THRESHOLDS['estimation']:.0%} of RMS f_h over the "
+                      f"run, and RMS(f_e − f̂_e) ≤ {THRESHOLDS['estimation']:.0%} of the held "
+                      "force in the contact-onset window and in the held-contact window",
+        "degradation": "in every off-nominal Table 2 case the impedance law's free-motion "
+                       "tracking RMS fails the tracking criterion and is ≥ "
+                       f"{THRESHOLDS['degradation']:g} × its nominal run's",
+        "sliding_impedance": "in every Table 2 case, the sliding-mode run's RMS residual of "
+                             "the slave target I_s = m̄s x̃̈ + c̄s x̃̇ + k̄s x̃ + f_e is at most "
+                             "the impedance law's, in free motion and in held contact",
+        "gain_conditions": "K_g > max |α(t)| after the reaching time on each side, α = "
+                           "−(m ṡ + K_g sat(s/φ)) from the recorded s (eqs. 28-33 with the "
+                           "sliding condition's μ → 0)",
     }
