@@ -1,4 +1,4 @@
-# The 2-DOF scenario (issue 15): the paper's scheme on two 2-link planar arms in a vertical
+# The 2-DOF scenario: the paper's scheme on two 2-link planar arms in a vertical
 # plane, the slave and its wall stepped by MuJoCo. Validated by teleop_scenario.arm (the
 # schema of n-joint arms); run it with `teleop-sim --config config/planar2.yaml` or
 # `teleop-launch --config config/planar2.yaml`. Units: m, kg, kg·m², rad, rad/s, s, N, N·m,

@@ -1,4 +1,4 @@
-"""teleop-compare: the paper's controllers against the delay-robust baselines (issue 12).
+"""teleop-compare: the paper's controllers against the delay-robust baselines.
 
 Modules: :mod:`.cli` (the command), :mod:`.runs` (the launch matrix), :mod:`.measures`
 (metrics, energy balance), :mod:`.maxdelay` (bisection on the reference simulator and the

@@ -203,8 +203,8 @@ def control_difference(got, ref) -> float:
 
 # ---- the rows --------------------------------------------------------------------------
 DURATION = 30.0      # s of the paper scenario (free motion, contact from ~18 s, holding)
-# the fault matrix's scenario; docs/faults.md was generated with the sliding-mode boundary
-# layer of before issue 11 (φ = 0.05 rad/s; config/paper.yaml now assumes 0.5), kept here
+# the fault matrix's scenario: the paper scenario with the sliding-mode boundary layer
+# φ = 0.05 rad/s (config/paper.yaml assumes 0.5), the value docs/faults.md states
 BASE = ["channel.T1=0.05", "channel.T2=0.05", "master.sliding.phi=0.05",
         "slave.sliding.phi=0.05"]
 
