@@ -397,7 +397,7 @@ FIGURES = ["fig3.png", "fig4.png", "fig5.png", "fig6.png", "contact.png", "sweep
 TABLES = ["REPORT.md"] + [f"{n}.{x}" for n in ("metrics", "windows", "contact", "impedance",
                                                 "sweep", "phi_sweep", "stability",
                                                 "transparency") for x in ("md", "csv")] \
-    + ["robustness.csv"]
+    + ["robustness.csv", "ablation.csv"]
 
 
 @pytest.fixture(scope="module")
@@ -415,8 +415,10 @@ def test_report_writes_every_file_and_every_figure_is_an_image(generated):
         assert (out / name).is_file() and (out / name).stat().st_size > 0, name
     bags = sorted(p.name for p in (out / "bags").glob("*.mcap")
                   if not p.name.startswith("planar2_"))       # the 2-DOF ones: below
-    # 6 Table 2, 2 sweep (10 ms), 1 φ (0.05), 2 stability (2 and 58 ms), 4 transparency
-    assert len(bags) == 15, bags
+    # 6 Table 2, 2 sweep (10 ms), 1 φ (0.05), 2 stability (2 and 58 ms), 4 transparency,
+    # 4 observer ablation
+    assert len(bags) == 19, bags
+    assert sum("_true_observer" in b for b in bags) == 4, bags
     assert "nominal_smc_T50ms_exc_wall.mcap" in bags and "nominal_smc_T58ms.mcap" in bags
     for name in FIGURES:
         data = (out / name).read_bytes()
