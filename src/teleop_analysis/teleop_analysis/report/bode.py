@@ -8,7 +8,8 @@ import numpy as np
 from .figure_common import DPI, delay_text, legend_unique, plt_agg
 from .plan import EXCITATION_CONDITIONS
 from .results import ReportRuns
-from .transparency import COHERENCE_MIN, analytic_for, environment
+from ..h1 import COHERENCE_MIN
+from .transparency import analytic_for, environment
 
 TITLES = {"free_space": "free space ($Z_e = 0$)", "wall": "against the wall"}
 

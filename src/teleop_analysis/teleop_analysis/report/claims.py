@@ -304,18 +304,24 @@ def _transparency_line(key, cmp, measured) -> tuple[str, dict]:
     ctrl, cond = key
     good = cmp.good
     worst, w_at = cmp.worst()
-    low = int(0)
     zt = measured.zt
     facts = {"worst": worst, "good": int(good.sum()), "lines": len(good),
-             "disagree": cmp.disagreeing().tolist(), "omega": float(zt.omega[low]),
-             "zt": float(abs(zt.H[low]))}
-    text = (f"{ctrl}, {cond.replace('_', ' ')}: |Z_t| {fmt(float(abs(zt.H).min()), 3)}-"
-            f"{fmt(float(abs(zt.H).max()), 3)} N·m·s/rad over {zt.omega[0]:.3g}-"
-            f"{zt.omega[-1]:.3g} rad/s; γ² ≥ {COHERENCE_MIN:g} at {facts['good']} of "
-            f"{facts['lines']} lines; measured vs analytic: largest relative error "
-            f"{fmt(worst, 3)} (at {fmt(w_at, 3)} rad/s)")
-    if measured.ze is not None:
-        ze = measured.ze
+             "disagree": cmp.disagreeing().tolist()}
+    if not good.any():             # nothing periodic in P to read: no transfer function
+        text = (f"{ctrl}, {cond.replace('_', ' ')}: no line with γ² ≥ {COHERENCE_MIN:g} "
+                f"(max γ² {fmt(float(zt.coherence.max()), 3)} over {len(good)} lines, "
+                f"{zt.segments} periods): the response is not periodic in the excitation's "
+                "period, so no Z_t is stated")
+        return text, facts
+    low = int(good.argmax())                      # the lowest coherent line
+    facts.update(omega=float(zt.omega[low]), zt=float(abs(zt.H[low])))
+    text = (f"{ctrl}, {cond.replace('_', ' ')}: |Z_t| {fmt(float(abs(zt.H[good]).min()), 3)}-"
+            f"{fmt(float(abs(zt.H[good]).max()), 3)} N·m·s/rad over the {facts['good']} of "
+            f"{facts['lines']} lines with γ² ≥ {COHERENCE_MIN:g} ({zt.omega[0]:.3g}-"
+            f"{zt.omega[-1]:.3g} rad/s, {zt.segments} periods); measured vs analytic there: "
+            f"largest relative error {fmt(worst, 3)} (at {fmt(w_at, 3)} rad/s)")
+    ze = measured.ze
+    if ze is not None and ze.coherence[low] >= COHERENCE_MIN:
         facts["ze"] = float(abs(ze.H[low]))
         facts["ratio"] = facts["zt"] / facts["ze"]
         text += (f"; at {zt.omega[low]:.3g} rad/s ω|Z_t| = {zt.omega[low] * facts['zt']:.4g} "
@@ -329,7 +335,8 @@ def _transparency_line(key, cmp, measured) -> tuple[str, dict]:
 
 
 def claim_transparency(j: Judging) -> Claim:
-    """7. Transparency: what the operator feels, measured and analytic (no pass/fail claim)."""
+    """7. Transparency: what the operator feels, measured and analytic (no pass/fail claim),
+    read only at the lines with γ² ≥ COHERENCE_MIN."""
     lines, facts = [], {}
     for key, r in sorted(j.runs.excitation.items()):
         if r.transparency is None or key not in j.comparisons:
@@ -340,20 +347,29 @@ def claim_transparency(j: Judging) -> Claim:
     if not facts:
         return Claim("Transparency", TRANSPARENCY_PAPER,
                      "cannot be judged: no excitation run produced an estimate", lines)
-    wall = facts.get((PROPOSED, "wall")) or next((f for (c, k), f in facts.items()
-                                                  if k == "wall"), None)
+    wall = facts.get((PROPOSED, "wall"))
+    if wall is None or "ratio" not in wall:
+        wall = next((f for (c, k), f in sorted(facts.items()) if k == "wall" and "ratio" in f),
+                    None)
+    wall_ctrl = next((c for (c, k), f in facts.items() if f is wall), PROPOSED)
     free = facts.get((PROPOSED, "free_space"))
     parts = []
-    if wall is not None and "ratio" in wall:
+    if wall is not None:
         parts.append(f"against the wall the operator feels |Z_t| = {wall['ratio']:.3g} |Z_e| "
-                     f"at {wall['omega']:.3g} rad/s ({PROPOSED})")
-    if free is not None:
+                     f"at {wall['omega']:.3g} rad/s ({wall_ctrl})")
+    if free is not None and "zt" in free:
         parts.append(f"in free space |Z_t| ≥ {fmt(free['zt'], 3)} N·m·s/rad at "
                      f"{free['omega']:.3g} rad/s instead of 0")
+    none = [f"{c} {k.replace('_', ' ')}" for (c, k), f in sorted(facts.items())
+            if f["good"] == 0]
+    if none:
+        parts.append(f"no line with γ² ≥ {COHERENCE_MIN:g} (not periodic in the excitation's "
+                     "period, no Z_t stated): " + ", ".join(none))
     bad = {k: f["disagree"] for k, f in facts.items() if f["disagree"]}
-    worst = max(f["worst"] for f in facts.values())
-    agree = (f"measured and analytic Z_t agree within {AGREEMENT:.0%} (worst "
-             f"{fmt(worst, 3)}) wherever γ² ≥ {COHERENCE_MIN:g}" if not bad else
+    worsts = [f["worst"] for f in facts.values() if math.isfinite(f["worst"])]
+    agree = ("no line to compare" if not worsts else
+             f"measured and analytic Z_t agree within {AGREEMENT:.0%} (worst "
+             f"{fmt(max(worsts), 3)}) wherever γ² ≥ {COHERENCE_MIN:g}" if not bad else
              "measured and analytic Z_t differ by more than "
              f"{AGREEMENT:.0%} at " + "; ".join(
                  f"{c} {k.replace('_', ' ')}: " + ", ".join(f"{w:.3g}" for w in ws) + " rad/s"

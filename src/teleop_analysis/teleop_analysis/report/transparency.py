@@ -1,16 +1,10 @@
 """Transparency (Lawrence 1993): the impedance the operator feels, measured and analytic.
 
-Measured: the H1 estimate of a frequency response from a periodic multisine run
-(:class:`teleop_plants.operator.Excitation`). The record after ``t_start`` is cut into
-segments of exactly one period P (a whole number of samples); the first (the half-period
-fade-in and the settling after it) is discarded; each remaining segment gets a rectangular
-window (no taper is needed: every signal of a linear system in periodic steady state is
-periodic in P, so the excited lines fall on DFT bins without leakage) and no overlap. At
-each excited line k·ω_0, over the M segments,
-
-    H1 = Σ conj(U_m) Y_m / Σ |U_m|²,    γ² = |Σ conj(U_m) Y_m|² / (Σ |U_m|² Σ |Y_m|²).
-
-Z_t = F_h / V_m uses u = v_m, y = f_h; Z_e = F_e / V_s uses u = v_s, y = f_e.
+Measured: the H1 estimate with coherence γ² of :mod:`teleop_analysis.h1` (the one the
+comparison's Bode uses) from a periodic multisine run
+(:class:`teleop_plants.operator.Excitation`): one-period rectangular segments from
+``t_start``, the periods before the round trip plus :data:`teleop_analysis.h1.SETTLE_S`
+(and at least the first, the half-period fade-in) discarded. Z_t = F_h / V_m uses u = v_m, y = f_h; Z_e = F_e / V_s uses u = v_s, y = f_e.
 
 Analytic: with the hybrid matrix of the loop as implemented (:func:`hybrid_derived`,
 [F_h; −V_s] = H [V_m; F_e]) and the environment F_e = Z_e V_s,
@@ -26,51 +20,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..h1 import COHERENCE_MIN, FrequencyResponse, h1_estimate, periods_to_discard
 from ..hybrid import LoopModel, hybrid_derived
 
-COHERENCE_MIN = 0.99      # lines with γ² at least this are compared with the analytic Z_t
 AGREEMENT = 0.05          # |Z_meas − Z_analytic| / |Z_analytic| stated as agreement
-
-
-@dataclass
-class FrequencyResponse:
-    """An H1 estimate at the excited lines."""
-
-    omega: np.ndarray          # rad/s
-    H: np.ndarray              # complex, units of y/u
-    coherence: np.ndarray      # γ² in [0, 1]
-    segments: int              # M, the averaged periods
-    samples_per_segment: int
-
-    @property
-    def magnitude(self) -> np.ndarray:
-        return np.abs(self.H)
-
-    @property
-    def phase_deg(self) -> np.ndarray:
-        return np.degrees(np.angle(self.H))
-
-
-def h1_estimate(u: np.ndarray, y: np.ndarray, dt: float, t0: float, base: float,
-                harmonics, skip: int = 1) -> FrequencyResponse:
-    """H1 from u to y at the lines k·base (rad/s), one-period rectangular segments from time
-    t0 (s, the excitation's start, sample 0 at t = 0), the first ``skip`` discarded."""
-    u, y = np.asarray(u, float), np.asarray(y, float)
-    n = int(round(2.0 * np.pi / (base * dt)))
-    start = int(round(t0 / dt)) + skip * n
-    m = (min(len(u), len(y)) - start) // n
-    if m < 2:
-        raise ValueError(f"need at least 2 whole periods after the first {skip}, got {m}")
-    k = np.asarray(harmonics, int)
-    U = np.fft.rfft(u[start:start + m * n].reshape(m, n), axis=1)[:, k]
-    Y = np.fft.rfft(y[start:start + m * n].reshape(m, n), axis=1)[:, k]
-    s_uy = np.sum(np.conj(U) * Y, axis=0)
-    s_uu = np.sum(np.abs(U) ** 2, axis=0)
-    s_yy = np.sum(np.abs(Y) ** 2, axis=0)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        H = s_uy / s_uu
-        coh = np.abs(s_uy) ** 2 / (s_uu * s_yy)
-    return FrequencyResponse(k * base, H, np.nan_to_num(coh, nan=0.0), m, n)
 
 
 def wall_impedance(k_w: float, b_w: float, omega: np.ndarray) -> np.ndarray:
@@ -142,12 +95,13 @@ def measure(cols, scenario) -> Measured:
     if ex is None:
         raise ValueError("the run has no excitation (excitation.enabled is false)")
     dt = scenario.dt
-    zt = h1_estimate(cols["v_m"], cols["f_h"], dt, ex.t_start, ex.base, ex.harmonics)
-    start = int(round(ex.t_start / dt)) + zt.samples_per_segment
+    skip = periods_to_discard(ex.period, (scenario.d1 + scenario.d2) * dt)
+    zt = h1_estimate(cols["v_m"], cols["f_h"], dt, ex.t_start, ex.base, ex.harmonics, skip)
+    start = int(round(zt.t_first / dt))
     sel = slice(start, start + zt.segments * zt.samples_per_segment)
     f_e = np.asarray(cols["f_e"])[sel]
     contact = float(np.mean(f_e > 0.0)) if f_e.size else 0.0
-    ze = (h1_estimate(cols["v_s"], cols["f_e"], dt, ex.t_start, ex.base, ex.harmonics)
+    ze = (h1_estimate(cols["v_s"], cols["f_e"], dt, ex.t_start, ex.base, ex.harmonics, skip)
           if contact > 0.0 else None)
     s_m = float(np.max(np.abs(np.asarray(cols["s_m"])[sel])))
     s_s = float(np.max(np.abs(np.asarray(cols["s_s"])[sel])))
