@@ -26,7 +26,7 @@ from teleop_plants.operator import Excitation, operator_force
 from teleop_slave.station import SlaveStation, slave_params
 from teleop_runs.sim import run_stations
 
-from ..h1 import COHERENCE_MIN, SETTLE_S, h1_estimate, periods_to_discard
+from ..h1 import COHERENCE_MIN, h1_estimate, periods_to_discard
 
 PERIOD = 4.0              # s, the multisine's period (a whole number of samples)
 PERIODS = 8               # periods averaged

@@ -58,6 +58,40 @@ def own_energy_margin(cols: Mapping[str, np.ndarray]) -> float:
     return float("nan")
 
 
+@dataclass(frozen=True)
+class PassivityActivity:
+    """TDPA's passivity controllers (PCs) in one window, from their telemetry
+    (teleop_control.tdpa); every field NaN for a controller without them."""
+
+    energy_m: float        # J, dissipated by the master's PC (rise of its e_pc)
+    energy_s: float        # J, dissipated by the slave's PC
+    active_m: float        # share of the window's samples with α > 0
+    active_s: float        # share with β > 0
+    force_m: float         # N·m, mean of the master PC's term α v_m in the displayed force
+    received_m: float      # N·m, mean of the displayed force before it, f_disp − α v_m
+
+
+def passivity_activity(cols: Mapping[str, np.ndarray], window: np.ndarray
+                       ) -> PassivityActivity:
+    """:class:`PassivityActivity` over ``window`` (a bool mask over the samples): the
+    displayed force is F_md = F_s^T + α v_m (teleop_control.tdpa_core.impedance_pc), so
+    ``received_m + force_m`` is the mean displayed force exactly."""
+    nan = float("nan")
+    if "e_pc_m" not in cols or not np.any(window):
+        return PassivityActivity(nan, nan, nan, nan, nan, nan)
+    idx = np.flatnonzero(window)
+    i, j = idx[0], idx[-1]
+
+    def rise(c: str) -> float:
+        e = np.asarray(cols[c])
+        return float(e[j] - (e[i - 1] if i > 0 else 0.0))
+    alpha, beta = np.asarray(cols["alpha"])[idx], np.asarray(cols["beta"])[idx]
+    term = alpha * np.asarray(cols["v_m"])[idx]
+    return PassivityActivity(rise("e_pc_m"), rise("e_pc_s"), float(np.mean(alpha > 0)),
+                             float(np.mean(beta > 0)), float(np.mean(term)),
+                             float(np.mean(np.asarray(cols["f_disp"])[idx] - term)))
+
+
 def _delayed(x: np.ndarray, d: int) -> np.ndarray:
     out = np.full_like(x, np.nan)
     if d < len(x):
@@ -124,6 +158,12 @@ class RunMeasures:
     energy_min: float              # J, min of the network energy (<0: a deficit)
     energy_final: float            # J
     own_margin: float              # J, the scheme's own accounting (wave, tdpa)
+    pc_energy_held_m: float        # J, tdpa: dissipated by the master's PC in held contact
+    pc_energy_held_s: float        # J, tdpa: dissipated by the slave's PC in held contact
+    pc_active_held_m: float        # tdpa: share of the held window with α > 0
+    pc_active_held_s: float        # tdpa: share of the held window with β > 0
+    pc_force_held_m: float         # N·m, tdpa: mean master PC term α v_m, held contact
+    pc_received_held_m: float      # N·m, tdpa: mean displayed force before it (F_s^T)
     diverged: bool
     failure: str                   # "" or diverged / no contact / contact oscillation
 
@@ -163,6 +203,7 @@ def measure(cols: Mapping[str, np.ndarray], scenario, controller: str,
     disp = displayed_force(cols, scenario)
     e = network_energy(cols)
     r_m, r_s = target_residuals(cols, scenario, controller)
+    pc = passivity_activity(cols, held)
     kp = scenario.kp
     return RunMeasures(
         tracking_rms=base.tracking_rms, onsets=onsets, bounces=base.bounces,
@@ -178,5 +219,8 @@ def measure(cols: Mapping[str, np.ndarray], scenario, controller: str,
         drift=_mean((x_m - x_s / kp)[rest]),
         residual_m=r_m, residual_s=r_s,
         energy_min=float(e.min()), energy_final=float(e[-1]),
-        own_margin=own_energy_margin(cols), diverged=diverged,
+        own_margin=own_energy_margin(cols), pc_energy_held_m=pc.energy_m,
+        pc_energy_held_s=pc.energy_s, pc_active_held_m=pc.active_m,
+        pc_active_held_s=pc.active_s, pc_force_held_m=pc.force_m,
+        pc_received_held_m=pc.received_m, diverged=diverged,
         failure=failure_mode(cols, scenario, diverged))

@@ -4,7 +4,8 @@ Measured: the H1 estimate with coherence γ² of :mod:`teleop_analysis.h1` (the 
 comparison's Bode uses) from a periodic multisine run
 (:class:`teleop_plants.operator.Excitation`): one-period rectangular segments from
 ``t_start``, the periods before the round trip plus :data:`teleop_analysis.h1.SETTLE_S`
-(and at least the first, the half-period fade-in) discarded. Z_t = F_h / V_m uses u = v_m, y = f_h; Z_e = F_e / V_s uses u = v_s, y = f_e.
+(and at least the first, the half-period fade-in) discarded.
+Z_t = F_h / V_m uses u = v_m, y = f_h; Z_e = F_e / V_s uses u = v_s, y = f_e.
 
 Analytic: with the hybrid matrix of the loop as implemented (:func:`hybrid_derived`,
 [F_h; −V_s] = H [V_m; F_e]) and the environment F_e = Z_e V_s,
