@@ -9,12 +9,13 @@ from collections.abc import Mapping, Sequence
 
 import numpy as np
 
+from ..h1 import COHERENCE_MIN
 from .measures import PASSIVE_TOL
 
 # (key, what, scale for the text, unit, tie: values within this of the best tie)
 LOWER_IS_BETTER = (("tracking_rms", "free-motion tracking", 1e3, "mrad", 1e-5),
-                   ("force_error_rms", "force transparency (RMS f_h − f_e^T in the hold)", 1.0,
-                    "N·m", 1e-3),
+                   ("force_error_rms", "static force match (RMS f_h − f_e^T in held "
+                    "contact; no statement on dynamics, see the Bode)", 1.0, "N·m", 1e-3),
                    ("held_force_cv", "contact-force steadiness (held-contact std/mean)", 100.0,
                     "%", 1e-3),
                    ("peak_penetration", "peak penetration", 1e3, "mrad", 1e-5),
@@ -90,7 +91,8 @@ def write_bode_csv(path: Path, bodes: Sequence) -> None:
     with open(path, "w", newline="") as fh:
         w = csv.writer(fh)
         w.writerow(["controller", "round_trip_s", "hz", "zt_re", "zt_im", "ze_re", "ze_im",
-                    "ratio_db", "ratio_deg", "in_contact"])
+                    "ratio_db", "ratio_deg", "coherence", "coherent", "in_contact",
+                    "t_excite_s", "t_fit_s", "periods"])
         for b in bodes:
             for i, hz in enumerate(b.hz):
                 r = b.ratio[i]
@@ -98,7 +100,8 @@ def write_bode_csv(path: Path, bodes: Sequence) -> None:
                             repr(b.z_t[i].imag), repr(b.z_e[i].real), repr(b.z_e[i].imag),
                             repr(20 * math.log10(abs(r))) if np.isfinite(r) else "nan",
                             repr(math.degrees(np.angle(r))) if np.isfinite(r) else "nan",
-                            b.in_contact])
+                            repr(float(b.coherence[i])), bool(b.coherent[i]), b.in_contact,
+                            b.t_excite, b.t_fit, b.segments])
 
 
 # ---- markdown tables ---------------------------------------------------------------------------
@@ -164,21 +167,73 @@ def maxdelay_table(controllers, maxd: Mapping, theory: Mapping, sweep_fail: Mapp
     return "\n".join(lines)
 
 
+def dynamic_text(b) -> str:
+    """The dynamic transparency of one Bode, read at its coherent tones only: the range of
+    |Z_t/Z_e| (dB) and of its phase, or that no tone is coherent."""
+    if not np.all(np.isfinite(b.z_t)):
+        return "diverged"
+    n, tot = int(np.count_nonzero(b.coherent)), len(b.hz)
+    if n == 0:
+        return (f"no coherent tone (max γ² {float(np.max(b.coherence)):.2f} < "
+                f"{COHERENCE_MIN:g}): the response is not periodic with the excitation "
+                "(nonlinear), no transfer function stated")
+    db, deg = b.coherent_db(), b.coherent_deg()
+    return (f"{db.min():+.1f} to {db.max():+.1f} dB, ∠ {deg.min():+.0f} to {deg.max():+.0f}° "
+            f"over {n} of {tot} tones")
+
+
 def bode_table(bodes: Sequence) -> str:
+    """Z_t/Z_e per tone with its γ² (a tone below COHERENCE_MIN in parentheses: not read),
+    and the dynamic transparency over the coherent tones."""
     if not bodes:
         return "(not run)"
     hz = bodes[0].hz
-    lines = ["| controller | round trip | " + " | ".join(f"{h:.3g} Hz" for h in hz) + " |",
-             "|---|---|" + "---|" * len(hz)]
+    lines = ["| controller | round trip | " + " | ".join(f"{h:.3g} Hz" for h in hz)
+             + f" | min γ² | dynamic: \\|Z_t/Z_e\\| over the tones with γ² ≥ "
+             f"{COHERENCE_MIN:g} |", "|---|---|" + "---|" * (len(hz) + 2)]
     for b in bodes:
         cells = []
-        for r in b.ratio:
-            cells.append("—" if not np.isfinite(r) else
-                         f"{20 * math.log10(abs(r)):+.1f} dB ∠{math.degrees(np.angle(r)):+.0f}°")
+        for r, g, ok in zip(b.ratio, b.coherence, b.coherent):
+            v = ("—" if not np.isfinite(r) else
+                 f"{20 * math.log10(abs(r)):+.1f} dB ∠{math.degrees(np.angle(r)):+.0f}° "
+                 f"(γ² {g:.2f})")
+            cells.append(v if ok or v == "—" else f"({v})")
         note = "" if b.in_contact else " (contact lost)"
         lines.append(f"| {b.controller}{note} | {ms(b.round_trip)} | " + " | ".join(cells)
-                     + " |")
+                     + f" | {float(np.min(b.coherence)):.3g} | {dynamic_text(b)} |")
     return "\n".join(lines)
+
+
+def dynamic_lines(bodes: Sequence) -> list[str]:
+    """One sentence per round trip on dynamic transparency (coherent tones only)."""
+    by: dict[float, list] = {}
+    for b in bodes:
+        by.setdefault(b.round_trip, []).append(b)
+    return [f"- Dynamic transparency at a {ms(rt)} round trip (Z_t/Z_e in contact, "
+            f"measured at the tones with γ² ≥ {COHERENCE_MIN:g}; 0 dB, 0° = transparent): "
+            + "; ".join(f"{b.controller} {dynamic_text(b)}" for b in bs) + "."
+            for rt, bs in by.items()]
+
+
+def tdpa_lines(sweep: Mapping, impaired: Mapping, impaired_rt: float) -> list[str]:
+    """TDPA's static force match under constant delay and under jitter + loss at the same
+    round trip, beside its passivity controllers' activity in held contact (measured)."""
+    pair = [("constant delay", sweep.get(("tdpa", impaired_rt))),
+            ("jitter + loss", impaired.get("tdpa"))]
+    pair = [(k, r.measures) for k, r in pair if r is not None and r.measures is not None]
+    if len(pair) < 2 or not all(math.isfinite(m.pc_energy_held_m) for _, m in pair):
+        return []
+    parts = [f"{k}: f_h/f_e {fmt(m.force_ratio)}; the PCs dissipate {fmt(m.pc_energy_held_m)} "
+             f"J (master) and {fmt(m.pc_energy_held_s)} J (slave), acting in "
+             f"{100 * m.pc_active_held_m:.0f} % and {100 * m.pc_active_held_s:.0f} % of the "
+             f"samples; the master PC's term α v_m averages {fmt(m.pc_force_held_m)} N·m "
+             f"against the received slave force's {fmt(m.pc_received_held_m)} N·m"
+             for k, m in pair]
+    return [f"- TDPA's static force match changes with the channel at {impaired_rt:g} ms "
+            "(held contact): " + "; ".join(parts) + ". The displayed force is the received "
+            "force plus the master PC's term, so that term accounts for the difference in "
+            "f_h/f_e; why the master's passivity observer calls for it under one channel and "
+            "not the other is not shown (measured co-occurrence, no ablation)."]
 
 
 # ---- the plain-words summary -------------------------------------------------------------------
@@ -234,9 +289,10 @@ def _best_lines(sweep: Mapping, controllers, delays) -> list[str]:
         if vals:
             parts.append(f"{c} {fmt(min(vals))}–{fmt(max(vals))}")
     if parts:
-        lines.append("- Force the hand feels over the true environment force (mean f_h / f_e "
-                     "in the hold, over the delays; 1 = transparent): " + "; ".join(parts)
-                     + ".")
+        lines.append("- Static force match: the force the hand feels over the true "
+                     "environment force (mean f_h / kf f_e(t − T2) in held contact, over the "
+                     "delays; 1 = the hand feels the wall's held force; a static match, not "
+                     "transparency): " + "; ".join(parts) + ".")
     failed: dict[str, list[str]] = {}
     for c in controllers:
         for d in delays:
@@ -310,8 +366,9 @@ def _energy_lines(controllers, energy_rows: Sequence, impaired: Mapping,
 def summary_lines(sweep: Mapping, controllers, delays, maxd: Mapping, impaired: Mapping,
                   energy_rows: Sequence, harsh: Mapping | None = None,
                   duration: float = 50.0, theory: Mapping | None = None,
-                  impaired_rt: float = 200.0) -> list[str]:
+                  impaired_rt: float = 200.0, bodes: Sequence = ()) -> list[str]:
     """The plain-words summary: one computed sentence per finding."""
-    return (_best_lines(sweep, controllers, delays)
+    return (_best_lines(sweep, controllers, delays) + dynamic_lines(bodes)
+            + tdpa_lines(sweep, impaired, impaired_rt)
             + _delay_lines(maxd, theory, harsh, duration)
             + _energy_lines(controllers, energy_rows, impaired, impaired_rt))

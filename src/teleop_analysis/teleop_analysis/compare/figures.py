@@ -127,27 +127,36 @@ def energy(panels: Sequence[tuple[str, Sequence]], path: Path) -> None:
 
 
 def bode(groups: Sequence[tuple[str, Sequence]], path: Path) -> None:
-    """|Z_t/Z_e| (dB) and its phase, one column per (title, Bode results)."""
+    """|Z_t/Z_e| (dB), its phase and the coherence γ², one column per (title, Bode results);
+    tones with γ² < COHERENCE_MIN are open markers (not read)."""
+    from ..h1 import COHERENCE_MIN
     plt = _plt()
-    fig, axes = plt.subplots(2, len(groups), figsize=(5.5 * len(groups), 7),
-                             constrained_layout=True, squeeze=False, sharex=True)
+    fig, axes = plt.subplots(3, len(groups), figsize=(5.5 * len(groups), 8.5),
+                             constrained_layout=True, squeeze=False, sharex=True,
+                             gridspec_kw={"height_ratios": [2, 1.5, 1]})
     for j, (title, items) in enumerate(groups):
         for b in items:
             if not np.all(np.isfinite(b.z_t)):
                 continue
-            r = b.ratio
+            r, ok, col = b.ratio, b.coherent, color(b.controller)
             ls = "-" if b.in_contact else ":"
             lab = b.controller + ("" if b.in_contact else " (contact lost)")
-            axes[0, j].semilogx(b.hz, 20 * np.log10(np.abs(r)), "o" + ls,
-                                color=color(b.controller), label=lab)
-            axes[1, j].semilogx(b.hz, np.degrees(np.angle(r)), "o" + ls,
-                                color=color(b.controller))
+            db, deg = 20 * np.log10(np.abs(r)), np.degrees(np.angle(r))
+            axes[0, j].semilogx(b.hz, db, ls, color=col, lw=0.8, label=lab)
+            axes[1, j].semilogx(b.hz, deg, ls, color=col, lw=0.8)
+            for a, y in ((axes[0, j], db), (axes[1, j], deg)):
+                a.semilogx(b.hz[ok], y[ok], "o", color=col)
+                a.semilogx(b.hz[~ok], y[~ok], "o", color=col, mfc="none")
+            axes[2, j].semilogx(b.hz, b.coherence, "o" + ls, color=col, ms=4)
         axes[0, j].axhline(0.0, color="k", lw=0.6)
         axes[1, j].axhline(0.0, color="k", lw=0.6)
+        axes[2, j].axhline(COHERENCE_MIN, color="k", ls="--", lw=0.7)
         axes[0, j].set_title(title, fontsize=10)
         axes[0, j].set_ylabel("|Z_t / Z_e| (dB)")
         axes[1, j].set_ylabel("∠ Z_t / Z_e (deg)")
-        axes[1, j].set_xlabel("frequency (Hz)")
+        axes[2, j].set_ylabel(f"γ² (open: < {COHERENCE_MIN:g})")
+        axes[2, j].set_ylim(-0.02, 1.02)
+        axes[2, j].set_xlabel("frequency (Hz)")
         for a in axes[:, j]:
             a.grid(alpha=0.3, which="both")
         axes[0, j].legend(fontsize=8)

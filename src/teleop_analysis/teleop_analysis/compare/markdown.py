@@ -1,6 +1,7 @@
 """COMPARISON.md: assembled from a finished :class:`Study` (every number measured)."""
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -10,6 +11,8 @@ from . import document as doc
 from .figures import rt_label
 from teleop_runs.criteria import CRITERIA, describe
 
+from ..h1 import COHERENCE_MIN, SETTLE_S
+from . import bode
 from .measures import PASSIVE_TOL
 from .maxdelay import HARSH
 from .runs import IMPAIRED
@@ -71,12 +74,23 @@ def _sweep_consistency(st: Study) -> dict[str, str]:
     return out
 
 
+def _bode_at(st: Study, c: str, rt_ms: float):
+    """The Bode of controller c at the round trip rt_ms (ms; 0: one sample each way), else
+    its first one, else None."""
+    rt = max(rt_ms, 2 * st.base.dt * 1e3)
+    mine = [b for b in st.bodes if b.controller == c]
+    return next((b for b in mine if abs(b.round_trip * 1e3 - rt) < 1e-6),
+                mine[0] if mine else None)
+
+
 def _summary_table(st: Study) -> str:
     rt = st.case_rt
     lines = [f"| controller | tracking RMS at {rt:g} ms (mrad) | hold force (N·m) | "
-             "RMS f_h − f_e^T (N·m) | held std/mean | penetration (mrad) | drift (mrad) | "
-             "min E (J) | delay-matrix runs passed | survives up to (round trip) | theory | "
-             f"jitter + loss at {st.impaired_rt:g} ms |", "|---|" * 1 + "---|" * 11]
+             "static: f_h / f_e held | static: RMS f_h − f_e^T (N·m) | dynamic: "
+             "\\|Z_t/Z_e\\| (Bode, coherent tones) | held std/mean | penetration (mrad) | "
+             "drift (mrad) | min E (J) | delay-matrix runs passed | survives up to (round "
+             f"trip) | theory | jitter + loss at {st.impaired_rt:g} ms |",
+             "|---|" * 1 + "---|" * 13]
     for c in st.controllers:
         r = st.sweep.get((c, rt))
         m = r.measures if r is not None else None
@@ -85,10 +99,13 @@ def _summary_table(st: Study) -> str:
         surv = ("—" if md is None else "fails at one sample" if md.ok_rt is None
                 else f"≥ {doc.ms(md.ok_rt)}" if md.fail_rt is None else doc.ms(md.ok_rt))
         imp = st.impaired.get(c)
+        b = _bode_at(st, c, rt)
+        dyn = "not run" if b is None else f"{doc.dynamic_text(b)} at {doc.ms(b.round_trip)}"
         cells = ([doc.fmt(m.tracking_rms * 1e3), f"{doc.fmt(m.hold_force_mean)}",
-                  doc.fmt(m.force_error_rms), doc.fmt(m.held_force_cv, 2),
+                  doc.fmt(m.force_ratio), doc.fmt(m.force_error_rms), dyn,
+                  doc.fmt(m.held_force_cv, 2),
                   doc.fmt(m.peak_penetration * 1e3), doc.fmt(m.drift * 1e3),
-                  doc.fmt(m.energy_min)] if m is not None else ["—"] * 7)
+                  doc.fmt(m.energy_min)] if m is not None else ["—"] * 3 + [dyn] + ["—"] * 5)
         lines.append(f"| {c} | " + " | ".join(cells) + f" | {passed}/{len(st.delays)} | "
                      f"{surv} | {doc.ms(th.bound_rt) if th else '—'} | "
                      f"{doc._verdict(imp) if imp is not None else 'not run'} |")
@@ -159,16 +176,42 @@ def _method(st: Study) -> list[str]:
         f"min E < −{PASSIVE_TOL:g} J is a deficit (energy generated). Beside it, each "
         "passive scheme's own accounting: the wave channel's stored wave energy (waves in − "
         "waves out) and the lower of TDPA's two passivity observers.",
-        "- **Transparency Bode.** `compare/bode.py`: the paper scenario runs to the hold; "
-        "from 1 s into it a multisine force (6 tones, 0.15 N·m each, Schroeder phases) is "
-        "added to the hand, and Z_t = F_h/V_m is fitted at each tone from 2 s into the hold "
-        "to its end, against the wall's Z_e = b_w + k_w/(jω) (same stations, channel and "
-        "inbox as the reference simulator, constant delays).",
+        _bode_method(st),
         f"- **Wall time** on the shared 2-core machine: launches {t.get('runs', 0):.0f} s, "
         f"bisection {t.get('bisect', 0):.0f} s, stiff-hand grid {t.get('harsh', 0):.0f} s, Bode {t.get('bode', 0):.0f} s, "
         f"Llewellyn {t.get('theory', 0):.0f} s, total {sum(t.values()):.0f} s.",
         "",
     ]
+
+
+def _bode_method(st: Study) -> str:
+    """How the Bode was measured, its numbers from compare/bode.py and teleop_analysis.h1."""
+    hz = ", ".join(f"{k / bode.PERIOD:g}" for k in bode.HARMONICS)
+    settle = [st.sweep[(c, d)].measures.settling_time for (c, d) in st.sweep
+              if st.sweep[(c, d)].measures is not None
+              and math.isfinite(st.sweep[(c, d)].measures.settling_time)]
+    check = ("" if not settle else
+             f" {SETTLE_S:g} s is {'longer' if max(settle) < SETTLE_S else 'NOT longer'} "
+             f"than every contact settling time of the delay matrix (at most "
+             f"{max(settle):.3g} s); γ² checks the rest.")
+    fits = ", ".join(f"{b.controller} at {doc.ms(b.round_trip)}: from {b.t_fit:g} s"
+                     for b in st.bodes[:1])
+    return ("- **Transparency Bode.** `compare/bode.py`, with the H1 estimator of "
+            "`teleop_analysis/h1.py` (the report's): the paper scenario runs to the hold "
+            "(its end moved out so that the hold lasts the experiment); from "
+            f"{bode.ONSET:g} s into it a periodic multisine force of period "
+            f"{bode.PERIOD:g} s ({len(bode.HARMONICS)} tones at {hz} Hz, "
+            f"{bode.AMPLITUDE:g} N·m each, Schroeder phases, faded in over half a period) "
+            "is added to the hand. Z_t = F_h/V_m is the H1 estimate over "
+            f"{bode.PERIODS} one-period rectangular segments (u = v_m, y = f_h), with "
+            "coherence γ² = |Σ conj(U) Y|² / (Σ|U|² Σ|Y|²) per tone; the periods that start "
+            f"within the round trip plus {SETTLE_S:g} s of the excitation's start are "
+            f"discarded ({fits}).{check} A tone is read only where γ² ≥ "
+            f"{COHERENCE_MIN:g}: below it the response is not periodic with the excitation "
+            "(noise-free here, so a transient, a self-sustained oscillation or switching not "
+            "locked to it); a static nonlinearity keeps γ² = 1 and gives a describing-"
+            "function-like value. Against the wall's Z_e = b_w + k_w/(jω) (same stations, "
+            "channel and inbox as the reference simulator, constant delays).")
 
 
 def _definitions() -> list[str]:
@@ -185,9 +228,13 @@ def _definitions() -> list[str]:
         "their ratio;",
         "- *RMS f_h − f_e^T*: what the operator's hand feels against the true environment "
         "force delivered through T2, kf f_e(t − T2), in the held-contact window (force "
-        "transparency); *f_h / f_e*: the ratio of their means; *RMS displayed − f_e^T*: the "
+        "static force match); *f_h / f_e*: the ratio of their means (static force match: "
+        "a held force, not transparency); *RMS displayed − f_e^T*: the "
         "same for the force the master's controller displays (kf f̂_e^T for impedance and "
         "smc, F_m of the wave transform, TDPA's F_md, the pd coupling spring);",
+        "- *dynamic transparency*: Z_t/Z_e of the Bode (F_h/V_m over the wall's "
+        f"b_w + k_w/(jω)) at the tones with γ² ≥ {COHERENCE_MIN:g} only; 0 dB, 0° is "
+        "transparent;",
         "- *hold offset*: mean x_m − x_s/kp in the hold (the compliance the operator feels); "
         "*drift*: the same at rest after the fall;",
         "- *target residual*: RMS of the paper's targets with the true forces, master "
@@ -211,7 +258,7 @@ def write_markdown(path: Path, st: Study) -> None:
          "In plain words (each sentence computed from the tables below):", ""]
     energy_rows = [((c, d), r) for (c, d), r in st.sweep.items()]
     L += doc.summary_lines(st.sweep, ctl, st.delays, st.maxd, st.impaired, energy_rows,
-                           st.harsh, st.base.duration, st.theory, st.impaired_rt)
+                           st.harsh, st.base.duration, st.theory, st.impaired_rt, st.bodes)
     L += ["", "## Controllers", "", "| controller | what | parameters (config/paper.yaml) |",
           "|---|---|---|"]
     for c in ctl:
@@ -259,7 +306,10 @@ def write_markdown(path: Path, st: Study) -> None:
               "interval here.", "", _harsh_table(st), ""]
     if st.bodes:
         L += ["## Transparency Bode (measured Z_t / Z_e, in contact)", "",
-              doc.bode_table(st.bodes), ""]
+              f"Each cell: 20 log |Z_t/Z_e|, its phase and γ²; a tone with γ² < "
+              f"{COHERENCE_MIN:g} is in parentheses and not read. The last column is the "
+              "dynamic transparency; the static force match is f_h / f_e in the tables "
+              "above.", "", doc.bode_table(st.bodes), ""]
         if "bode" in st.figures:
             L += [f"![transparency Bode]({st.figures['bode']})", ""]
     L += ["## Overlays, one per delay", ""]
