@@ -12,6 +12,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from teleop_analysis import h1
 from teleop_analysis.report import claims, metrics, plan, stability, transparency
 from teleop_analysis.report.cli import main as report_main
 from teleop_analysis.report.metrics import RunMetrics, Setting
@@ -78,14 +79,14 @@ def test_h1_recovers_a_discrete_filter_exactly_and_coherence_flags_noise():
     y = np.zeros_like(u)
     for k in range(1, len(u)):
         y[k] = a * y[k - 1] + b * u[k - 1]
-    fr = transparency.h1_estimate(u, y, DT, ex.t_start, ex.base, ex.harmonics)
+    fr = h1.h1_estimate(u, y, DT, ex.t_start, ex.base, ex.harmonics)
     z = np.exp(-1j * fr.omega * DT)
     exact = b * z / (1 - a * z)
     assert fr.segments == 4 and fr.samples_per_segment == round(2 * np.pi / (ex.base * DT))
     np.testing.assert_allclose(fr.H, exact, rtol=1e-9)
     assert fr.coherence.min() > 1 - 1e-9
     noisy = y + np.random.default_rng(1).normal(0.0, 0.2 * y.std(), y.shape)
-    fn = transparency.h1_estimate(u, noisy, DT, ex.t_start, ex.base, ex.harmonics)
+    fn = h1.h1_estimate(u, noisy, DT, ex.t_start, ex.base, ex.harmonics)
     assert fn.coherence.min() < 0.999
     assert np.max(np.abs(fn.H - exact) / np.abs(exact)) < 0.3
 
@@ -103,7 +104,7 @@ def test_h1_measures_the_impedance_of_a_mass_damper_driven_through_the_operator(
     for k in range(n):
         v[k], f[k] = st.v, hand(k * DT, st.x, st.v)
         st = rk4_step(plant, st, k * DT, DT, 0.0, hand)
-    fr = transparency.h1_estimate(v, f, DT, ex.t_start, ex.base, ex.harmonics)
+    fr = h1.h1_estimate(v, f, DT, ex.t_start, ex.base, ex.harmonics)
     np.testing.assert_allclose(fr.H, plant.m * 1j * fr.omega + plant.c, rtol=2e-3)
 
 
