@@ -75,10 +75,11 @@ def test_a_static_nonlinearity_keeps_unit_coherence():
 
 
 def test_the_fit_window_starts_after_the_round_trip_and_the_settling():
-    assert h1.periods_to_discard(4.0, 0.1) == 2          # 5.1 s: two 4 s periods
-    assert h1.periods_to_discard(4.0, 1.0) == 2          # 6 s
-    assert h1.periods_to_discard(4.0, 3.0) == 2          # 8 s exactly
-    assert h1.periods_to_discard(4.0, 3.1) == 3
+    assert h1.periods_to_discard(4.0, 0.1, settle=5.0) == 2      # 5.1 s: two 4 s periods
+    assert h1.periods_to_discard(4.0, 1.0, settle=5.0) == 2      # 6 s
+    assert h1.periods_to_discard(4.0, 3.0, settle=5.0) == 2      # 8 s exactly
+    assert h1.periods_to_discard(4.0, 3.1, settle=5.0) == 3
+    assert h1.periods_to_discard(4.0, 1.0) * 4.0 >= 1.0 + h1.SETTLE_S
     assert h1.periods_to_discard(2 * math.pi / 0.1, 0.1) == 1    # the report's 62.8 s period
     assert h1.periods_to_discard(4.0, 0.0, settle=0.0) == 1     # the fade-in, at least
     with pytest.raises(ValueError):

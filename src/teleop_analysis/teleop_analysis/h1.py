@@ -18,6 +18,11 @@ is periodic in P there. It falls below 1 with what is not: noise, a transient th
 decayed, a self-sustained oscillation or switching that is not locked to the excitation.
 A static nonlinearity driven periodically keeps γ² = 1, and H1 is then a describing-function
 value of the nonlinear loop, not a transfer function; γ² does not detect that.
+
+:data:`SETTLE_S` is the settling allowed after the round trip before the first averaged
+period: longer than every scheme's contact settling time on the paper scenario (the
+longest, TDPA's, is about 10 s; the comparison prints the check), and γ² shows whatever
+transient is left.
 """
 from __future__ import annotations
 
@@ -27,7 +32,7 @@ from dataclasses import dataclass
 import numpy as np
 
 COHERENCE_MIN = 0.99      # γ²: a line is read (compared, stated) only at or above this
-SETTLE_S = 5.0            # s: the loop's settling allowed after the round trip (see below)
+SETTLE_S = 12.0           # s: settling allowed after the round trip (see above)
 
 
 @dataclass

@@ -187,13 +187,15 @@ def _method(st: Study) -> list[str]:
 def _bode_method(st: Study) -> str:
     """How the Bode was measured, its numbers from compare/bode.py and teleop_analysis.h1."""
     hz = ", ".join(f"{k / bode.PERIOD:g}" for k in bode.HARMONICS)
-    settle = [st.sweep[(c, d)].measures.settling_time for (c, d) in st.sweep
-              if st.sweep[(c, d)].measures is not None
-              and math.isfinite(st.sweep[(c, d)].measures.settling_time)]
+    measured = {k: r.measures for k, r in st.sweep.items() if r.measures is not None}
+    settle = [m.settling_time for m in measured.values() if math.isfinite(m.settling_time)]
+    never = [f"{c} at {rt_label(d).split(' (')[0]} ms" for (c, d), m in measured.items()
+             if not math.isfinite(m.settling_time) and math.isfinite(m.onset_time)]
     check = ("" if not settle else
              f" {SETTLE_S:g} s is {'longer' if max(settle) < SETTLE_S else 'NOT longer'} "
              f"than every contact settling time of the delay matrix (at most "
-             f"{max(settle):.3g} s); γ² checks the rest.")
+             f"{max(settle):.3g} s" + (f"; never settled: {', '.join(never)}" if never else "")
+             + "); γ² checks what is left.")
     fits = ", ".join(f"{b.controller} at {doc.ms(b.round_trip)}: from {b.t_fit:g} s"
                      for b in st.bodes[:1])
     return ("- **Transparency Bode.** `compare/bode.py`, with the H1 estimator of "
