@@ -114,3 +114,31 @@ def test_the_cases_are_the_scenario_files(tmp_path):
     plan = cli._plan(args, ref, others)
     assert [(s.case, s.round_trip_ms) for s in plan] == [("exact", 20.0), ("heavy", 100.0),
                                                           ("light", 100.0)]
+
+
+def test_tdpa_force_match_is_stated_beside_its_passivity_controllers():
+    """The sentence reads the two runs' measures (no number typed in) and states a
+    co-occurrence, not a cause; without TDPA telemetry it says nothing."""
+    from types import SimpleNamespace as NS
+    from teleop_analysis.compare import document
+
+    def run(ratio, e_m, act_m, term):
+        return NS(measures=NS(force_ratio=ratio, pc_energy_held_m=e_m, pc_energy_held_s=8.9,
+                              pc_active_held_m=act_m, pc_active_held_s=1.0,
+                              pc_force_held_m=term, pc_received_held_m=6.3))
+    lines = document.tdpa_lines({("tdpa", 200.0): run(0.517, 0.147, 0.48, -3.04)},
+                                {"tdpa": run(1.0, 0.0, 0.0, 0.0)}, 200.0)
+    assert len(lines) == 1
+    text = lines[0]
+    assert "constant delay: f_h/f_e 0.517" in text and "jitter + loss: f_h/f_e 1" in text
+    assert "48 %" in text and "-3.04 N·m" in text and "not shown" in text
+    nan = float("nan")
+    assert document.tdpa_lines({("tdpa", 200.0): run(0.5, nan, nan, nan)},
+                               {"tdpa": run(1.0, nan, nan, nan)}, 200.0) == []
+
+
+def test_no_headline_calls_a_static_force_match_transparency():
+    from teleop_analysis.compare import document
+    labels = [label for _, label, *_ in document.LOWER_IS_BETTER]
+    assert not any("transparency" in label and "static" not in label for label in labels)
+    assert any(label.startswith("static force match") for label in labels)
