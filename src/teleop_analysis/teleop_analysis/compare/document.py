@@ -174,12 +174,19 @@ def dynamic_text(b) -> str:
         return "diverged"
     n, tot = int(np.count_nonzero(b.coherent)), len(b.hz)
     if n == 0:
-        return (f"no coherent tone (max γ² {float(np.max(b.coherence)):.2f} < "
+        return (f"no coherent tone (max γ² {gamma2(np.max(b.coherence), 4)} < "
                 f"{COHERENCE_MIN:g}): the response is not periodic with the excitation "
                 "(nonlinear), no transfer function stated")
     db, deg = b.coherent_db(), b.coherent_deg()
-    return (f"{db.min():+.1f} to {db.max():+.1f} dB, ∠ {deg.min():+.0f} to {deg.max():+.0f}° "
-            f"over {n} of {tot} tones")
+    low = float(b.hz[b.coherent][0])
+    return (f"{db[0]:+.1f} dB ∠{deg[0]:+.0f}° at {low:g} Hz (lowest coherent tone); "
+            f"{db.min():+.1f} to {db.max():+.1f} dB over {n} of {tot} tones")
+
+
+def gamma2(g: float, digits: int = 3) -> str:
+    """γ² truncated (never rounded up across the threshold) to ``digits`` decimals."""
+    q = 10 ** digits
+    return f"{math.floor(float(g) * q) / q:.{digits}f}"
 
 
 def bode_table(bodes: Sequence) -> str:
@@ -196,11 +203,11 @@ def bode_table(bodes: Sequence) -> str:
         for r, g, ok in zip(b.ratio, b.coherence, b.coherent):
             v = ("—" if not np.isfinite(r) else
                  f"{20 * math.log10(abs(r)):+.1f} dB ∠{math.degrees(np.angle(r)):+.0f}° "
-                 f"(γ² {g:.2f})")
+                 f"(γ² {gamma2(g)})")
             cells.append(v if ok or v == "—" else f"({v})")
         note = "" if b.in_contact else " (contact lost)"
         lines.append(f"| {b.controller}{note} | {ms(b.round_trip)} | " + " | ".join(cells)
-                     + f" | {float(np.min(b.coherence)):.3g} | {dynamic_text(b)} |")
+                     + f" | {gamma2(np.min(b.coherence))} | {dynamic_text(b)} |")
     return "\n".join(lines)
 
 
