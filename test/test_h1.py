@@ -114,15 +114,21 @@ def _bode(coherence) -> bode.Bode:
                      31.0, 23.0, 8)
 
 
-def test_the_bode_table_says_no_coherent_tone_instead_of_a_number():
+def test_the_bode_table_says_no_coherent_tone_instead_of_a_number(tmp_path):
     low, good = _bode([0.1, 0.3, 0.05]), _bode([1.0, 0.995, 0.5])
+    document.write_bode_csv(tmp_path / "bode.csv", [low, good])
+    text = (tmp_path / "bode.csv").read_text()
+    assert "np." not in text and text.splitlines()[0].split(",")[9:11] == ["coherence",
+                                                                           "coherent"]
+    assert [ln.split(",")[10] for ln in text.splitlines()[4:]] == ["True", "True", "False"]
     table = document.bode_table([low, good])
     row_low, row_good = table.splitlines()[2:4]
     assert "no coherent tone" in row_low and "max γ² 0.3000" in row_low
     assert row_low.count("(-34.0 dB") == 3                      # every tone in parentheses
     assert "-34.0 to -34.0 dB over 2 of 3 tones" in row_good
     assert "at 0.25 Hz (lowest coherent tone)" in row_good
-    assert document.gamma2(0.98999) == "0.989" and document.gamma2(0.99) == "0.990"
+    assert document.gamma2(0.9895) == "0.989" and document.gamma2(0.99) == "0.990"
+    assert document.gamma2(1 - 1e-15) == "1.000" and document.gamma2(0.5) == "0.500"
     assert "(-34.0 dB" in row_good                              # its third tone, γ² 0.5
     text = " ".join(document.dynamic_lines([low]))
     assert "no coherent tone" in text and "dB" not in text.split("tdpa")[1]

@@ -96,10 +96,11 @@ def write_bode_csv(path: Path, bodes: Sequence) -> None:
         for b in bodes:
             for i, hz in enumerate(b.hz):
                 r = b.ratio[i]
-                w.writerow([b.controller, b.round_trip, repr(float(hz)), repr(b.z_t[i].real),
-                            repr(b.z_t[i].imag), repr(b.z_e[i].real), repr(b.z_e[i].imag),
-                            repr(20 * math.log10(abs(r))) if np.isfinite(r) else "nan",
-                            repr(math.degrees(np.angle(r))) if np.isfinite(r) else "nan",
+                w.writerow([b.controller, b.round_trip, repr(float(hz)),
+                            repr(float(b.z_t[i].real)), repr(float(b.z_t[i].imag)),
+                            repr(float(b.z_e[i].real)), repr(float(b.z_e[i].imag)),
+                            repr(20 * math.log10(float(abs(r)))) if np.isfinite(r) else "nan",
+                            repr(math.degrees(float(np.angle(r)))) if np.isfinite(r) else "nan",
                             repr(float(b.coherence[i])), bool(b.coherent[i]), b.in_contact,
                             b.t_excite, b.t_fit, b.segments])
 
@@ -184,9 +185,14 @@ def dynamic_text(b) -> str:
 
 
 def gamma2(g: float, digits: int = 3) -> str:
-    """γ² truncated (never rounded up across the threshold) to ``digits`` decimals."""
-    q = 10 ** digits
-    return f"{math.floor(float(g) * q) / q:.{digits}f}"
+    """γ² to ``digits`` decimals, truncated instead of rounded where rounding would carry it
+    across COHERENCE_MIN (0.9895 is 0.989, not 0.990)."""
+    g = float(g)
+    text = f"{g:.{digits}f}"
+    if (g < COHERENCE_MIN) != (float(text) < COHERENCE_MIN):
+        q = 10 ** digits
+        text = f"{math.floor(g * q) / q:.{digits}f}"
+    return text
 
 
 def bode_table(bodes: Sequence) -> str:

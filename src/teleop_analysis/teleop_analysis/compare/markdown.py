@@ -100,7 +100,7 @@ def _summary_table(st: Study) -> str:
                 else f"≥ {doc.ms(md.ok_rt)}" if md.fail_rt is None else doc.ms(md.ok_rt))
         imp = st.impaired.get(c)
         b = _bode_at(st, c, rt)
-        dyn = "not run" if b is None else f"{doc.dynamic_text(b)} at {doc.ms(b.round_trip)}"
+        dyn = "not run" if b is None else f"at {doc.ms(b.round_trip)}: {doc.dynamic_text(b)}"
         cells = ([doc.fmt(m.tracking_rms * 1e3), f"{doc.fmt(m.hold_force_mean)}",
                   doc.fmt(m.force_ratio), doc.fmt(m.force_error_rms), dyn,
                   doc.fmt(m.held_force_cv, 2),
