@@ -162,3 +162,10 @@ def test_passivity_activity_from_the_tdpa_telemetry():
     assert a.active_m == pytest.approx(0.5) and a.active_s == 1.0
     assert a.force_m == pytest.approx(0.375) and a.received_m == pytest.approx(2.625)
     assert math.isnan(measures.passivity_activity({"v_m": v_m}, window).energy_m)
+
+
+def test_the_report_states_whether_its_discarded_period_covers_the_settling():
+    on = load_scenario(overrides=["excitation.enabled=true"])           # P = 62.8 s
+    assert transparency.discard_covers_settling(on)
+    short = load_scenario(overrides=["excitation.enabled=true", "excitation.omega_min=5"])
+    assert not transparency.discard_covers_settling(short)              # P = 1.26 s

@@ -90,7 +90,7 @@ ${stability}
 
 ## Transparency
 
-The excitation experiment of the scenario file (`excitation`): a Schroeder-phased multisine of ${lines} lines over ${w0}-${w1} rad/s (period P = ${period} s, a whole number of samples; RMS ${rms} ${unit} on the operator's ${quantity}), faded in over half a period from t = ${t_start} s (the rest of that first period lets the loop settle), then ${measured} periods measured; in free space (the path held at 0) and against the wall (the path held at its level, the slave in contact), each controller at ${default_label}, each through the distributed system into its own bag. Estimates (`teleop_analysis/report/transparency.py`): H1 = Σ conj(U) Y / Σ |U|² with coherence γ² = |Σ conj(U) Y|² / (Σ|U|² Σ|Y|²) over the ${measured} periods, each a rectangular window of exactly one period, no overlap, the periods that start within the round trip plus ${settle} s of the excitation's start discarded (at least the first: fade-in and settling), the estimator the comparison's Bode uses (`teleop_analysis/h1.py`); Z_t = F_h/V_m (u = v_m, y = f_h), Z_e = F_e/V_s (u = v_s, y = f_e). Analytic: Z_t = (h11 + Δh Z_e)/(1 + h22 Z_e), Δh = h11 h22 − h12 h21, from the derived hybrid matrix of the run's own loop (`teleop_analysis.hybrid`, [F_h; −V_s] = H [V_m; F_e], F_e = Z_e V_s), Z_e = b_w + k_w/(jω) against the wall and 0 in free space. Agreement is stated within ${agreement} where γ² ≥ ${coherence}. Per line in [transparency.md](transparency.md) and [transparency.csv](transparency.csv).
+The excitation experiment of the scenario file (`excitation`): a Schroeder-phased multisine of ${lines} lines over ${w0}-${w1} rad/s (period P = ${period} s, a whole number of samples; RMS ${rms} ${unit} on the operator's ${quantity}), faded in over half a period from t = ${t_start} s (the rest of that first period lets the loop settle), then ${measured} periods measured; in free space (the path held at 0) and against the wall (the path held at its level, the slave in contact), each controller at ${default_label}, each through the distributed system into its own bag. Estimates (`teleop_analysis/report/transparency.py`): H1 = Σ conj(U) Y / Σ |U|² with coherence γ² = |Σ conj(U) Y|² / (Σ|U|² Σ|Y|²) over the ${measured} periods, each a rectangular window of exactly one period, no overlap, the first (fade-in and settling) period discarded (${settle_check}), the estimator and coherence threshold the comparison's Bode uses (`teleop_analysis/h1.py`); Z_t = F_h/V_m (u = v_m, y = f_h), Z_e = F_e/V_s (u = v_s, y = f_e). Analytic: Z_t = (h11 + Δh Z_e)/(1 + h22 Z_e), Δh = h11 h22 − h12 h21, from the derived hybrid matrix of the run's own loop (`teleop_analysis.hybrid`, [F_h; −V_s] = H [V_m; F_e], F_e = Z_e V_s), Z_e = b_w + k_w/(jω) against the wall and 0 in free space. Agreement is stated within ${agreement} where γ² ≥ ${coherence}. Per line in [transparency.md](transparency.md) and [transparency.csv](transparency.csv).
 
 ${transparency_figure}${transparency}
 
@@ -265,6 +265,19 @@ def phi_section(doc: Document) -> str:
     return build(doc)
 
 
+def _settle_check(ex_runs) -> str:
+    """Whether the discarded period covers the round trip plus SETTLE_S, in words."""
+    if not ex_runs:
+        return "no excitation run"
+    from .transparency import discard_covers_settling
+    sc = ex_runs[0].scenario
+    rt = (sc.d1 + sc.d2) * sc.dt
+    ok = all(discard_covers_settling(r.scenario) for r in ex_runs)
+    return (f"P = {sc.excitation.period:.4g} s {'≥' if ok else '<'} the round trip "
+            f"{rt * 1e3:g} ms + {SETTLE_S:g} s of settling"
+            + ("" if ok else "; γ² shows what is left"))
+
+
 def template_values(doc: Document) -> dict:
     plan, runs = doc.plan, doc.runs
     t2 = matrix_runs(runs, plan.controllers, plan.cases)
@@ -295,7 +308,7 @@ def template_values(doc: Document) -> dict:
         period=(f"{ex_runs[0].scenario.excitation.period:.6g}" if ex_runs else "n/a"),
         rms=f"{e['rms']:g}", unit="rad" if e["quantity"] == "position" else "N·m",
         quantity="position" if e["quantity"] == "position" else "force",
-        t_start=f"{e['t_start']:g}", settle=f"{SETTLE_S:g}",
+        t_start=f"{e['t_start']:g}", settle_check=_settle_check(ex_runs),
         measured=ex_runs[0].transparency.zt.segments if ex_runs else e["periods"] - 1,
         agreement=f"{AGREEMENT:.0%}", coherence=f"{COHERENCE_MIN:g}",
         transparency_figure=(figure_block("transparency", doc.figures)

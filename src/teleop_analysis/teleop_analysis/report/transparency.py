@@ -3,8 +3,10 @@
 Measured: the H1 estimate with coherence γ² of :mod:`teleop_analysis.h1` (the one the
 comparison's Bode uses) from a periodic multisine run
 (:class:`teleop_plants.operator.Excitation`): one-period rectangular segments from
-``t_start``, the periods before the round trip plus :data:`teleop_analysis.h1.SETTLE_S`
-(and at least the first, the half-period fade-in) discarded.
+``t_start`` (chosen in the scenario file after the slave settled on the wall), the first
+(the half-period fade-in and the settling after it) discarded. The document states whether
+that period is at least the round trip plus :data:`teleop_analysis.h1.SETTLE_S`
+(:func:`discard_covers_settling`); γ² shows what is left either way.
 Z_t = F_h / V_m uses u = v_m, y = f_h; Z_e = F_e / V_s uses u = v_s, y = f_e.
 
 Analytic: with the hybrid matrix of the loop as implemented (:func:`hybrid_derived`,
@@ -21,7 +23,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..h1 import COHERENCE_MIN, FrequencyResponse, h1_estimate, periods_to_discard
+from ..h1 import COHERENCE_MIN, SETTLE_S, FrequencyResponse, h1_estimate, periods_to_discard
 from ..hybrid import LoopModel, hybrid_derived
 
 AGREEMENT = 0.05          # |Z_meas − Z_analytic| / |Z_analytic| stated as agreement
@@ -96,7 +98,7 @@ def measure(cols, scenario) -> Measured:
     if ex is None:
         raise ValueError("the run has no excitation (excitation.enabled is false)")
     dt = scenario.dt
-    skip = periods_to_discard(ex.period, (scenario.d1 + scenario.d2) * dt)
+    skip = 1           # the scenario's design: t_start after the wall settled, one period out
     zt = h1_estimate(cols["v_m"], cols["f_h"], dt, ex.t_start, ex.base, ex.harmonics, skip)
     start = int(round(zt.t_first / dt))
     sel = slice(start, start + zt.segments * zt.samples_per_segment)
@@ -108,6 +110,14 @@ def measure(cols, scenario) -> Measured:
     s_s = float(np.max(np.abs(np.asarray(cols["s_s"])[sel])))
     v_m = float(np.sqrt(np.mean(np.square(np.asarray(cols["v_m"])[sel]))))
     return Measured(zt, ze, contact, (s_m, s_s), v_m)
+
+
+def discard_covers_settling(scenario) -> bool:
+    """Whether the one discarded period covers the round trip plus SETTLE_S (the rule of the
+    comparison's Bode, :func:`teleop_analysis.h1.periods_to_discard`)."""
+    ex = scenario.excitation
+    return periods_to_discard(ex.period, (scenario.d1 + scenario.d2) * scenario.dt,
+                              SETTLE_S) <= 1
 
 
 def environment(scenario, condition: str, omega: np.ndarray) -> np.ndarray:
