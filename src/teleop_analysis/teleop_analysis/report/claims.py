@@ -12,7 +12,8 @@ from .plan import BASELINE, FLIP_OVERRIDES, PROPOSED
 from .results import ReportRuns, RunOutcome
 from .stability import FormFinding
 from .text import count_word, fmt, ms, pct, ratio
-from .transparency import AGREEMENT, COHERENCE_MIN
+from ..h1 import COHERENCE_MIN
+from .transparency import AGREEMENT
 from .verdicts import (MARK, THRESHOLDS, Check, Claim, check_contact, check_degraded,
                        check_estimation, check_tracking, criteria_text, phi_text, verdict)
 
