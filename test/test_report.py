@@ -17,6 +17,7 @@ from teleop_analysis.report import claims, metrics, plan, stability, transparenc
 from teleop_analysis.report.cli import main as report_main
 from teleop_analysis.report.metrics import RunMetrics, Setting
 from teleop_runs.phases import Windows
+from teleop_runs.metrics.residuals import delayed, impedance_residuals
 from teleop_analysis.report.results import ReportRuns, RunOutcome
 from teleop_analysis.report.tables import markdown_table, MD_SHORT, csv_row
 from teleop_analysis.report.verdicts import (THRESHOLDS, check_contact, check_estimation,
@@ -43,30 +44,34 @@ def test_impedance_residuals_vanish_on_trajectories_that_meet_the_targets():
     """x_m, f_h, f_e and x_s built to satisfy (17) and (22) exactly: the residuals are the
     O(dt²) of the central difference."""
     st = _setting()
+    sc = load_scenario(case="nominal", controller="impedance")     # T1 = T2 = 50 ms, dt 1 ms
+    assert (sc.d1, sc.d2, sc.dt) == (st.d1, st.d2, st.dt)
+    assert tuple(sc.values["master"]["impedance"].values()) == st.master
+    assert tuple(sc.values["slave"]["impedance"].values()) == st.slave
     t = np.arange(20000) * DT
     w = 2.0
     x_m, v_m, a_m = np.sin(w * t), w * np.cos(w * t), -w * w * np.sin(w * t)
     f_e = 1.0 + 0.5 * np.cos(3.0 * t)
     mb, cb, kb = st.master
-    f_e_T = metrics.delayed(f_e, st.d2)
+    f_e_T = delayed(f_e, st.d2)
     f_h = mb * a_m + cb * v_m + kb * x_m + st.kf * f_e_T           # (17) holds
     xt = 0.01 * np.sin(4.0 * t)                                      # x̃, chosen
     mbs, cbs, kbs = st.slave
     f_e2 = -(mbs * (-16.0 * xt) + cbs * 0.04 * np.cos(4.0 * t) + kbs * xt)   # (22) holds
-    x_s = st.kp * metrics.delayed(x_m, st.d1) + xt
-    v_s = st.kp * metrics.delayed(v_m, st.d1) + 0.04 * np.cos(4.0 * t)
+    x_s = st.kp * delayed(x_m, st.d1) + xt
+    v_s = st.kp * delayed(v_m, st.d1) + 0.04 * np.cos(4.0 * t)
     cols = {"x_m": x_m, "v_m": v_m, "f_h": f_h, "x_s": x_s, "v_s": v_s, "f_e": f_e}
-    i_m, _ = metrics.impedance_residuals(cols, st)
+    i_m, _ = impedance_residuals(cols, sc)
     cols["f_e"] = f_e2
-    cols["f_h"] = mb * a_m + cb * v_m + kb * x_m + st.kf * metrics.delayed(f_e2, st.d2)
-    _, i_s = metrics.impedance_residuals(cols, st)
+    cols["f_h"] = mb * a_m + cb * v_m + kb * x_m + st.kf * delayed(f_e2, st.d2)
+    _, i_s = impedance_residuals(cols, sc)
     inner = slice(200, -200)
     assert np.isnan(i_m[:50]).all()                                  # f_e(t − T2) unknown
     assert np.nanmax(np.abs(i_m[inner])) < 1e-5
     assert np.nanmax(np.abs(i_s[inner])) < 1e-5
     # and they see a violation: 0.1 N·m more operator force than the target asks for
     cols["f_h"] = cols["f_h"] + 0.1
-    i_m, _ = metrics.impedance_residuals(cols, st)
+    i_m, _ = impedance_residuals(cols, sc)
     assert np.nanmean(i_m[inner]) == pytest.approx(-0.1, abs=1e-5)
 
 

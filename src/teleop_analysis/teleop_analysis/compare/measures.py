@@ -14,6 +14,7 @@ import numpy as np
 from teleop_runs.criteria import CRITERIA
 from teleop_runs.kinds import compute_metrics
 from teleop_runs.metrics.one_dof import Metrics
+from teleop_runs.metrics.residuals import delayed, impedance_residuals
 from teleop_runs.phases import PathTimes, Windows, phase_windows
 
 PASSIVE_TOL = 1e-6         # J: min network energy >= -this counts as no deficit
@@ -93,13 +94,6 @@ def passivity_activity(cols: Mapping[str, np.ndarray], window: np.ndarray
                              float(np.mean(np.asarray(cols["f_disp"])[idx] - term)))
 
 
-def _delayed(x: np.ndarray, d: int) -> np.ndarray:
-    out = np.full_like(x, np.nan)
-    if d < len(x):
-        out[d:] = x[:len(x) - d]
-    return out
-
-
 def _rms(x: np.ndarray) -> float:
     x = x[np.isfinite(x)]
     return float(np.sqrt(np.mean(np.square(x)))) if x.size else float("nan")
@@ -111,26 +105,13 @@ def _mean(x: np.ndarray) -> float:
 
 def target_residuals(cols: Mapping[str, np.ndarray], scenario, controller: str
                      ) -> tuple[float, float]:
-    """RMS residuals (N·m) of the paper's targets with the true forces, for the controllers
-    that have them (impedance, smc): master m̄ẍ + c̄ẋ + k̄x - (f_h - kf f_e^T), slave
-    m̄ x̃'' + c̄ x̃' + k̄ x̃ + f_e, x̃ = x_s - kp x_m^T; accelerations by central differences.
-    (NaN, NaN) for the others (no target impedance)."""
+    """RMS over the run (N·m) of the paper's target residuals I_m, I_s
+    (:func:`teleop_runs.metrics.residuals.impedance_residuals`), for the controllers that
+    have them (impedance, smc); (NaN, NaN) for the others (no target impedance)."""
     if controller not in ("impedance", "smc"):
         return float("nan"), float("nan")
-    dt = scenario.dt
-    im, is_ = scenario.values["master"]["impedance"], scenario.values["slave"]["impedance"]
-    x_m, v_m, f_h = (np.asarray(cols[c]) for c in ("x_m", "v_m", "f_h"))
-    x_s, v_s, f_e = (np.asarray(cols[c]) for c in ("x_s", "v_s", "f_e"))
-    a_m, a_s = np.gradient(v_m, dt), np.gradient(v_s, dt)
-    r_m = (im["m_bar"] * a_m + im["c_bar"] * v_m + im["k_bar"] * x_m
-           - (f_h - scenario.kf * _delayed(f_e, scenario.d2)))
-    d1, kp = scenario.d1, scenario.kp
-    xt = x_s - kp * _delayed(x_m, d1)
-    vt = v_s - kp * _delayed(v_m, d1)
-    at = a_s - kp * _delayed(a_m, d1)
-    r_s = is_["m_bar"] * at + is_["c_bar"] * vt + is_["k_bar"] * xt + f_e
-    skip = np.arange(len(x_m)) > max(d1, scenario.d2) + 2
-    return _rms(r_m[skip]), _rms(r_s[skip])
+    i_m, i_s = impedance_residuals(cols, scenario)
+    return _rms(i_m), _rms(i_s)
 
 
 @dataclass
@@ -215,7 +196,7 @@ def measure(cols: Mapping[str, np.ndarray], scenario, controller: str,
     w = windows(cols, scenario)
     held = w.mask("held_contact", t)
     rest = t >= scenario.path.t_fall + scenario.path.fall_time
-    fe_T = scenario.kf * _delayed(f_e, scenario.d2)
+    fe_T = scenario.kf * delayed(f_e, scenario.d2)
     disp = displayed_force(cols, scenario)
     e = network_energy(cols)
     r_m, r_s = target_residuals(cols, scenario, controller)

@@ -7,12 +7,8 @@ scenario numbers the metrics need.
 **Phase windows** are :func:`teleop_runs.phases.phase_windows` (free motion, contact
 onset, held contact, release), the thresholds :data:`teleop_runs.criteria.CRITERIA`.
 
-**Impedance residuals** (what the controllers are designed to make zero), from the true
-signals: I_m = m̄m ẍm + c̄m ẋm + k̄m xm − (f_h − kf f_e(t − T2)) and
-I_s = m̄s x̃̈ + c̄s x̃̇ + k̄s x̃ + f_e with x̃ = x_s − kp x_m(t − T1). Velocities are the
-recorded states; accelerations are their second-order central differences
-(``numpy.gradient``, one-sided at the ends): exact to O(dt²) where the motion is smooth,
-the mean of both sides where the zero-order-held torque makes ẍ jump at a sample.
+**Impedance residuals** I_m, I_s per window are RMS values of
+:func:`teleop_runs.metrics.residuals.impedance_residuals`.
 """
 from __future__ import annotations
 
@@ -22,6 +18,7 @@ from collections.abc import Mapping
 import numpy as np
 
 from teleop_runs.kinds import compute_metrics
+from teleop_runs.metrics.residuals import impedance_residuals
 from teleop_runs.phases import PathTimes, Windows, contact_spans, phase_windows
 
 from .text import ratio
@@ -71,30 +68,6 @@ class Setting:
     def path(self) -> PathTimes:
         """The path's times of the phase windows."""
         return PathTimes(self.t_rise, self.plateau, self.t_fall)
-
-
-def delayed(x: np.ndarray, d: int) -> np.ndarray:
-    """x(t − d·dt): NaN for the first d samples."""
-    x = np.asarray(x, float)
-    out = np.full_like(x, np.nan)
-    if d < len(x):
-        out[d:] = x[:len(x) - d] if d else x
-    return out
-
-
-def impedance_residuals(cols: Mapping[str, np.ndarray],
-                        st: Setting) -> tuple[np.ndarray, np.ndarray]:
-    """(I_m, I_s) per sample, N·m (module docstring); NaN where a delayed signal is missing."""
-    x_m, v_m, f_h = (np.asarray(cols[c], float) for c in ("x_m", "v_m", "f_h"))
-    x_s, v_s, f_e = (np.asarray(cols[c], float) for c in ("x_s", "v_s", "f_e"))
-    mb, cb, kb = st.master
-    i_m = (mb * np.gradient(v_m, st.dt) + cb * v_m + kb * x_m
-           - (f_h - st.kf * delayed(f_e, st.d2)))
-    x_t = x_s - st.kp * delayed(x_m, st.d1)
-    v_t = v_s - st.kp * delayed(v_m, st.d1)
-    mbs, cbs, kbs = st.slave
-    i_s = mbs * np.gradient(v_t, st.dt) + cbs * v_t + kbs * x_t + f_e
-    return i_m, i_s
 
 
 def contact_events(t: np.ndarray, f_e: np.ndarray, x_s: np.ndarray, x_w: float,
@@ -171,7 +144,7 @@ def run_metrics(cols: Mapping[str, np.ndarray], scenario,
     out.update({"settled_at_s": w.settled_at, "hold_end_s": w.hold_end,
                 "last_release_s": w.last_release})
     out.update(contact_events(t, f_e, x_s, st.x_w, w))
-    i_m, i_s = impedance_residuals(cols, st)
+    i_m, i_s = impedance_residuals(cols, scenario)
     for name in WINDOWS:
         m = w.mask(name, t)
         out[f"{name}_duration_s"] = w.duration(name)
