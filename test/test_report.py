@@ -492,3 +492,24 @@ def test_report_includes_the_2dof_experiment_with_measured_numbers(generated):
         assert "DIVERGED at 0." in rows[f"{ctrl}, over"][1], rows[f"{ctrl}, over"]
     assert "### Stability for n joints" in section and "### Verdict" in section
     assert "The paper's n-DOF statement" in section and "(not run: --no-max-delay)" in section
+
+
+def test_the_observer_ablation_states_the_share_of_the_deviation():
+    """Claim 2's mechanism: a case deviating 2.5 mrad that deviates 0.3 mrad with the slave
+    observer's model at the true plant owes 88 % of its deviation to the observer."""
+    runs = _runs(x_s_deviation_free_motion_rad=0.0025)
+    for c in CASES:
+        if c != "nominal":
+            runs.matrix[(c, "impedance")] = _outcome(c, "impedance", 50,
+                                                     x_s_deviation_free_motion_rad=0.0025)
+            for k in CONTROLLERS[:2]:
+                runs.ablation[(c, k)] = _outcome(c, k, 50, x_s_deviation_free_motion_rad=3e-4)
+    assert claims.observer_share(runs.matrix[("over", "smc")],
+                                 runs.ablation[("over", "smc")]) == pytest.approx(0.88)
+    cl = _claim(claims.judge(runs, 1.5, "x"), "Robustness")
+    assert cl.verdict.startswith("**does not hold**")
+    assert "accounts for 88.0 % (over), 88.0 % (under) of the smc run's deviation" in cl.verdict
+    assert any(ln.startswith("over: impedance: free-motion deviation 0.0025 rad → 0.0003 rad")
+               for ln in cl.numbers)
+    runs.ablation.clear()
+    assert "ablation" not in _claim(claims.judge(runs, 1.5, "x"), "Robustness").verdict
