@@ -85,7 +85,9 @@ class Progress:
 
 def _label(spec: RunSpec, out: RunOutcome, duration: float) -> str:
     return (f"{spec.case}/{spec.controller} T1={ms(out.t1_ms)} ms T2={ms(out.t2_ms)} ms"
-            + ("" if spec.phi is None else f" φ={ms(spec.phi)} rad/s") + f", {duration:g} s")
+            + ("" if spec.phi is None else f" φ={ms(spec.phi)} rad/s")
+            + (", slave observer at the true plant" if spec.true_observer else "")
+            + f", {duration:g} s")
 
 
 def launch_run(spec: RunSpec, scenario, bag: Path, progress: Progress,
