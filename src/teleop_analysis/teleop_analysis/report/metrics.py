@@ -7,12 +7,8 @@ scenario numbers the metrics need.
 **Phase windows** are :func:`teleop_runs.phases.phase_windows` (free motion, contact
 onset, held contact, release), the thresholds :data:`teleop_runs.criteria.CRITERIA`.
 
-**Impedance residuals** (what the controllers are designed to make zero), from the true
-signals: I_m = m̄m ẍm + c̄m ẋm + k̄m xm − (f_h − kf f_e(t − T2)) and
-I_s = m̄s x̃̈ + c̄s x̃̇ + k̄s x̃ + f_e with x̃ = x_s − kp x_m(t − T1). Velocities are the
-recorded states; accelerations are their second-order central differences
-(``numpy.gradient``, one-sided at the ends): exact to O(dt²) where the motion is smooth,
-the mean of both sides where the zero-order-held torque makes ẍ jump at a sample.
+**Impedance residuals** I_m, I_s per window are RMS values of
+:func:`teleop_runs.metrics.residuals.impedance_residuals`.
 """
 from __future__ import annotations
 
@@ -21,11 +17,12 @@ from collections.abc import Mapping
 
 import numpy as np
 
+from teleop_runs.kinds import compute_metrics
+from teleop_runs.metrics.residuals import impedance_residuals
 from teleop_runs.phases import PathTimes, Windows, contact_spans, phase_windows
 
 from .text import ratio
 
-REACHING_TIME = 1.0     # s; peak |s| is taken after it (the sliding variables start at 0)
 WINDOWS = ("free_motion", "contact_onset", "held_contact", "release")
 WINDOW_TITLES = {"free_motion": "free motion", "contact_onset": "contact onset",
                  "held_contact": "held contact", "release": "release"}
@@ -73,53 +70,24 @@ class Setting:
         return PathTimes(self.t_rise, self.plateau, self.t_fall)
 
 
-def delayed(x: np.ndarray, d: int) -> np.ndarray:
-    """x(t − d·dt): NaN for the first d samples."""
-    x = np.asarray(x, float)
-    out = np.full_like(x, np.nan)
-    if d < len(x):
-        out[d:] = x[:len(x) - d] if d else x
-    return out
-
-
-def impedance_residuals(cols: Mapping[str, np.ndarray],
-                        st: Setting) -> tuple[np.ndarray, np.ndarray]:
-    """(I_m, I_s) per sample, N·m (module docstring); NaN where a delayed signal is missing."""
-    x_m, v_m, f_h = (np.asarray(cols[c], float) for c in ("x_m", "v_m", "f_h"))
-    x_s, v_s, f_e = (np.asarray(cols[c], float) for c in ("x_s", "v_s", "f_e"))
-    mb, cb, kb = st.master
-    i_m = (mb * np.gradient(v_m, st.dt) + cb * v_m + kb * x_m
-           - (f_h - st.kf * delayed(f_e, st.d2)))
-    x_t = x_s - st.kp * delayed(x_m, st.d1)
-    v_t = v_s - st.kp * delayed(v_m, st.d1)
-    mbs, cbs, kbs = st.slave
-    i_s = mbs * np.gradient(v_t, st.dt) + cbs * v_t + kbs * x_t + f_e
-    return i_m, i_s
-
-
 def contact_events(t: np.ndarray, f_e: np.ndarray, x_s: np.ndarray, x_w: float,
                    w: Windows) -> dict[str, float]:
-    """Contact onsets, losses, settling, peaks at onset, time in contact."""
+    """The report's own contact figures (the shared ones are
+    :meth:`teleop_runs.metrics.one_dof.Metrics.columns`): re-contacts after the withdrawal,
+    time out of contact after the first, peaks in the onset window, time in contact."""
     t, f_e, x_s = (np.asarray(a, float) for a in (t, f_e, x_s))
     dt = float(t[1] - t[0]) if len(t) > 1 else 0.0
     starts = [float(t[a]) for a, _ in contact_spans(f_e)]
     onset = w.mask("contact_onset", t)
-    held = w.mask("held_contact", t)
     between = (t >= w.first_contact) & (t < w.hold_end)
     return {
-        "contact_onsets": float(sum(s < w.hold_end for s in starts)),
-        "impact_bounces": float(w.hold.bounces),
         "release_recontacts": float(max(0, sum(s >= w.hold_end for s in starts))),
         "loss_of_contact_s": float(np.count_nonzero(between & (f_e <= 0.0)) * dt),
-        "settling_time_s": w.settled_at - w.first_contact,
         "peak_force_onset_Nm": float(f_e[onset].max()) if onset.any() else NAN,
         "peak_penetration_onset_rad": (float(max(0.0, np.max(x_s[onset] - x_w)))
                                        if onset.any() else NAN),
         "time_in_contact_s": float(np.count_nonzero(f_e > 0.0) * dt),
         "held_force_Nm": w.held_force,
-        "held_force_mean_Nm": float(np.mean(f_e[held])) if held.any() else NAN,
-        "held_force_std_Nm": float(np.std(f_e[held])) if held.any() else NAN,
-        "held_contact_fraction": float(np.mean(f_e[held] > 0.0)) if held.any() else NAN,
     }
 
 
@@ -139,32 +107,44 @@ class RunMetrics:
     values: dict[str, float] = field(default_factory=dict)
 
 
-def _whole_run(cols: Mapping[str, np.ndarray], st: Setting) -> dict[str, float]:
-    t, f_e, f_h, x_s = (np.asarray(cols[c], float) for c in ("t", "f_e", "f_h", "x_s"))
-    after = t > REACHING_TIME
-    out = {"f_h_rms_Nm": rms(f_h), "f_e_rms_Nm": rms(f_e),
-           "f_h_rms_error_Nm": rms(f_h - np.asarray(cols["f_h_hat"])),
-           "f_e_rms_error_Nm": rms(f_e - np.asarray(cols["f_e_hat"])),
-           "peak_penetration_rad": float(max(0.0, np.max(x_s - st.x_w))) if len(x_s) else 0.0,
-           "peak_s_m_radps": float(np.max(np.abs(np.asarray(cols["s_m"])[after]), initial=0.0)),
-           "peak_s_s_radps": float(np.max(np.abs(np.asarray(cols["s_s"])[after]), initial=0.0))}
-    out["f_h_rel_error"] = ratio(out["f_h_rms_error_Nm"], out["f_h_rms_Nm"])
-    out["f_e_rel_error"] = ratio(out["f_e_rms_error_Nm"], out["f_e_rms_Nm"])
-    return out
+def sliding_disturbance(cols: Mapping[str, np.ndarray], scenario) -> tuple[float, float]:
+    """Peak |α(t)| of each side after the reaching time (N·m), from the recorded sliding
+    variables: the closed loop on the surface is m ṡ + α + K_g sat(s/φ) = 0 (eqs. 28, 31),
+    so α = −(m ṡ + K_g sat(s/φ)) with m the true inertia and ṡ the central difference of the
+    recorded s (``numpy.gradient``); K_g = 0 for the impedance law (no switching term).
+    (NaN, NaN) for a run without sliding variables."""
+    if "s_m" not in cols or "s_s" not in cols:
+        return NAN, NAN
+    from teleop_runs.criteria import CRITERIA
+    t = np.asarray(cols["t"], float)
+    after = t > CRITERIA.reaching_time
+    out = []
+    for side, col in (("master", "s_m"), ("slave", "s_s")):
+        v = scenario.values[side]
+        m, phi = float(v["plant"]["m"]), float(v["sliding"]["phi"])
+        k_g = float(v["sliding"]["k_g"]) if scenario.controller == "smc" else 0.0
+        s = np.asarray(cols[col], float)
+        alpha = -(m * np.gradient(s, scenario.dt) + k_g * np.clip(s / phi, -1.0, 1.0))
+        out.append(float(np.max(np.abs(alpha[after]), initial=0.0)) if after.any() else NAN)
+    return out[0], out[1]
 
 
-def run_metrics(cols: Mapping[str, np.ndarray], st: Setting,
-                reference: Reference | None = None) -> RunMetrics:
-    """Every metric of one run; with REFERENCE also the deviation of x_s from it per window
+def run_metrics(cols: Mapping[str, np.ndarray], scenario,
+                reference: Reference | None = None, diverged: bool = False) -> RunMetrics:
+    """Every metric of one run: the shared ones (:func:`teleop_runs.kinds.compute_metrics`,
+    under :meth:`~teleop_runs.metrics.one_dof.Metrics.columns`' names, the same numbers as
+    every other document), then the report's own (contact events, residuals per window, the
+    relative estimation errors); with REFERENCE also the deviation of x_s from it per window
     (on the reference run's windows)."""
+    st = Setting.from_scenario(scenario)
     t, f_e, x_s = (np.asarray(cols[c], float) for c in ("t", "f_e", "x_s"))
     w = phase_windows(t, f_e, st.path)
-    out = {"first_contact_s": w.first_contact, "settled_at_s": w.settled_at,
-           "hold_end_s": w.hold_end, "last_release_s": w.last_release}
+    out = compute_metrics(cols, scenario, diverged).columns()
+    out.pop("diverged")
+    out.update({"settled_at_s": w.settled_at, "hold_end_s": w.hold_end,
+                "last_release_s": w.last_release})
     out.update(contact_events(t, f_e, x_s, st.x_w, w))
-    track = x_s - st.kp * delayed(np.asarray(cols["x_m"], float), st.d1)
-    out["tracking_rms_free_motion_rad"] = rms(track[w.mask("free_motion", t)])
-    i_m, i_s = impedance_residuals(cols, st)
+    i_m, i_s = impedance_residuals(cols, scenario)
     for name in WINDOWS:
         m = w.mask(name, t)
         out[f"{name}_duration_s"] = w.duration(name)
@@ -175,7 +155,10 @@ def run_metrics(cols: Mapping[str, np.ndarray], st: Setting,
         dev = x_s[:n] - np.asarray(reference.x_s[:n], float)
         for name in WINDOWS:
             out[f"x_s_deviation_{name}_rad"] = rms(dev[reference.windows.mask(name, t[:n])])
-    out.update(_whole_run(cols, st))
+    out["peak_alpha_m_Nm"], out["peak_alpha_s_Nm"] = sliding_disturbance(cols, scenario)
+    out["f_h_rms_Nm"], out["f_e_rms_Nm"] = rms(cols["f_h"]), rms(cols["f_e"])
+    out["f_h_rel_error"] = ratio(out["f_h_rms_error_Nm"], out["f_h_rms_Nm"])
+    out["f_e_rel_error"] = ratio(out["f_e_rms_error_Nm"], out["f_e_rms_Nm"])
     return RunMetrics(w, out)
 
 
