@@ -498,8 +498,8 @@ def claim_sliding_impedance(j: Judging) -> Claim:
         worse = sum(not m for m in judged)
         head = (f"**does not hold**: the {PROPOSED} run's slave target residual is larger "
                 f"than the {BASELINE} law's in {worse} of {len(judged)} case-windows (the "
-                "residual uses the true f_e; the sliding surface is built on f̂_e, so the "
-                "sliding mode enforces the target on the estimate, not on the true force)")
+                "residual is computed with the true f_e from the recorded signals; the "
+                "lines below give both laws' values)")
     return Claim(
         "The desired impedance from the sliding surface",
         'Sec. 3.4-3.5: "the desired impedance control is the same as the sliding surface ... '
