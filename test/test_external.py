@@ -190,3 +190,34 @@ def test_external_master_has_no_operator_model():
     _, tel = station.step(0, remote)
     assert math.isnan(tel.f_h) and tel.x_m == 0.1
     assert station.plant.take_command() is not None
+
+
+# ---- the simulated robot's pace (teleop_plants.robot_sim) --------------------------------
+@pytest.mark.parametrize("now, k, want", [
+    (0.0061, 5, 1),         # on time: the one period that ended
+    (0.0203, 5, 15),        # 14.3 periods late: every period that has passed
+    (0.0045, 5, 1),         # woke early (before its deadline): still one period
+    (1.0, 5, 100),          # 995 periods behind: at most MAX_CATCH_UP at once
+])
+def test_a_late_robot_loop_takes_every_period_that_passed(now, k, want):
+    from teleop_plants.robot_sim import MAX_CATCH_UP, periods_due
+    assert MAX_CATCH_UP == 100
+    assert periods_due(now, 0.0, 1e-3, k) == want
+
+
+def test_a_late_robot_loop_ends_where_an_on_time_one_does():
+    """Ten periods taken at once with the command held equal ten on-time steps, bit for bit."""
+    from teleop_plants.plant import PlantParams
+    from teleop_plants.robot_sim import HeldCommandRobot, periods_due, wall_environment
+    from teleop_plants.wall import WallParams
+    make = lambda: HeldCommandRobot(PlantParams(1.0, 0.5), 1e-3, wall_environment(WallParams()),  # noqa: E731
+                                    command_timeout=0.05)
+    on_time, late = make(), make()
+    on_time.command(0.7, 0.0)
+    late.command(0.7, 0.0)
+    for i in range(10):
+        on_time.step(0.001 * (i + 1))
+    for _ in range(periods_due(0.0101, 0.0, 1e-3, 0)):
+        late.step(0.0101)
+    assert late.k == on_time.k == 10
+    assert (late.state.x, late.state.v) == (on_time.state.x, on_time.state.v)

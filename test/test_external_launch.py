@@ -64,10 +64,6 @@ def test_external_robots_run_lossless_and_record_states_and_commands(external_ru
 
 
 @pytest.mark.external
-@pytest.mark.xfail(strict=True, reason=(
-    "known gap: inside the launch each teleop-robot steps at about a quarter of real time "
-    "(alone it keeps up), so the device lags the stations and the slave never reaches the "
-    "wall in 10 s (x_s 0.15-0.23 against 1.5); docs/hardware.md"))
 def test_external_slave_meets_and_holds_the_wall(external_run):
     proc, bag = external_run
     assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]

@@ -7,6 +7,10 @@ environment's force in every stage), and zero torque once the last command is ol
 wall, or, for the master ("device + hand"), the simulated operator's spring-damper toward
 the scenario's path, whose time starts at the first command (the hand takes the device when
 the teleoperation starts).
+
+:func:`periods_due` keeps the plant on the wall clock's pace, as a hardware loop's physics
+is: a loop that wakes late takes every period that has passed since its last step (with the
+command held over them), at most :data:`MAX_CATCH_UP` at once.
 """
 from __future__ import annotations
 
@@ -16,6 +20,33 @@ from .operator import OperatorParams, operator_force_at
 from .path import PathParams, desired
 from .plant import ExternalForce, PlantParams, PlantState, rk4_step
 from .wall import WallParams, wall_force
+
+MAX_CATCH_UP = 100      # periods a late loop takes at once, at most
+
+
+def periods_due(now: float, t0: float, dt: float, k: int,
+                limit: int = MAX_CATCH_UP) -> int:
+    """How many periods a loop that has taken ``k`` steps since ``t0`` takes at ``now``.
+
+    Parameters
+    ----------
+    now, t0 : float
+        The loop's clock now and at step 0 (s).
+    dt : float
+        The period (s).
+    k : int
+        Steps taken so far.
+    limit : int
+        At most this many at once.
+
+    Returns
+    -------
+    int
+        ``floor((now - t0) / dt) - k`` (every period whose end has passed), at least 1 (the
+        loop wakes at the end of a period) and at most ``limit``.
+    """
+    due = math.floor((now - t0) / dt) - k
+    return max(1, min(limit, due))
 
 
 def wall_environment(wall: WallParams) -> ExternalForce:

@@ -5,7 +5,9 @@ A stand-in for a real robot: it publishes ``sensor_msgs/JointState`` on the scen
 ``hardware.<side>.command_topic`` (the values in ``controller_joints`` order, as a
 ``JointGroupEffortController`` takes them), stepping the plant at 1/dt against the monotonic
 clock with the last command held, like a ros2_control hardware loop, and zero torque once the
-commands are older than ``command_timeout`` (teleop_plants.robot_sim). ``side`` master is
+commands are older than ``command_timeout`` (teleop_plants.robot_sim). Its physics keeps the
+wall clock's pace: a loop that wakes late takes every period that has passed (at most 100 at
+once, ``robot_sim.periods_due``) with the held command, and publishes the newest state. ``side`` master is
 "device + hand": the master's plant with the simulated operator's spring-damper on it; slave
 is the slave's plant against the wall. Each JointState's header stamp is the time of the
 state it holds (the system clock); its effort is the torque applied over the period that led
@@ -31,7 +33,8 @@ from teleop_channel.scheduling import (DEMOTE_AFTER, RECORDER_PRIORITY, demote_t
 from teleop_channel.codec import DecodeError
 from teleop_channel.topics import RECORDER_SLACK_S, teleop_qos
 from teleop_channel.wire import wire_parse
-from teleop_plants.robot_sim import HeldCommandRobot, hand_environment, wall_environment
+from teleop_plants.robot_sim import (HeldCommandRobot, hand_environment, periods_due,
+                                     wall_environment)
 from teleop_scenario.cli import Exit, command
 from teleop_scenario.config import ConfigError
 from teleop_scenario.hardware import SIDES, external_robot, side_defaults
@@ -86,6 +89,7 @@ class RobotNode(DescribedNode):
         self.published = 0
         self.bad_commands = 0           # not a command of the controller's joints
         self.superseded = 0             # commands a newer one of the same period replaced
+        self.catch_up_steps = 0         # periods taken by a late loop beyond one per wake-up
         self.done = False
         self.exit_code = Exit.OK
         self._finished = False
@@ -144,8 +148,11 @@ class RobotNode(DescribedNode):
                         and self.scheduling.startswith("SCHED")):
                     self.scheduling = demote_thread(k, started - deadline)
                 self._take_commands(started)
-                self.robot.step(started)
-                k += 1
+                due = periods_due(started, t0, dt, k)
+                for _ in range(due):
+                    self.robot.step(started)
+                self.catch_up_steps += due - 1
+                k += due
                 now = time.monotonic()
                 not_before = now + (now - started)
                 if not all(map(math.isfinite, (self.robot.state.x, self.robot.state.v))):
@@ -181,7 +188,7 @@ class RobotNode(DescribedNode):
                 "sent": {self.hw.state_topic: self.published},
                 "commands": r.commands, "refused_commands": r.refused,
                 "bad_commands": self.bad_commands, "superseded": self.superseded,
-                "stale_steps": r.stale_steps,
+                "stale_steps": r.stale_steps, "catch_up_steps": self.catch_up_steps,
                 "tap": None if self.tap is None else {
                     "messages": self.tap.messages, "batches": self.tap.batches},
                 "x": r.state.x, "v": r.state.v, "exit_code": self.exit_code,
