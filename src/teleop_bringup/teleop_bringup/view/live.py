@@ -13,6 +13,12 @@ The server speaks the Foxglove WebSocket protocol under the subprotocol name
 ``foxglove.sdk.v1`` (the SDK's name for ``foxglove.websocket.v1``, the same messages),
 binds 127.0.0.1 unless asked otherwise, and stops with the recorder. A client slower than
 the run loses the oldest messages (the SDK's per-client backlog of 1024).
+
+Clients may publish only with an ``operator`` (teleop-launch ``--operator foxglove``): the
+server then advertises the ``clientPublish`` capability and the encodings ``cdr`` and
+``json``, and the operator's listener (teleop_bringup.view.operator_inlet) accepts one topic
+and schema and refuses, counts and reports everything else. Without one the server offers no
+capability at all, and the SDK refuses every client advertisement.
 """
 from __future__ import annotations
 
@@ -20,6 +26,7 @@ from typing import TYPE_CHECKING
 
 if TYPE_CHECKING:
     from teleop_bringup.view.builder import ViewBatch, ViewTopic
+    from teleop_bringup.view.operator_inlet import OperatorInlet
 
 __all__ = ["DEFAULT_ADDRESS", "LiveView", "parse_address"]
 
@@ -55,10 +62,13 @@ class LiveView:
         The channels advertised from the start (the run's view topics: the 1-DOF ones,
         ``view.VIEW_TOPICS``, by default, an arm run's from teleop_bringup.view.arm); a
         batch of another topic advertises its channel when it comes.
+    operator : OperatorInlet, optional
+        Clients may publish the operator's input (module doc); None: they may not.
     """
 
     def __init__(self, host: str = DEFAULT_HOST, port: int = DEFAULT_PORT,
-                 name: str = "teleop", topics: tuple[ViewTopic, ...] | None = None):
+                 name: str = "teleop", topics: tuple[ViewTopic, ...] | None = None,
+                 operator: OperatorInlet | None = None):
         import foxglove
 
         # here, not at the top: teleop-launch imports this module for parse_address
@@ -68,8 +78,16 @@ class LiveView:
         self._foxglove, self._definition = foxglove, message_definition
         topics = VIEW_TOPICS if topics is None else topics
         self._context = foxglove.Context()
+        publish = {}
+        if operator is not None:
+            from foxglove.websocket import Capability
+            from teleop_bringup.view.operator_inlet import ENCODINGS
+            publish = dict(capabilities=[Capability.ClientPublish],
+                           supported_encodings=list(ENCODINGS), server_listener=operator)
         self._server = foxglove.start_server(name=name, host=host, port=port,
-                                             context=self._context)
+                                             context=self._context, **publish)
+        if operator is not None:
+            operator.notify = self._warn
         self.host, self._port = host, self._server.port
         self.published = 0
         self._channels = {}
@@ -86,6 +104,12 @@ class LiveView:
             channel = self._channels[vt.topic] = fg.Channel(
                 vt.topic, schema=schema, message_encoding="cdr", context=self._context)
         return channel
+
+    def _warn(self, text: str) -> None:
+        """A warning status to the clients (the operator's refusals)."""
+        server = self._server
+        if server is not None:
+            server.publish_status(text, self._foxglove.StatusLevel.Warning)
 
     @property
     def port(self) -> int:
