@@ -8,13 +8,15 @@ import json
 import math
 import struct
 import time
+from pathlib import Path
 
 import pytest
 
-from teleop_bringup.view.operator_inlet import (OPERATOR_TOPIC, TWIST, OperatorInlet,
-                                                TwistDecodeError, decode_twist, encode_twist)
+from teleop_bringup.view.operator_inlet import OPERATOR_TOPIC, OperatorInlet
+from teleop_channel.twist_wire import TWIST, TwistDecodeError, decode_twist, encode_twist
 from teleop_plants.operator_target import OperatorTarget, TargetLimits, TargetState
 
+CONFIG = Path(__file__).resolve().parents[1] / "config"
 DT = 1e-3
 LIM = TargetLimits(rate_limit=1.0, low=-0.5, high=2.5, hold_after=0.5)
 
@@ -130,7 +132,7 @@ def test_inlet_accepts_one_topic_and_schema_and_counts_the_rest():
     s = inlet.summary()
     assert s["messages"] == 1 and s["channels"] == 1
     assert s["refused"] == {"topic": 1, "schema": 1, "encoding": 1, "channel": 1,
-                            "undecodable": 1}
+                            "undecodable": 1, "closed": 0}
     inlet.on_client_unadvertise(b, 5)
     assert released == []
     inlet.on_client_unadvertise(a, 5)
@@ -232,3 +234,110 @@ def test_live_server_without_an_operator_offers_no_client_publishing():
         view.stop()
     assert "clientPublish" not in info["capabilities"]
     assert warned           # the SDK refuses the advertisement itself and says so
+
+
+# ---- a real-time launch driven from the browser ------------------------------------------
+def free_port() -> int:
+    import socket
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+async def operator_session(port: int, proc, rate: float, seconds: float):
+    """As a person at the Teleop panel: connect once the server listens, wait for the run's
+    first message, publish ``rate`` on linear.x at 20 Hz for ``seconds``, leave; a second
+    client meanwhile advertises another schema and publishes on it."""
+    import websockets
+    deadline = time.monotonic() + 120.0
+    while True:
+        try:
+            ws, info = await connect(port)
+            other, _ = await connect(port)
+            break
+        except (OSError, websockets.InvalidHandshake, asyncio.TimeoutError):
+            if proc.poll() is not None or time.monotonic() > deadline:
+                raise
+            await asyncio.sleep(0.05)
+    async with ws, other:
+        subscribed = False
+        while True:                     # the run has started once a view message comes
+            msg = await asyncio.wait_for(ws.recv(), 60.0)
+            if isinstance(msg, bytes):
+                break
+            op = json.loads(msg)
+            if op["op"] == "advertise" and not subscribed:
+                await ws.send(json.dumps({"op": "subscribe", "subscriptions": [
+                    {"id": 1, "channelId": op["channels"][0]["id"]}]}))
+                subscribed = True
+        await ws.send(json.dumps({"op": "unsubscribe", "subscriptionIds": [1]}))
+        await advertise(other, 1, schema="std_msgs/msg/String")
+        await advertise(ws, 3)
+        await asyncio.sleep(0.1)
+        await publish(other, 1, b"\x00\x01\x00\x00\x06\x00\x00\x00hello\x00")
+        end = time.monotonic() + seconds
+        while time.monotonic() < end:
+            await publish(ws, 3, encode_twist((rate, 0, 0, 0, 0, 0)))
+            await asyncio.sleep(0.05)
+    return info
+
+
+@pytest.mark.slow
+def test_a_person_in_the_browser_drives_the_hands_target(tmp_path):
+    import subprocess
+    import sys
+
+    import numpy as np
+    from teleop_channel.topics import OPERATOR_TOPIC as TOPIC
+    from teleop_runs.bag.reader import message_counts, read_trajectory
+    bag, port = tmp_path / "browser.mcap", free_port()
+    proc = subprocess.Popen([sys.executable, "-m", "teleop_bringup.launch.cli", "--quiet",
+                             "--mode", "realtime", "--duration", "8", "--bag", str(bag),
+                             "--foxglove", f"127.0.0.1:{port}", "--operator", "foxglove"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        try:
+            info = asyncio.run(operator_session(port, proc, 0.5, 1.0))
+        except OSError as exc:      # the launch ended first: say why
+            proc.kill()
+            out, err = proc.communicate()
+            raise AssertionError(f"{exc!r}; rc {proc.returncode}: {err[-3000:]}") from None
+        out, err = proc.communicate(timeout=120)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    assert proc.returncode == 0, out[-2000:] + err[-3000:]
+    assert "clientPublish" in info["capabilities"]
+    line = next(x for x in out.splitlines() if x.startswith("operator (browser)"))
+    assert "1 (schema)" in line and "1 (channel)" in line and "1 hold(s)" in line, line
+    m = read_trajectory(bag).master
+    x_d, v_d, x_m = m["x_d"], m["v_d"], m["x_m"]
+    assert x_d[0] == 0.0 and np.all(np.diff(x_d) >= -1e-12)      # only forward, as driven
+    assert np.max(v_d) <= 0.5 + 1e-9                              # the rate it was given
+    # about 1 s at 0.5 rad/s (the client's pace on a loaded machine: loosely), then held
+    assert 0.3 < x_d[-1] < 0.65, x_d[-1]
+    held = m["t"] >= m["t"][-1] - 2.0
+    assert np.ptp(x_d[held]) == 0.0
+    assert abs(x_m[-1] - x_d[-1]) < 0.1          # the hand pulled the master to its target
+    # the operator's input is in the bag: every Twist the server accepted, and the hold
+    counts = message_counts(bag)
+    accepted = int(line.split(" Twist(s)")[0].split()[-1])
+    assert counts[TOPIC] == accepted + 1 and accepted >= 10
+
+
+@pytest.mark.parametrize("args, why", [
+    (["--mode", "lockstep", "--foxglove", "127.0.0.1:0"], "needs --mode realtime"),
+    (["--mode", "realtime"], "needs --foxglove"),
+    (["--mode", "realtime", "--foxglove", "127.0.0.1:0", "--robots", "external"],
+     "the master here is external"),
+    (["--mode", "realtime", "--foxglove", "127.0.0.1:0", "--config", str(CONFIG / "planar2.yaml")],
+     "this is an arm scenario"),
+])
+def test_operator_foxglove_refused_where_it_cannot_drive_the_hand(args, why, tmp_path,
+                                                                   capsys):
+    from teleop_bringup.launch import cli
+    rc = cli.main([*args, "--operator", "foxglove", "--bag", str(tmp_path / "x.mcap")])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert rc == 2 and len(err) == 1 and why in err[0], err
+    assert not (tmp_path / "x.mcap").exists()

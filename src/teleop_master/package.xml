@@ -10,6 +10,7 @@
   <exec_depend>teleop_plants</exec_depend>
   <exec_depend>teleop_scenario</exec_depend>
   <exec_depend>teleop_channel</exec_depend>
+  <exec_depend>geometry_msgs</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
 

@@ -37,6 +37,10 @@ STATION_PARAMS: dict[str, Any] = {
     "progress_every": 0,         # steps between PROGRESS lines (0: none)
 }
 
+# the master station's own: who drives the hand (scripted: the scenario's path; foxglove:
+# a person in the browser, real time only, teleop_master.operator_input)
+MASTER_PARAMS: dict[str, Any] = {"operator_input": "scripted"}
+
 MASTER_TOPICS = {"out_topic": topics.MASTER_TO_CHANNEL, "in_topic": topics.CHANNEL_TO_MASTER,
                  "telemetry_topic": topics.MASTER_TELEMETRY}
 SLAVE_TOPICS = {"out_topic": topics.SLAVE_TO_CHANNEL, "in_topic": topics.CHANNEL_TO_SLAVE,

@@ -58,6 +58,11 @@ NODE_PARAMETERS = {
                      "before the stop signal: the drain ends when every count is in",
     "foxglove": "recorder: serve the view live on a Foxglove WebSocket server at [HOST:]PORT "
                 "('' none)",
+    "operator": "recorder: 'foxglove' lets the live server's clients publish the operator's "
+                "input (geometry_msgs/msg/Twist on /teleop/operator/twist, docs/view.md); "
+                "'' none (the server offers no client publishing)",
+    "operator_input": "master: who drives the hand: scripted (the scenario's path) or "
+                      "foxglove (a person in the browser, real time; docs/view.md)",
     "view_arm": "recorder: an n-joint arm run's joints and link lengths (JSON, set by "
                 "teleop-launch for arm scenarios): the view's arm topics with the tip forces; "
                 "'' the view from the telemetry",

@@ -18,6 +18,9 @@ CHANNEL_TELEMETRY = "/teleop/channel/telemetry"
 
 SAMPLE_TOPICS = (MASTER_TO_CHANNEL, CHANNEL_TO_SLAVE, SLAVE_TO_CHANNEL, CHANNEL_TO_MASTER)
 ALL_TOPICS = SAMPLE_TOPICS + (MASTER_TELEMETRY, SLAVE_TELEMETRY, CHANNEL_TELEMETRY)
+# the operator's input from the browser (geometry_msgs/msg/Twist; teleop-launch --operator
+# foxglove only): the live view's server publishes it, the master station takes it
+OPERATOR_TOPIC = "/teleop/operator/twist"
 
 QOS_DEPTH = 5000
 # A transient-local writer keeps its last `depth` messages for as long as it lives: with

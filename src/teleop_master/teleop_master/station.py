@@ -18,6 +18,11 @@ teleop_plants.external.ExternalPlant: step 1 samples its newest measured state, 
 the gated torque, and there is no operator model, so the telemetry's f_h is NaN (the human's
 force is what the observer estimates, f̂_h). Its gate holding the robot safe puts the law in
 the safe state too.
+
+A person may drive the hand instead of the path (:meth:`MasterStation.drive_by`, the
+operator in the browser, docs/view.md): at the start of each step the newest rate command
+goes to a :class:`~teleop_plants.operator_target.OperatorTarget`, and x_d(t), x_d'(t) over
+the step are the target's (telemetry x_d, v_d record it).
 """
 from __future__ import annotations
 
@@ -59,6 +64,13 @@ class MasterStation:
         self._sample = self.layouts.master_sample.row
         self._telemetry = self.layouts.master_telemetry.row
         self._path_memo: dict[float, tuple[float, float]] = {}
+        self.target = self._commands = None
+
+    def drive_by(self, target, commands) -> None:
+        """The hand follows ``target`` (an OperatorTarget of one joint, at x_m's start)
+        instead of the path; ``commands()`` gives the newest rate command (rad/s per
+        joint) or None, once per step."""
+        self.target, self._commands = target, commands
 
     @property
     def state(self) -> PlantState:
@@ -72,7 +84,11 @@ class MasterStation:
         memo = self._path_memo
         found = memo.get(t)
         if found is None:
-            found = memo[t] = desired(self.p.path, t)
+            if self.target is None:
+                found = memo[t] = desired(self.p.path, t)
+            else:
+                (x_d,), (v_d,) = self.target.at(t)
+                found = memo[t] = (x_d, v_d)
         return found
 
     def _operator(self, t: float, x: float, v: float) -> float:
@@ -89,6 +105,11 @@ class MasterStation:
         p = self.p
         t = k * p.dt
         self._path_memo.clear()
+        if self.target is not None:
+            u = self._commands()
+            if u is not None:
+                self.target.command(u, t)
+            self.target.step(t)
         plant = self.plant
         x, v = plant.sense()
         safe = safe or plant.safe

@@ -45,9 +45,10 @@ from teleop_bringup.launch.checks import NODES as SUMMARY_NODES, read_summaries,
 from teleop_runs.divergence import describe as describe_divergence, find as find_divergence
 from teleop_scenario.config import ConfigError
 from teleop_scenario.hardware import check_mode
-from teleop_bringup.launch.params import (LATE_WARN, NODES, ROBOT_NODES, ROBOTS,
-                                          with_external_robots, bag_destination, check_foxglove,
-                            parse_node_params, view_params, write_params)
+from teleop_bringup.launch.params import (LATE_WARN, NODES, OPERATORS, ROBOT_NODES, ROBOTS,
+                                          bag_destination, check_foxglove, check_operator,
+                                          operator_line, parse_node_params, view_params,
+                                          with_external_robots, write_params)
 from teleop_bringup.launch.timings import format_cpu, format_timings, phase_timings, run_cpu
 from teleop_bringup.view.live import DEFAULT_ADDRESS, parse_address
 from teleop_bringup.launch.rt_budget import RtBudget, kernel_rt_limit, throttle_hint
@@ -117,6 +118,10 @@ def build_parser() -> ArgumentParser:
                    help=f"serve the view live to Foxglove (WebSocket) at HOST:PORT while "
                         f"the run lasts (default {DEFAULT_ADDRESS}; HOST defaults to "
                         f"127.0.0.1: another interface only if named)")
+    p.add_argument("--operator", choices=OPERATORS, default="scripted",
+                   help="scripted: the simulated hand follows the scenario's path (default); "
+                        "foxglove: a person drives its target from Foxglove's Teleop panel "
+                        "through the --foxglove server (--mode realtime; docs/view.md)")
     p.add_argument("--node-param", dest="node_params", action="append", default=[],
                    metavar="NODE:NAME=VALUE",
                    help="an extra ROS parameter for one node (master, slave, channel or "
@@ -491,11 +496,14 @@ class Launcher:
         sent: dict[str, int] = {}
         for n in (*STATIONS, *self.robots):
             sent.update(summaries[n].get("sent", {}))
+        operator = summaries["recorder"].get("operator")
+        sent.update(operator["sent"] if operator else {})
         received = summaries["recorder"].get("received", {})
         self.result.sent, self.result.received = sent, received
         diverged = self.diverged_at is not None
         print(f"bag: {self.bag}")
-        counted = (*topics.ALL_TOPICS, *self.robot_topics)
+        counted = (*topics.ALL_TOPICS, *self.robot_topics,
+                   *([topics.OPERATOR_TOPIC] if operator else []))
         width = max(34, *map(len, counted))
         print(f"{'topic':{width}s} {'published':>10s} {'recorded':>10s}")
         lost = extra = 0
@@ -522,6 +530,8 @@ class Launcher:
             print(f"view: {len(view)} topics (/teleop/view/..., /clock), "
                   f"{min(view.values())}..{max(view.values())} messages each")
         print(back.metrics.summary())
+        if operator:
+            print(operator_line(operator))
         if self.mode == "realtime":
             print(back.realtime_summary())
             budget = self.rt_budget
@@ -570,11 +580,12 @@ def main(argv: list[str] | None = None) -> int:
     if args.bag and Path(args.bag).suffix != ".mcap":
         print(f"{PROG}: --bag {args.bag!r} has no .mcap suffix: recording to {str(bag)!r}",
               file=sys.stderr)
-    if args.foxglove is not None:
-        try:
+    try:
+        check_operator(args.operator, scenario, args.mode, args.robots, args.foxglove)
+        if args.foxglove is not None:
             check_foxglove(args.foxglove)
-        except ValueError as err:
-            raise BadInput(str(err)) from None
+    except ValueError as err:
+        raise BadInput(str(err)) from None
     try:
         domain = domains.acquire(dict(os.environ))
     except ValueError as err:
@@ -583,7 +594,8 @@ def main(argv: list[str] | None = None) -> int:
                                * scenario.duration)
     try:
         launcher = Launcher(scenario, args.mode, bag, timeout, args.quiet, node_params,
-                            view_params(args.mode, args.view, args.foxglove), domain=domain,
+                            view_params(args.mode, args.view, args.foxglove,
+                                        args.operator), domain=domain,
                             late_bound=args.late_bound, late_warn=args.late_warn)
         status = launcher.run()
     finally:

@@ -14,7 +14,8 @@ from typing import Any
 import yaml
 
 from teleop_channel import topics
-from teleop_channel.node_params import RELAY_PARAMS, STATION_PARAMS, coerce
+from teleop_channel.node_params import MASTER_PARAMS, RELAY_PARAMS, STATION_PARAMS, coerce
+from teleop_channel.twist_wire import TWIST
 from teleop_scenario.cli import BadInput, check_output_path
 from teleop_scenario.config import flat_keys, yaml_load
 
@@ -71,11 +72,12 @@ RECORDER_PARAMS: dict[str, Any] = {
     "bag_path": "", "topics": [""], "types": [""], "summary_path": "",
     "chunk_size": DEFAULT_CHUNK_SIZE, "compression": "zstd", "flush_period": 1.0,
     "durability": "volatile", "run_id": "", "view": "auto", "foxglove": "", "view_arm": "",
+    "operator": "",
     "expected_path": "", "taps": [""],
 }
 STATION_TOPICS = ("in_topic", "out_topic", "telemetry_topic")
 PARAMS = {
-    "master": {**STATION_PARAMS, **{t: "" for t in STATION_TOPICS}},
+    "master": {**STATION_PARAMS, **MASTER_PARAMS, **{t: "" for t in STATION_TOPICS}},
     "slave": {**STATION_PARAMS, **{t: "" for t in STATION_TOPICS}},
     "channel": RELAY_PARAMS,
     "recorder": RECORDER_PARAMS,
@@ -159,11 +161,46 @@ _NoAliasDumper.add_representer(str, _quoted_str)
 _NoAliasDumper.add_representer(dict, _plain_keys)
 
 
-def view_params(mode: str, view: bool = True, foxglove: str | None = None) -> dict:
+def view_params(mode: str, view: bool = True, foxglove: str | None = None,
+                operator: str = "scripted") -> dict:
     """The recorder's view parameters: simulated time in lock-step, wall clock in real
-    time (teleop_bringup.view.builder), and the live server's address."""
-    return {"view": ("sim" if mode == "lockstep" else "wall") if view else "none",
-            "foxglove": foxglove or ""}
+    time (teleop_bringup.view.builder), the live server's address, and whether its clients
+    drive the operator (``operator``, only when ``foxglove``)."""
+    out = {"view": ("sim" if mode == "lockstep" else "wall") if view else "none",
+           "foxglove": foxglove or ""}
+    if operator == "foxglove":
+        out["operator"] = "foxglove"
+    return out
+
+
+OPERATORS = ("scripted", "foxglove")
+
+
+def operator_line(summary: dict) -> str:
+    """The run report's line on the browser's operator (the recorder's ``operator``)."""
+    refused = {r: n for r, n in summary["refused"].items() if n}
+    return (f"operator (browser): {summary['messages']} Twist(s) accepted on "
+            f"{summary['topic']} from {summary['channels']} client channel(s), "
+            f"{summary['released']} hold(s) on a client leaving; refused: "
+            + (", ".join(f"{n} ({r})" for r, n in refused.items()) if refused else "none"))
+
+
+def check_operator(operator: str, scenario, mode: str, robots: str,
+                   foxglove: str | None) -> None:
+    """``--operator foxglove`` needs real time, ``--foxglove``, a 1-DOF scenario and the
+    internal master robot (its simulated hand is what the person drives); ValueError
+    (one line) otherwise."""
+    if operator != "foxglove":
+        return
+    from teleop_scenario.hardware import external_robot
+    from teleop_scenario.kinds import ONE_DOF, kind
+    why = ("needs --mode realtime" if mode != "realtime" else
+           "needs --foxglove (the live server the browser connects to)" if foxglove is None
+           else "drives the 1-DOF hand; this is an arm scenario" if kind(scenario) != ONE_DOF
+           else "drives the internal master's simulated hand; the master here is external"
+           if robots == "external" or external_robot(scenario.values, "master") else None)
+    if why:
+        raise ValueError(f"--operator foxglove {why}")
 
 
 def check_foxglove(address: str) -> tuple[str, int]:
@@ -232,6 +269,12 @@ def write_params(path: Path, scenario, mode: str, bag: Path, run_dir: Path,
         rec["topics"] = rec["topics"] + extra_topics
         if tapped:
             rec["taps"] = rec["taps"] + extra_topics
+    if (view or {}).get("operator"):
+        # the browser's operator: the master takes the Twists, the recorder records them
+        rec = params["teleop_recorder"]["ros__parameters"]
+        rec["types"] = rec.get("types", [""] * len(rec["topics"])) + [TWIST]
+        rec["topics"] = rec["topics"] + [topics.OPERATOR_TOPIC]
+        params["teleop_master"]["ros__parameters"]["operator_input"] = "foxglove"
     for side, r in robots.items():
         if r is not None:
             params[ROBOT_NODES[f"robot_{side}"][1]] = {"ros__parameters": dict(

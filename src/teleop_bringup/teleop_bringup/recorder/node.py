@@ -28,6 +28,11 @@ Parameters (declared once, validated at construction):
   built from the telemetry batches received; ``none``: the raw topics only.
 * ``foxglove`` (``[HOST:]PORT``, default ``''`` = none): serve the view live on a Foxglove
   WebSocket server there (teleop_bringup.view.live), until the recorder stops.
+* ``operator`` (``''`` | ``foxglove``, default ``''``): with ``foxglove`` the live server
+  lets a client publish the operator's input, a ``geometry_msgs/msg/Twist`` on
+  ``/teleop/operator/twist``, which the recorder publishes on to the master station
+  (teleop_bringup.view.operator_inlet); anything else a client publishes is refused and
+  counted (the summary's ``operator``).
 * ``view_arm`` (string, default ''): an n-joint arm run's joints and link lengths, as
   teleop_bringup.view.arm.ArmView.to_json writes them (teleop-launch sets it for arm
   scenarios): the view's arm topics, tip forces included; '' the view from the telemetry.
@@ -143,6 +148,14 @@ class RecorderNode(DescribedNode):
         view_mode = self.declare_parameter("view", spec["view"]).value
         foxglove = self.declare_parameter("foxglove", spec["foxglove"]).value
         view_arm = self.declare_parameter("view_arm", spec["view_arm"]).value
+        operator = self.declare_parameter("operator", spec["operator"]).value
+        if operator not in ("", "foxglove") or (operator and not foxglove):
+            raise ValueError("parameter 'operator' = %r: '' or 'foxglove' (with 'foxglove' "
+                             "set)" % operator)
+        self._operator = None
+        if operator:
+            from teleop_bringup.view.operator_inlet import OperatorRelay
+            self._operator = OperatorRelay(self)
         topics = self._string_array("topics")
         taps = self._string_array("taps")
         types = check_parameters(bag_path, topics, self._string_array("types"), chunk_size,
@@ -205,7 +218,8 @@ class RecorderNode(DescribedNode):
         if foxglove:
             from teleop_bringup.view.live import LiveView, parse_address
             try:
-                self._live = LiveView(*parse_address(foxglove), topics=view_topics(arm))
+                self._live = LiveView(*parse_address(foxglove), topics=view_topics(arm),
+                                      operator=self._operator and self._operator.inlet)
             except Exception as exc:   # a bad address, the port in use
                 raise ValueError("parameter 'foxglove' = %r: %s" % (foxglove, exc)) from None
         self._writer = Ros2McapWriter(
@@ -419,9 +433,12 @@ class RecorderNode(DescribedNode):
             return None
         try:
             data = json.loads(Path(self._expected_path).read_text(encoding="utf-8"))
-            return {str(t): int(n) for t, n in data.items()}
+            expected = {str(t): int(n) for t, n in data.items()}
         except (OSError, ValueError, AttributeError, TypeError):
             return None
+        if self._operator is not None:      # the run is over: what this node sent, too
+            expected.update(self._operator.close())
+        return expected
 
     def foreign_counts(self) -> dict[str, int]:
         """Messages of another run dropped, per topic (``run_id`` set)."""
@@ -486,6 +503,8 @@ class RecorderNode(DescribedNode):
             summary["taps"] = {"batches": dict(self._tap_batches), "errors": self._tap_errors}
         if self._live is not None:
             summary["live_published"] = self._live.published
+        if self._operator is not None:
+            summary["operator"] = self._operator.summary()
         if self._summary_path is not None:
             self._summary_path.parent.mkdir(parents=True, exist_ok=True)
             tmp = self._summary_path.with_name(self._summary_path.name + ".tmp")

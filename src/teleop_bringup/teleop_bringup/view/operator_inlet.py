@@ -15,54 +15,15 @@ The server calls these methods from its own threads; the counters are guarded by
 """
 from __future__ import annotations
 
-import json
-import math
-import struct
 import threading
 from collections.abc import Callable
 
-OPERATOR_TOPIC = "/teleop/operator/twist"
-TWIST = "geometry_msgs/msg/Twist"
+from teleop_channel.topics import OPERATOR_TOPIC
+from teleop_channel.twist_wire import TWIST, TwistDecodeError, decode_twist, encode_twist
+
+__all__ = ["ENCODINGS", "OPERATOR_TOPIC", "REFUSALS", "TWIST", "OperatorInlet"]
 ENCODINGS = ("cdr", "json")
-TWIST_FIELDS = ("linear.x", "linear.y", "linear.z", "angular.x", "angular.y", "angular.z")
-REFUSALS = ("topic", "schema", "encoding", "channel", "undecodable")
-
-_CDR_LE = b"\x00\x01\x00\x00"       # the encapsulation header: plain CDR, little endian
-_CDR_BE = b"\x00\x00\x00\x00"
-_TWIST_CDR = struct.Struct("<6d")
-
-
-class TwistDecodeError(ValueError):
-    """Not a geometry_msgs/msg/Twist of the channel's encoding (or not finite)."""
-
-
-def encode_twist(values: tuple[float, ...]) -> bytes:
-    """A Twist's CDR bytes (little endian) from its six values in :data:`TWIST_FIELDS`
-    order (m/s and rad/s)."""
-    return _CDR_LE + _TWIST_CDR.pack(*values)
-
-
-def decode_twist(data: bytes, encoding: str) -> tuple[float, ...]:
-    """The six values of a Twist message in :data:`TWIST_FIELDS` order; TwistDecodeError
-    if the bytes are not one, or a value is not finite."""
-    if encoding == "cdr":
-        head = bytes(data[:4])
-        if len(data) < 4 + _TWIST_CDR.size or head not in (_CDR_LE, _CDR_BE):
-            raise TwistDecodeError(f"not a CDR Twist ({len(data)} bytes)")
-        fmt = "<6d" if head == _CDR_LE else ">6d"
-        values = struct.unpack_from(fmt, data, 4)
-    elif encoding == "json":
-        try:
-            msg = json.loads(bytes(data))
-            values = tuple(float(msg.get(part, {}).get(axis, 0.0))
-                           for part, axis in (f.split(".") for f in TWIST_FIELDS))
-        except (ValueError, TypeError, AttributeError) as err:
-            raise TwistDecodeError(f"not a JSON Twist: {err}") from None
-    else:
-        raise TwistDecodeError(f"encoding {encoding!r}")
-    if not all(map(math.isfinite, values)):
-        raise TwistDecodeError("a value is not finite")
-    return values
+REFUSALS = ("topic", "schema", "encoding", "channel", "undecodable", "closed")
 
 
 class OperatorInlet:
@@ -139,3 +100,52 @@ class OperatorInlet:
         with self._lock:
             return {"topic": OPERATOR_TOPIC, "schema": TWIST, "channels": self.channels,
                     "messages": self.messages, "refused": dict(self.refusals)}
+
+
+class OperatorRelay:
+    """The recorder's side of the operator in the browser: an :class:`OperatorInlet` whose
+    accepted Twists go out on :data:`OPERATOR_TOPIC` (to the master station; the recorder
+    records the topic like any other), and, when the accepting client leaves, one zero
+    Twist: the hold (counted apart, as ``released``).
+
+    Parameters
+    ----------
+    node : rclpy.node.Node
+        The recorder's node.
+    """
+
+    def __init__(self, node):
+        from geometry_msgs.msg import Twist
+        from teleop_channel.topics import teleop_qos
+        self.pub = node.create_publisher(Twist, OPERATOR_TOPIC, teleop_qos(100))
+        self.inlet = OperatorInlet(self._send, self._release)
+        self.sent = 0
+        self.released = 0
+        self.closed = False
+        self._lock = threading.Lock()
+
+    def _send(self, data: bytes) -> None:
+        with self._lock:
+            if self.closed:
+                self.inlet._refuse("closed")
+                return
+            self.pub.publish(data)
+            self.sent += 1
+
+    def close(self) -> dict[str, int]:
+        """The run is over: nothing more goes out (a later Twist is refused as ``closed``);
+        {topic: messages sent}, for the recorder's drain."""
+        with self._lock:
+            self.closed = True
+            return {OPERATOR_TOPIC: self.sent}
+
+    def _release(self) -> None:
+        with self._lock:
+            self.released += 1
+        self._send(encode_twist((0.0,) * 6))
+
+    def summary(self) -> dict:
+        """The inlet's counts, and what went out (``sent``, the holds among them)."""
+        with self._lock:
+            return {**self.inlet.summary(), "sent": {OPERATOR_TOPIC: self.sent},
+                    "released": self.released}

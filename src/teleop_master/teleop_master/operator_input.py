@@ -1,0 +1,58 @@
+"""The master station's link to the operator in the browser: it only subscribes.
+
+With ``operator_input = foxglove`` (teleop-launch ``--operator foxglove``, real time) the
+master's simulated hand follows a :class:`~teleop_plants.operator_target.OperatorTarget`
+instead of the scripted path. The rate commands come as ``geometry_msgs/msg/Twist`` on
+``teleop_channel.topics.OPERATOR_TOPIC`` (the live view's server publishes what a Foxglove
+client sends, teleop_bringup.view.operator_inlet): a private subscription, taken by the
+real-time loop at the start of each step (:meth:`OperatorInput.take`), of which only the
+newest is used. The hand's joint takes :data:`AXES` of the Twist (the Teleop panel's up and
+down buttons: ``linear.x``), in rad/s.
+"""
+from __future__ import annotations
+
+from teleop_channel.rclpy_private import private_subscription, take_all
+from teleop_channel.topics import OPERATOR_TOPIC
+from teleop_channel.twist_wire import TWIST_FIELDS, TwistDecodeError, decode_twist
+
+SOURCES = ("scripted", "foxglove")
+AXES = ("linear.x",)                # the Twist's field per joint of the 1-DOF hand
+DEPTH = 100
+
+
+class OperatorInput:
+    """The subscription to the operator's Twists (module doc).
+
+    Parameters
+    ----------
+    node : rclpy.node.Node
+        The master station's node.
+    """
+
+    def __init__(self, node):
+        from geometry_msgs.msg import Twist
+        self.sub = node.create_subscription(Twist, OPERATOR_TOPIC, lambda msg: None, DEPTH,
+                                            raw=True)
+        private_subscription(node, self.sub)
+        self._slots = tuple(TWIST_FIELDS.index(a) for a in AXES)
+        self.received = 0           # Twists taken
+        self.superseded = 0         # a newer one came in the same step
+        self.undecodable = 0
+
+    def take(self) -> tuple[float, ...] | None:
+        """The newest queued Twist's rate command per joint (rad/s), or None."""
+        queued = [raw for raw, _ in take_all(self.sub)]
+        self.received += len(queued)
+        while queued:
+            try:
+                values = decode_twist(queued.pop())
+            except TwistDecodeError:
+                self.undecodable += 1
+                continue
+            self.superseded += len(queued)
+            return tuple(values[i] for i in self._slots)
+        return None
+
+    def summary(self) -> dict:
+        return {"topic": OPERATOR_TOPIC, "received": self.received,
+                "superseded": self.superseded, "undecodable": self.undecodable}
