@@ -63,6 +63,7 @@ ROBOT_PARAMS: dict[str, Any] = {
     "summary_path": "",
     "run_id": "",                # the run whose record tap this is (teleop-launch sets it)
     "record_tap": False,         # also publish the states in batches on <state_topic>/record
+    "arrivals_kept": 0,          # the summary keeps the first this many command arrivals
 }
 
 

@@ -58,6 +58,9 @@ NODE_PARAMETERS = {
                      "before the stop signal: the drain ends when every count is in",
     "foxglove": "recorder: serve the view live on a Foxglove WebSocket server at [HOST:]PORT "
                 "('' none)",
+    "arrivals_kept": "teleop-robot: the summary lists the arrival time (s, epoch: the DDS "
+                     "reception) of the first this many commands, in order (0 none; "
+                     "bench/bench_external.py's latency)",
     "operator": "recorder: 'foxglove' lets the live server's clients publish the operator's "
                 "input (geometry_msgs/msg/Twist on /teleop/operator/twist, docs/view.md); "
                 "'' none (the server offers no client publishing)",

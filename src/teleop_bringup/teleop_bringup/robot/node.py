@@ -42,6 +42,7 @@ from teleop_scenario.ros_params import declare_scenario
 
 PROG = "teleop-robot"
 STATE_DEPTH = 2000
+COMMAND_DEPTH = 1000
 ROBOT_PRIORITY = RECORDER_PRIORITY      # the lowest real-time priority of a run's threads
 
 
@@ -61,6 +62,8 @@ class RobotNode(DescribedNode):
         self.summary_path = declare(self, ROBOT_PARAMS, "summary_path")
         run_id = declare(self, ROBOT_PARAMS, "run_id")
         tapped = declare(self, ROBOT_PARAMS, "record_tap")
+        self.arrivals_kept = declare(self, ROBOT_PARAMS, "arrivals_kept")
+        self.arrivals: list[float] = []     # of the first arrivals_kept commands (s, epoch)
         hw = external_robot(sc.values, self.side) or side_defaults()
         self.hw = hw
         env = (hand_environment(sc.operator, sc.path) if self.side == "master"
@@ -83,8 +86,11 @@ class RobotNode(DescribedNode):
             self.pub_tap, self.tap = create_tap(self, hw.state_topic,
                                                 len(self._state_bytes(0.0)), 1.0 / sc.dt,
                                                 run_id)
+        # a history of 1 s of commands: a loop stalled for a while takes them all (only the
+        # newest is applied, the others counted as superseded) instead of the reader's
+        # history dropping the oldest unseen (at depth 10, 2 % of a loaded run's commands)
         self.sub = self.create_subscription(Float64MultiArray, hw.command_topic,
-                                            lambda msg: None, 10, raw=True)
+                                            lambda msg: None, COMMAND_DEPTH, raw=True)
         private_subscription(self, self.sub)
         self.published = 0
         self.bad_commands = 0           # not a command of the controller's joints
@@ -99,7 +105,11 @@ class RobotNode(DescribedNode):
     def _take_commands(self, now: float) -> None:
         """The newest command queued (the robot holds the last one; the older ones of the
         period are superseded, counted as commands), parsed from its bytes (wire)."""
-        queued = [raw for raw, _ in take_all(self.sub)]
+        queued = []
+        for raw, arrival in take_all(self.sub):
+            queued.append(raw)
+            if len(self.arrivals) < self.arrivals_kept:
+                self.arrivals.append(arrival)
         while queued:
             try:
                 data = wire_parse(queued.pop()).data
@@ -192,6 +202,7 @@ class RobotNode(DescribedNode):
                 "tap": None if self.tap is None else {
                     "messages": self.tap.messages, "batches": self.tap.batches},
                 "x": r.state.x, "v": r.state.v, "exit_code": self.exit_code,
+                **({"command_arrivals": self.arrivals} if self.arrivals_kept else {}),
                 "scheduling": getattr(self, "scheduling", "")}
 
     def destroy_node(self):
