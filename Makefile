@@ -60,8 +60,8 @@ test: lint
 test-realtime: venv
 	$(VPY) -m pytest -q -m realtime_host test
 
-# the real-time launch with both robots external (teleop-robot): not yet reliable on a
-# loaded machine (docs/hardware.md), so kept out of `make test`
+# the real-time launch with both robots external (teleop-robot): five real-time processes
+# at 1 kHz need a machine that holds them (docs/hardware.md), so kept out of `make test`
 test-external: venv
 	$(VPY) -m pytest -q -m external test
 

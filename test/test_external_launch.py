@@ -4,10 +4,10 @@ topics counted and recorded like every topic), the bag holds the robots' states 
 stations' commands, and the slave meets the wall and holds it. The assertions are on counts
 and physics, loosely, never on speed: a loaded machine may run late.
 
-Not part of `make test` (marker ``external``; `make test-external` runs it): on a loaded
-2-core machine the launch sometimes fails outright (a station starts seconds before its peer
-and refuses the peer's samples as from the future), which is a known gap of the external
-path, not a flaky assertion."""
+Not part of `make test` (marker ``external``; `make test-external` runs it): it needs a
+machine that holds 1 kHz for five real-time processes. Measured: 8 of 8 launches passed at a
+load average of 10-14 on 2 cores (docs/hardware.md); one earlier launch failed outright (a
+station refused its peer's samples as from the future), a gap not isolated yet."""
 from __future__ import annotations
 
 import subprocess
