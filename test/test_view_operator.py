@@ -97,6 +97,49 @@ def test_bad_limits_refused():
         TargetLimits(low=1.0, high=0.0)
 
 
+# ---- the stations driven by a target (ROS-free) ------------------------------------------
+def driven(config: str | None, commands, steps: int):
+    """A real-time master StationCore of ``config`` whose hand follows a browser target,
+    ``commands(k)`` the rate command at step k (or None); its telemetry rows."""
+    from teleop_channel.station_core import StationCore
+    from teleop_master.arm_station import make_master_station
+    from teleop_master.master_node import browser_target
+    from teleop_scenario.config import load_scenario
+    sc = load_scenario(CONFIG / config) if config else load_scenario()
+    station = make_master_station(sc)
+    target, _ = browser_target(station, sc.dt)
+    k_now = [0]
+    station.drive_by(target, lambda: commands(k_now[0]))
+    core = StationCore(station, sc, "master", mode="realtime")
+    core.start(0.0)
+    rows = []
+    for k in range(steps):
+        k_now[0] = k
+        rows.append(core.tick(k, k * sc.dt, 0.0)[1])
+    return rows, target
+
+
+def test_the_one_dof_hand_follows_the_browser_target():
+    rows, target = driven(None, lambda k: (0.5,) if k < 400 else None, 1500)
+    x_d = [r.x_d for r in rows]
+    assert x_d[0] == 0.0
+    # 0.5 rad/s from step 0 to the last command (399) plus hold_after (0.5 s): steps 0..899
+    assert x_d[-1] == pytest.approx(0.5 * 0.900, abs=1e-12)
+    assert all(r.v_d == 0.0 for r in rows[901:])
+    assert target.state is TargetState.HOLDING
+    assert rows[-1].x_m > 0.3       # the hand pulls the master after its target
+
+
+def test_an_arms_task_space_target_follows_the_browser():
+    rows, target = driven("planar2.yaml", lambda k: (0.05, -0.02) if k < 300 else None, 900)
+    x0, y0 = rows[0].p_d_x, rows[0].p_d_y
+    assert (x0, y0) == (0.25, 0.15)             # the scripted path's start
+    # 300 commands, then held for hold_after: 800 steps of motion at (0.05, -0.02) m/s
+    assert rows[-1].p_d_x == pytest.approx(0.25 + 0.05 * 0.8, abs=1e-12)
+    assert rows[-1].p_d_y == pytest.approx(0.15 - 0.02 * 0.8, abs=1e-12)
+    assert target.state is TargetState.HOLDING
+
+
 # ---- the inlet (teleop_bringup.view.operator_inlet) --------------------------------------
 class Obj:
     def __init__(self, **kw):
@@ -331,8 +374,6 @@ def test_a_person_in_the_browser_drives_the_hands_target(tmp_path):
     (["--mode", "realtime"], "needs --foxglove"),
     (["--mode", "realtime", "--foxglove", "127.0.0.1:0", "--robots", "external"],
      "the master here is external"),
-    (["--mode", "realtime", "--foxglove", "127.0.0.1:0", "--config", str(CONFIG / "planar2.yaml")],
-     "this is an arm scenario"),
 ])
 def test_operator_foxglove_refused_where_it_cannot_drive_the_hand(args, why, tmp_path,
                                                                    capsys):

@@ -8,7 +8,8 @@ station's, docs/sampled_data.md):
  2. take the newest delivered slave sample;
  3. estimate f̂_h[k] with the momentum observer (its model: the observer's scales of M, n, D);
  4. the law gives tau_m[k] with the controller's model (the nominal scales);
- 5. the operator's task-space spring-damper toward the target p_d(t) gives its force f at
+ 5. the operator's task-space spring-damper toward the target p_d(t) (the path's, or a
+    person's from the browser: :meth:`ArmMasterStation.drive_by`) gives its force f at
     the sampled tip position and velocity, tau_h = J(q)^T f (the true f_h of the metrics);
  6. emit the sample and the telemetry; advance the observer, apply tau_m + tau_h over the
     period and step MuJoCo to k + 1 (mj_step2): the hand's torque is sampled and held.
@@ -64,6 +65,13 @@ class ArmMasterStation:
         self._sample_row = lay.master_sample.row._make
         self._telemetry_row = lay.master_telemetry.row._make
         self.k = 0
+        self.target = self._commands = None
+
+    def drive_by(self, target, commands) -> None:
+        """The hand follows ``target`` (an OperatorTarget of the two task-space axes, m)
+        instead of the path (p_d and p_d' are the target's, sampled per step);
+        ``commands()`` gives the newest rate command (m/s per axis) or None, once a step."""
+        self.target, self._commands = target, commands
 
     def step(self, k: int, remote, safe: bool = False):
         """Step k with the held slave sample; returns (master sample, telemetry) rows."""
@@ -75,7 +83,14 @@ class ArmMasterStation:
         q, v, f_h_hat, model = side.sense()
         view = self._remote.view(remote)
         tau, f_e_hat_T, s_extra, t_extra = self.law.step(k, q, v, f_h_hat, model, view, safe)
-        p_d = self.path.target(t)
+        if self.target is None:
+            p_d = self.path.target(t)
+        else:
+            u = self._commands()
+            if u is not None:
+                self.target.command(u, t)
+            (x_d, y_d), (vx_d, vy_d) = self.target.step(t)
+            p_d = (x_d, y_d, vx_d, vy_d)
         mj = side.mj
         jx, jy = mj.jacobian()
         tip = mj.tip.tolist()

@@ -1,8 +1,9 @@
 """teleop-master: the master robot (plant, operator, observer, controller) as a ROS 2 node.
 
 ``operator_input`` (MASTER_PARAMS): ``scripted`` (default) the hand follows the scenario's
-path; ``foxglove`` (real time, 1-DOF, internal robot) it follows a target a person drives
-from the browser (teleop_master.operator_input, docs/view.md).
+path; ``foxglove`` (real time, internal robot) it follows a target a person drives from the
+browser (teleop_master.operator_input, docs/view.md): the 1-DOF hand's x_d, or an arm's
+task-space p_d.
 """
 from __future__ import annotations
 
@@ -15,7 +16,7 @@ from teleop_scenario.cli import command
 from teleop_scenario.config import ConfigError
 
 from .arm_station import make_master_station
-from .operator_input import SOURCES, OperatorInput
+from .operator_input import ARM_AXES, AXES, SOURCES, OperatorInput
 from .station import MasterStation
 
 DEFAULT_TOPICS = MASTER_TOPICS
@@ -38,14 +39,12 @@ class MasterNode(StationNode):
             raise ConfigError(f"operator_input = {source!r}: must be one of "
                               f"{', '.join(SOURCES)}")
         if source == "foxglove":
-            if (self.mode != "realtime" or not isinstance(station, MasterStation)
-                    or station.external):
-                raise ConfigError("operator_input = foxglove: real time, a 1-DOF scenario "
-                                  "and the internal master robot only")
-            from teleop_plants.operator_target import OperatorTarget
-            self.operator_input = OperatorInput(self)
-            station.drive_by(OperatorTarget((station.state.x,), scenario.dt),
-                             self.operator_input.take)
+            if self.mode != "realtime" or getattr(station, "external", False):
+                raise ConfigError("operator_input = foxglove: real time and the internal "
+                                  "master robot only")
+            target, axes = browser_target(station, scenario.dt)
+            self.operator_input = OperatorInput(self, axes)
+            station.drive_by(target, self.operator_input.take)
         return station
 
     def summary(self) -> dict:
@@ -54,8 +53,24 @@ class MasterNode(StationNode):
             target = self.core.station.target
             out["operator"] = {**self.operator_input.summary(), "commands": target.commands,
                                "refused": target.refused, "clipped_steps": target.clipped,
-                               "state": target.state.value, "x_d": target.position[0]}
+                               "state": target.state.value, "target": list(target.position)}
         return out
+
+
+# an arm's task-space target: rate and range (m/s, m); the range keeps the target within
+# the planar arm's reach (0.55 m for config/planar2.yaml's links) and lets it go behind the
+# wall (x_w = 0.42 m) as the scripted path does
+ARM_LIMITS = dict(rate_limit=0.1, low=(0.1, 0.0), high=(0.46, 0.3))
+
+
+def browser_target(station, dt: float):
+    """(OperatorTarget, the Twist's field per axis) of ``station``'s hand: the 1-DOF
+    joint from x_m's start (rad), or an arm's task-space target from its path's start (m)."""
+    from teleop_plants.operator_target import OperatorTarget, TargetLimits
+    if isinstance(station, MasterStation):
+        return OperatorTarget((station.state.x,), dt), AXES
+    x0, y0, _, _ = station.path.target(0.0)
+    return OperatorTarget((x0, y0), dt, TargetLimits(**ARM_LIMITS)), ARM_AXES
 
 
 @command("teleop-master")

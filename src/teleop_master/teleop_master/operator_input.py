@@ -6,8 +6,10 @@ instead of the scripted path. The rate commands come as ``geometry_msgs/msg/Twis
 ``teleop_channel.topics.OPERATOR_TOPIC`` (the live view's server publishes what a Foxglove
 client sends, teleop_bringup.view.operator_inlet): a private subscription, taken by the
 real-time loop at the start of each step (:meth:`OperatorInput.take`), of which only the
-newest is used. The hand's joint takes :data:`AXES` of the Twist (the Teleop panel's up and
-down buttons: ``linear.x``), in rad/s.
+newest is used. The 1-DOF hand's joint takes :data:`AXES` of the Twist (the Teleop panel's
+up and down buttons: ``linear.x``, rad/s); an arm's task-space target :data:`ARM_AXES` (x
+from up and down, y from left and right: the panel's default ``linear.x`` and
+``angular.z``, m/s).
 """
 from __future__ import annotations
 
@@ -16,7 +18,8 @@ from teleop_channel.topics import OPERATOR_TOPIC
 from teleop_channel.twist_wire import TWIST_FIELDS, TwistDecodeError, decode_twist
 
 SOURCES = ("scripted", "foxglove")
-AXES = ("linear.x",)                # the Twist's field per joint of the 1-DOF hand
+AXES = ("linear.x",)                # the Twist's field per axis: the 1-DOF hand's joint
+ARM_AXES = ("linear.x", "angular.z")    # an arm's target: x and y in its plane
 DEPTH = 100
 
 
@@ -27,20 +30,22 @@ class OperatorInput:
     ----------
     node : rclpy.node.Node
         The master station's node.
+    axes : tuple of str
+        The Twist's field of each axis of the target (:data:`AXES`, :data:`ARM_AXES`).
     """
 
-    def __init__(self, node):
+    def __init__(self, node, axes: tuple[str, ...] = AXES):
         from geometry_msgs.msg import Twist
         self.sub = node.create_subscription(Twist, OPERATOR_TOPIC, lambda msg: None, DEPTH,
                                             raw=True)
         private_subscription(node, self.sub)
-        self._slots = tuple(TWIST_FIELDS.index(a) for a in AXES)
+        self._slots = tuple(TWIST_FIELDS.index(a) for a in axes)
         self.received = 0           # Twists taken
         self.superseded = 0         # a newer one came in the same step
         self.undecodable = 0
 
     def take(self) -> tuple[float, ...] | None:
-        """The newest queued Twist's rate command per joint (rad/s), or None."""
+        """The newest queued Twist's rate command per axis (rad/s or m/s), or None."""
         queued = [raw for raw, _ in take_all(self.sub)]
         self.received += len(queued)
         while queued:

@@ -1,9 +1,10 @@
 """The operator's target driven by a person: a rate command integrated with limits (pure).
 
 With ``teleop-launch --operator foxglove`` the simulated hand no longer follows the scripted
-path: its desired position x_d is this target, which a person moves from Foxglove's Teleop
-panel (docs/view.md). The panel sends a rate command u (rad/s per joint); the target
-integrates it, sampled at the station's period dt:
+path: its desired position is this target, which a person moves from Foxglove's Teleop
+panel (docs/view.md): x_d of the 1-DOF hand (rad), or an arm's task-space target p_d (x, y
+in m). The panel sends a rate command u per axis (rad/s or m/s); the target integrates it,
+sampled at the station's period dt:
 
     r_k     = clip(u, -rate_limit, rate_limit)      while DRIVING, else 0
     x_{k+1} = clip(x_k + r_k dt, low, high)
@@ -36,26 +37,40 @@ class TargetState(Enum):
 
 @dataclass(frozen=True)
 class TargetLimits:
-    """The target's limits, per joint (one value for every joint).
+    """The target's limits: the rate's for every axis, the range per axis or for all.
 
     Attributes
     ----------
     rate_limit : float
-        |r| at most this (rad/s).
-    low, high : float
-        The target stays in [low, high] (rad).
+        |r| at most this (rad/s for a joint, m/s for a task-space axis).
+    low, high : float or tuple of float
+        The target stays in [low, high] (rad or m), one value for every axis or one per
+        axis.
     hold_after : float
         A command older than this holds the target (s).
     """
 
     rate_limit: float = 1.0
-    low: float = -0.5
-    high: float = 2.5
+    low: float | tuple[float, ...] = -0.5
+    high: float | tuple[float, ...] = 2.5
     hold_after: float = 0.5
 
     def __post_init__(self):
-        if not (self.rate_limit > 0 and self.hold_after > 0 and self.low < self.high):
+        n = max(len(self._axes(self.low)), len(self._axes(self.high)))
+        if 1 < len(self._axes(self.low)) != len(self._axes(self.high)) > 1:
+            raise ValueError("low and high: one value, or one per axis each")
+        if not (self.rate_limit > 0 and self.hold_after > 0
+                and all(lo < hi for lo, hi in map(self.bounds, range(n)))):
             raise ValueError("rate_limit > 0, hold_after > 0 and low < high")
+
+    @staticmethod
+    def _axes(v) -> tuple[float, ...]:
+        return tuple(v) if isinstance(v, (tuple, list)) else (v,)
+
+    def bounds(self, i: int) -> tuple[float, float]:
+        """(low, high) of axis i."""
+        lows, highs = self._axes(self.low), self._axes(self.high)
+        return lows[i if len(lows) > 1 else 0], highs[i if len(highs) > 1 else 0]
 
 
 class OperatorTarget:
@@ -74,7 +89,7 @@ class OperatorTarget:
     def __init__(self, start: tuple[float, ...], dt: float,
                  limits: TargetLimits = TargetLimits()):
         self.limits, self.dt = limits, dt
-        self.position = tuple(self._clip(x) for x in start)     # x_k (rad)
+        self.position = tuple(self._clip(x, i) for i, x in enumerate(start))   # x_k
         self.velocity = (0.0,) * len(start)                     # v_k (rad/s)
         self.state = TargetState.WAITING
         self.t = 0.0                                             # t_k (s)
@@ -85,8 +100,9 @@ class OperatorTarget:
         self.refused = 0                # non-finite or of the wrong width
         self.clipped = 0                # steps at which a limit cut the motion
 
-    def _clip(self, x: float) -> float:
-        return min(self.limits.high, max(self.limits.low, x))
+    def _clip(self, x: float, i: int) -> float:
+        low, high = self.limits.bounds(i)
+        return min(high, max(low, x))
 
     def command(self, u: tuple[float, ...], t: float) -> bool:
         """A rate command u (rad/s per joint) taken at step time ``t`` (s); False (and
@@ -113,7 +129,7 @@ class OperatorTarget:
         if self.state is TargetState.DRIVING:
             rate = tuple(min(lim.rate_limit, max(-lim.rate_limit, u)) for u in self._command)
             ahead = tuple(xi + ri * self.dt for xi, ri in zip(x, rate))
-            nxt = tuple(self._clip(a) for a in ahead)
+            nxt = tuple(self._clip(a, i) for i, a in enumerate(ahead))
             if nxt != ahead or rate != self._command:
                 self.clipped += 1
             v = tuple((n - xi) / self.dt for n, xi in zip(nxt, x))

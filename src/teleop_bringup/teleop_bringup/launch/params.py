@@ -187,16 +187,13 @@ def operator_line(summary: dict) -> str:
 
 def check_operator(operator: str, scenario, mode: str, robots: str,
                    foxglove: str | None) -> None:
-    """``--operator foxglove`` needs real time, ``--foxglove``, a 1-DOF scenario and the
-    internal master robot (its simulated hand is what the person drives); ValueError
-    (one line) otherwise."""
+    """``--operator foxglove`` needs real time, ``--foxglove`` and the internal master robot
+    (its simulated hand is what the person drives); ValueError (one line) otherwise."""
     if operator != "foxglove":
         return
     from teleop_scenario.hardware import external_robot
-    from teleop_scenario.kinds import ONE_DOF, kind
     why = ("needs --mode realtime" if mode != "realtime" else
            "needs --foxglove (the live server the browser connects to)" if foxglove is None
-           else "drives the 1-DOF hand; this is an arm scenario" if kind(scenario) != ONE_DOF
            else "drives the internal master's simulated hand; the master here is external"
            if robots == "external" or external_robot(scenario.values, "master") else None)
     if why:
