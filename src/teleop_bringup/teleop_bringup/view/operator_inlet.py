@@ -1,4 +1,4 @@
-"""The operator in the browser: what the live view's server accepts from a client (ROS-free).
+"""The operator in the browser: what the live view's server accepts from a client.
 
 With ``teleop-launch --operator foxglove`` the live view's server (teleop_bringup.view.live)
 offers the Foxglove WebSocket protocol's ``clientPublish`` capability, and this listener
@@ -6,12 +6,15 @@ decides what a client may publish: one topic, :data:`OPERATOR_TOPIC`, of one sch
 ``geometry_msgs/msg/Twist`` (what Foxglove's Teleop panel publishes), in message encoding
 ``cdr`` or ``json`` (the encodings the server advertises). Any other client channel is
 refused, and so is every message on it; each refusal is counted by reason (:meth:`summary`)
-and the first of each channel is reported to the clients as a warning status. An accepted
+and each refused channel is reported to the clients as a warning status. An accepted
 Twist goes to ``sink`` as CDR bytes (little endian, re-encoded): the recorder publishes it
 to the master station and records it. When the accepting channel goes (the client
 unadvertises it or disconnects), ``release`` is called: the target holds.
 
-The server calls these methods from its own threads; the counters are guarded by a lock.
+:class:`OperatorInlet` is ROS-free; :class:`OperatorRelay` is the recorder's wiring of it (a
+publisher on the recorder's node). Several clients may publish at once: the master takes
+the newest Twist. The server calls these methods from its own threads; the counters are
+guarded by a lock.
 """
 from __future__ import annotations
 
@@ -21,7 +24,7 @@ from collections.abc import Callable
 from teleop_channel.topics import OPERATOR_TOPIC
 from teleop_channel.twist_wire import TWIST, TwistDecodeError, decode_twist, encode_twist
 
-__all__ = ["ENCODINGS", "OPERATOR_TOPIC", "REFUSALS", "TWIST", "OperatorInlet"]
+__all__ = ["ENCODINGS", "OPERATOR_TOPIC", "REFUSALS", "TWIST", "OperatorInlet", "OperatorRelay"]
 ENCODINGS = ("cdr", "json")
 REFUSALS = ("topic", "schema", "encoding", "channel", "undecodable", "closed")
 
