@@ -187,6 +187,13 @@ def verdict(internal: dict, external: dict) -> dict:
     return out
 
 
+def ratios(internal: dict, external: dict) -> dict:
+    """External over internal, same repeat (no tolerance: what the external path costs)."""
+    return {key: external[key] / internal[key] if internal[key] else None
+            for key in ("lateness_p99_ms", "tracking_rms_free_motion_rad",
+                        "held_force_std_Nm")}
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--repeats", type=int, default=2)
@@ -197,7 +204,7 @@ def main(argv=None) -> int:
         print("bench_external: --repeats >= 1 and --duration > 4 s", file=sys.stderr)
         return 2
     scenario = load(args.duration)
-    runs, pairs = [], []
+    runs, pairs, pair_ratios = [], [], []
     with tempfile.TemporaryDirectory(prefix="bench-external-") as tmp:
         for r in range(args.repeats):
             order = ("internal", "external") if r % 2 == 0 else ("external", "internal")
@@ -216,12 +223,13 @@ def main(argv=None) -> int:
                 bag.unlink(missing_ok=True)
             if all(p.get("status") == 0 for p in pair.values()):
                 pairs.append(verdict(pair["internal"], pair["external"]))
+                pair_ratios.append(ratios(pair["internal"], pair["external"]))
     ext = [r for r in runs if r["robots"] == "external" and r.get("status") == 0]
     summary = {
         "when": time.strftime("%Y-%m-%d %H:%M:%S"), "repeats": args.repeats,
         "duration_s": args.duration, "path": PATH_SETS, "tolerance": TOLERANCE,
         "effort_limit_Nm": EFFORT_LIMIT,
-        "runs": runs, "verdicts": pairs,
+        "runs": runs, "verdicts": pairs, "ratios_external_over_internal": pair_ratios,
         "all_within": bool(pairs) and all(v["within"] for p in pairs for v in p.values()),
         "median": {robots: {k: float(np.median([r[k] for r in runs
                                                   if r["robots"] == robots

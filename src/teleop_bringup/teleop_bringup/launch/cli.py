@@ -293,6 +293,9 @@ class Launcher:
                 status = self._reap(status)
             finally:
                 self.stop(STATIONS, grace=5.0)
+                # the robots too (an interrupted or failed run did not stop them): a
+                # launcher run in-process (a bench, the report) otherwise left them serving
+                self.stop(self.robots, sig=signal.SIGTERM, grace=5.0)
                 self.stop(["recorder"], grace=15.0)
                 signal.signal(signal.SIGINT, previous)
                 signal.signal(signal.SIGTERM, prev_term)
