@@ -220,6 +220,7 @@ def test_live_foxglove_server_streams_the_recorded_messages(tmp_path):
     bag, proto, info, channels, frames = live_run(tmp_path, "lockstep", "5")
     assert proto in ("foxglove.websocket.v1", "foxglove.sdk.v1")  # same protocol, 2 names
     assert info is not None and info["name"] == "teleop"
+    assert "clientPublish" not in info["capabilities"]     # no --operator foxglove
     assert set(channels) == {vt.topic for vt in VIEW_TOPICS}
     js = channels[JOINT_STATES]
     assert (js["encoding"], js["schemaEncoding"], js["schemaName"]) == \
