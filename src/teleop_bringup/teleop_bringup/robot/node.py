@@ -25,7 +25,7 @@ from teleop_channel.joint_state_wire import encode_joint_state
 from teleop_channel.node_params import ROBOT_PARAMS, declare
 from teleop_channel.parameters import DescribedNode
 from teleop_channel.rclpy_private import destroy_private, private_subscription, take_all
-from teleop_channel.proc_stats import write_summary
+from teleop_channel.proc_stats import cpu_seconds, write_summary
 from teleop_channel.run_loop import run_node, wait_acked
 from teleop_channel.station_node import create_tap
 from teleop_channel.scheduling import (DEMOTE_AFTER, RECORDER_PRIORITY, demote_thread,
@@ -202,6 +202,7 @@ class RobotNode(DescribedNode):
                 "tap": None if self.tap is None else {
                     "messages": self.tap.messages, "batches": self.tap.batches},
                 "x": r.state.x, "v": r.state.v, "exit_code": self.exit_code,
+                "cpu_s": cpu_seconds(),
                 **({"command_arrivals": self.arrivals} if self.arrivals_kept else {}),
                 "scheduling": getattr(self, "scheduling", "")}
 
