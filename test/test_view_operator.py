@@ -382,3 +382,12 @@ def test_operator_foxglove_refused_where_it_cannot_drive_the_hand(args, why, tmp
     err = capsys.readouterr().err.strip().splitlines()
     assert rc == 2 and len(err) == 1 and why in err[0], err
     assert not (tmp_path / "x.mcap").exists()
+
+
+@pytest.mark.parametrize("operator, foxglove", [("browser", "127.0.0.1:8765"),
+                                                 ("foxglove", "")])
+def test_the_recorders_operator_parameter_is_checked(operator, foxglove):
+    from teleop_bringup.view.operator_inlet import OperatorRelay
+    assert OperatorRelay.of_parameter(None, "", "") is None
+    with pytest.raises(ValueError, match="parameter 'operator'"):
+        OperatorRelay.of_parameter(None, operator, foxglove)

@@ -148,14 +148,9 @@ class RecorderNode(DescribedNode):
         view_mode = self.declare_parameter("view", spec["view"]).value
         foxglove = self.declare_parameter("foxglove", spec["foxglove"]).value
         view_arm = self.declare_parameter("view_arm", spec["view_arm"]).value
-        operator = self.declare_parameter("operator", spec["operator"]).value
-        if operator not in ("", "foxglove") or (operator and not foxglove):
-            raise ValueError("parameter 'operator' = %r: '' or 'foxglove' (with 'foxglove' "
-                             "set)" % operator)
-        self._operator = None
-        if operator:
-            from teleop_bringup.view.operator_inlet import OperatorRelay
-            self._operator = OperatorRelay(self)
+        from teleop_bringup.view.operator_inlet import OperatorRelay
+        self._operator = OperatorRelay.of_parameter(
+            self, self.declare_parameter("operator", spec["operator"]).value, foxglove)
         topics = self._string_array("topics")
         taps = self._string_array("taps")
         types = check_parameters(bag_path, topics, self._string_array("types"), chunk_size,

@@ -127,6 +127,15 @@ class OperatorRelay:
         self.closed = False
         self._lock = threading.Lock()
 
+    @classmethod
+    def of_parameter(cls, node, operator: str, foxglove: str) -> OperatorRelay | None:
+        """The recorder's relay for its ``operator`` parameter ('' none, 'foxglove' with
+        its ``foxglove`` server set); ValueError otherwise."""
+        if operator not in ("", "foxglove") or (operator and not foxglove):
+            raise ValueError(f"parameter 'operator' = {operator!r}: '' or 'foxglove' (with "
+                             f"'foxglove' set)")
+        return cls(node) if operator else None
+
     def _send(self, data: bytes) -> None:
         with self._lock:
             if self.closed:
