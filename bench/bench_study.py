@@ -5,10 +5,15 @@ direct ``run_reference`` calls (the scenario loaded, the run, its metrics): in p
 (the engine alone: resolution, hashes, cache writes, the table), on a warmed-up 1-worker
 ``LocalCluster`` and on a 2-worker one (the clusters started, and their workers' imports
 done, before the clock starts; the start-up is reported apart). Efficiency = T(1 worker) /
-(2 T(2 workers)). CPU seconds too (this process, which holds the local scheduler, plus
-the workers' CPU inside each point's evaluation): less sensitive to a loaded machine than
-the wall clock. Medians of interleaved repeats: on a shared machine single runs vary by
-a factor of several.
+(2 T(2 workers)). CPU seconds too: this process (the driver, which holds the local
+scheduler) plus every worker and nanny process whole over the study (``Client.run`` of
+``time.process_time`` before and after: their event loops, heartbeats and result transfers
+count, not only the points' own compute), against the direct calls' CPU. Less sensitive to
+a loaded machine than the wall clock, but not immune: the clusters' idle CPU (a few % of a
+core per process) grows with the wall time a loaded machine stretches the study to. Medians
+of interleaved repeats: on a shared machine single runs vary by a factor of several. The
+clusters are made by ``teleop_analysis.study.cluster.local_cluster`` (its Dask settings,
+``LOCAL_CONFIG``), as ``teleop-study`` makes them.
 
     .venv/bin/python bench/bench_study.py [--points 8] [--duration 5]
 """
@@ -34,8 +39,8 @@ def make_spec(points: int, duration: float):
                               "axes": {"controller": CONTROLLERS, "round_trip": rts}})
 
 
-def direct(spec) -> tuple[float, float]:
-    """(wall s, CPU s) of the points as direct calls."""
+def direct(spec) -> tuple[float, float, float, float]:
+    """(wall s, CPU s, CPU s, wall s) of the points as direct calls (the study's shape)."""
     from teleop_analysis.study.points import combine
     from teleop_runs.kinds import compute_metrics
     from teleop_runs.sim import run_reference
@@ -45,25 +50,42 @@ def direct(spec) -> tuple[float, float]:
         sc = load_scenario(spec.scenario, overrides=list(p.overrides))
         run = run_reference(sc)
         compute_metrics(run.trajectory.table(), sc, run.diverged)
-    return time.perf_counter() - t0, time.process_time() - c0
+    wall, cpu = time.perf_counter() - t0, time.process_time() - c0
+    return wall, cpu, cpu, wall
 
 
-def study(spec, executor) -> tuple[float, float]:
-    """(wall s, CPU s) of the study on ``executor``, from an empty cache."""
+def _cluster_cpu(address: str) -> float:
+    """CPU s so far of every worker and nanny process of the cluster at ``address``."""
+    from distributed import Client
+    with Client(address, timeout="10s") as c:
+        return (sum(c.run(time.process_time).values())
+                + sum(c.run(time.process_time, nanny=True).values()))
+
+
+def study(spec, executor) -> tuple[float, float, float, float]:
+    """(wall s, CPU s, compute s, busy s) of the study on ``executor``, from an empty cache:
+    CPU of this process and the cluster's; compute: the points' run and metrics alone
+    (``compute_s``, the CPU of what a direct call does, measured in the same run); busy:
+    the sum of the points' evaluation wall times (a worker busy with a point)."""
     from teleop_analysis.study.engine import run_study
     from teleop_analysis.study.cluster import Serial
+    remote = None if isinstance(executor, Serial) else executor.target
     with tempfile.TemporaryDirectory(prefix="bench-study-") as cache:
+        w0 = _cluster_cpu(remote) if remote else 0.0
         t0, c0 = time.perf_counter(), time.process_time()
         res = run_study(spec, cache=cache, executor=executor)
         wall, cpu = time.perf_counter() - t0, time.process_time() - c0
+        w1 = _cluster_cpu(remote) if remote else 0.0
     assert res.computed == len(res.points), res.summary()
-    if not isinstance(executor, Serial):     # the workers' CPU in evaluate, per point
-        cpu += sum(r["cpu_s"] for r in res.rows)
-    return wall, cpu
+    return (wall, cpu + (w1 - w0), sum(r["compute_s"] for r in res.rows),
+            sum(r["wall_s"] for r in res.rows))
 
 
-def run(points: int = 8, duration: float = 5.0, repeats: int = 3) -> dict:
-    """Medians over ``repeats``, the variants interleaved (the machine's load is shared)."""
+def run(points: int = 8, duration: float = 5.0, repeats: int = 3,
+        defaults: bool = False) -> dict:
+    """Medians over ``repeats``, the variants interleaved (the machine's load is shared);
+    ``defaults``: also on clusters with Dask's default settings (``one_default``,
+    ``two_default``: what LOCAL_CONFIG changes)."""
     from teleop_analysis.study.cluster import DaskExecutor, Serial, local_cluster
     spec = make_spec(points, duration)
     from teleop_analysis.study.points import combine
@@ -71,37 +93,72 @@ def run(points: int = 8, duration: float = 5.0, repeats: int = 3) -> dict:
     warm = make_spec(len(CONTROLLERS), 0.1)
     study(warm, Serial())                                      # imports in process
     clusters, startup = {}, {}
+    variants = {"one": (1, None), "two": (2, None)}
+    if defaults:
+        variants.update(one_default=(1, {}), two_default=(2, {}))
     try:
-        for workers in (1, 2):
+        for name, (workers, config) in variants.items():
             t0 = time.perf_counter()
-            clusters[workers] = local_cluster(workers)
-            study(warm, DaskExecutor(clusters[workers].scheduler_address))  # workers' imports
-            startup[workers] = time.perf_counter() - t0
-        times: dict[str, list[float]] = {k: [] for k in ("direct", "serial", "one", "two")}
+            clusters[name] = local_cluster(workers, config)
+            study(warm, DaskExecutor(clusters[name].scheduler_address))  # workers' imports
+            startup[name] = time.perf_counter() - t0
+        times: dict[str, list[float]] = {k: [] for k in ("direct", "serial", *variants)}
         for _ in range(repeats):
             times["direct"].append(direct(spec))
             times["serial"].append(study(spec, Serial()))
-            times["one"].append(study(spec, DaskExecutor(clusters[1].scheduler_address)))
-            times["two"].append(study(spec, DaskExecutor(clusters[2].scheduler_address)))
+            for name in variants:
+                times[name].append(study(spec, DaskExecutor(clusters[name].scheduler_address)))
     finally:
         for c in clusters.values():
             c.close()
-    t = {k: median([w for w, _ in v]) for k, v in times.items()}
-    c = {k: median([u for _, u in v]) for k, v in times.items()}
-    return {"points": n, "duration_s": duration, "repeats": repeats,
-            "load_average": os.getloadavg()[0],
-            "cpu_direct_s": c["direct"], "cpu_serial_ratio": c["serial"] / c["direct"],
-            "cpu_one_worker_ratio": c["one"] / c["direct"],
-            "cpu_one_worker_overhead_per_point_s": (c["one"] - c["direct"]) / n,
-            "cpu_two_workers_ratio": c["two"] / c["direct"],
-            "direct_s": t["direct"], "serial_study_s": t["serial"],
-            "serial_ratio": t["serial"] / t["direct"],
-            "serial_overhead_per_point_s": (t["serial"] - t["direct"]) / n,
-            "one_worker_s": t["one"], "one_worker_ratio": t["one"] / t["direct"],
-            "one_worker_overhead_per_point_s": (t["one"] - t["direct"]) / n,
-            "two_workers_s": t["two"], "efficiency_2_vs_1": t["one"] / (2 * t["two"]),
-            "startup_1_worker_s": startup[1], "startup_2_workers_s": startup[2],
-            "all_s": times}
+    return summarise(times, n, duration, repeats, startup)
+
+
+def _paired(times: dict, num: str, den: str, i: int, factor: float = 1.0) -> float:
+    """median over the repeats of times[num] / (factor times[den]), entry i (0 wall, 1 CPU)
+    of the same repeat: a slow minute of the shared machine slows both alike."""
+    return median([a[i] / (factor * b[i]) for a, b in zip(times[num], times[den])])
+
+
+def _busy(times: list, workers: int) -> float:
+    return median([v[3] / (workers * v[0]) for v in times])
+
+
+def summarise(times: dict, n: int, duration: float, repeats: int, startup: dict) -> dict:
+    """The ratios, each the median of the per-repeat ratios, and the medians of the times."""
+    t = {k: median([v_[0] for v_ in v]) for k, v in times.items()}
+    c = {k: median([v_[1] for v_ in v]) for k, v in times.items()}
+    inrun = {k: median([v_[1] / v_[2] for v_ in v]) for k, v in times.items()}
+    busy = {"one": _busy(times["one"], 1), "two": _busy(times["two"], 2)}
+    out = {"points": n, "duration_s": duration, "repeats": repeats,
+           "load_average": os.getloadavg()[0],
+           "cpu_direct_s": c["direct"],
+           "cpu_serial_ratio": _paired(times, "serial", "direct", 1),
+           "cpu_one_worker_ratio": _paired(times, "one", "direct", 1),
+           "cpu_one_worker_overhead_per_point_s": (c["one"] - c["direct"]) / n,
+           "cpu_two_workers_ratio": _paired(times, "two", "direct", 1),
+           "direct_s": t["direct"], "serial_study_s": t["serial"],
+           "serial_ratio": _paired(times, "serial", "direct", 0),
+           "one_worker_s": t["one"], "one_worker_ratio": _paired(times, "one", "direct", 0),
+           "two_workers_s": t["two"],
+           "efficiency_2_vs_1": _paired(times, "one", "two", 0, 2.0),
+           "cpu_efficiency_2_vs_1": _paired(times, "one", "two", 1),
+           "startup_1_worker_s": startup["one"], "startup_2_workers_s": startup["two"],
+           # in the same run: all CPU (driver and cluster) / the points' own compute
+           "in_run_cpu_ratio_serial": inrun["serial"], "in_run_cpu_ratio_one": inrun["one"],
+           "in_run_cpu_ratio_two": inrun["two"],
+           # the share of the workers' time spent in a point (1: none idle)
+           "busy_fraction_one": busy["one"], "busy_fraction_two": busy["two"]}
+    if "one_default" in times:
+        out["dask_defaults"] = {
+            "cpu_one_worker_ratio": _paired(times, "one_default", "direct", 1),
+            "cpu_two_workers_ratio": _paired(times, "two_default", "direct", 1),
+            "one_worker_s": t["one_default"], "two_workers_s": t["two_default"],
+            "efficiency_2_vs_1": _paired(times, "one_default", "two_default", 0, 2.0),
+            "in_run_cpu_ratio_one": inrun["one_default"],
+            "in_run_cpu_ratio_two": inrun["two_default"]}
+    out["all_s"] = times
+    return out
 
 
 if __name__ == "__main__":
@@ -109,5 +166,7 @@ if __name__ == "__main__":
     p.add_argument("--points", type=int, default=8)
     p.add_argument("--duration", type=float, default=5.0)
     p.add_argument("--repeats", type=int, default=3)
+    p.add_argument("--defaults", action="store_true",
+                   help="also on clusters with Dask's default settings (before/after)")
     a = p.parse_args()
-    print(json.dumps(run(a.points, a.duration, a.repeats), indent=2))
+    print(json.dumps(run(a.points, a.duration, a.repeats, a.defaults), indent=2))

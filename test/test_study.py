@@ -29,7 +29,7 @@ CONFIG = REPO / "config" / "paper.yaml"
 # a 2 s run that still rises into the wall, holds and leaves it
 SHORT = ["duration=2", "path.t_rise=0.1", "path.rise_time=0.8", "path.t_fall=1.5",
          "path.fall_time=0.3"]
-PROVENANCE = ("host", "wall_s", "cpu_s", "cached")
+PROVENANCE = ("host", "wall_s", "cpu_s", "compute_s", "cached")
 
 
 def spec_file(tmp_path: Path, **body) -> Path:

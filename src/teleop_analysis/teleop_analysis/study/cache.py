@@ -5,8 +5,8 @@
   that reads back to the same bits; ``1`` and ``1.0`` stay different, as they are to the
   code);
 - :func:`code_version`: SHA-256 of the source of every package that computes a run (plants,
-  control, scenario, channel, the stations, runs; the max-delay criterion and this
-  package's evaluation) and of the versions of Python, numpy and MuJoCo;
+  control, scenario, channel, the stations, runs; the max-delay criterion, the analyses
+  behind the theory's bound and this package's evaluation) and of the versions of Python, numpy and MuJoCo;
 - :func:`trajectory_digest`: SHA-256 of a trajectory's columns, side by side and field by
   field, as raw float64 bytes: two runs with one digest are equal bit for bit.
 
@@ -35,6 +35,8 @@ import numpy as np
 RUN_PACKAGES = ("teleop_plants", "teleop_control", "teleop_scenario", "teleop_channel",
                 "teleop_master", "teleop_slave", "teleop_runs")
 ANALYSIS_MODULES = ("teleop_analysis.compare.maxdelay", "teleop_analysis.compare.measures",
+                    "teleop_analysis.hybrid", "teleop_analysis.llewellyn",
+                    "teleop_analysis.llewellyn_poles",
                     "teleop_analysis.study.evaluate", "teleop_analysis.study.cache")
 LIBRARIES = ("numpy", "mujoco")
 

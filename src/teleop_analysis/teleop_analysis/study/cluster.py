@@ -1,13 +1,15 @@
 """Where the points run: in process, on a local Dask cluster, on an existing scheduler, or on
 Slurm jobs (dask-jobqueue).
 
-Each executor is a context manager with ``map_unordered(fn, tasks)``, which yields
-``(position, result)`` as the tasks finish, ``result`` being the exception for a task that
-could not finish (a worker that died, a result that did not arrive), and ``cancel()``.
+Each executor is a context manager with ``map_unordered(fn, tasks, priorities)``, which
+yields ``(position, result)`` as the tasks finish (higher priority handed out first),
+``result`` being the exception for a task that could not finish (a worker that died, a
+result that did not arrive), and ``cancel()``.
 
 - :class:`Serial`: one after the other in this process (no Dask);
 - :class:`DaskExecutor` on a ``LocalCluster`` (:func:`local_cluster`): one single-threaded
-  worker process per usable core, scheduler and workers on 127.0.0.1, no dashboard;
+  worker process per usable core, scheduler and workers on 127.0.0.1, no dashboard, and
+  the Dask settings of :data:`LOCAL_CONFIG`;
 - on ``tcp://HOST:PORT``: an existing scheduler (one line and exit 2 if it cannot be
   reached within ``connect_timeout``);
 - on a ``SLURMCluster`` (:func:`slurm_cluster`): ``jobs`` batch jobs of one worker each; its
@@ -25,6 +27,20 @@ from collections.abc import Callable, Iterator, Mapping, Sequence
 from teleop_scenario.cli import BadInput, one_line
 
 LOOPBACK = "127.0.0.1"
+# The local cluster's Dask settings (bench/bench_study.py measured each; docs/studies.md):
+# a point is one task of 0.1 s to minutes with nothing to share, so
+LOCAL_CONFIG: dict[str, Any] = {
+    # no statistical profiler sampling the running point every 10 ms (CPU of the worker)
+    "distributed.worker.profile.enabled": False,
+    # event-loop health check every 200 ms, not 20 ms; system monitor every 2 s, not 0.5 s
+    # (the idle CPU of the scheduler's and each worker's process)
+    "distributed.admin.tick.interval": "200ms",
+    "distributed.admin.system-monitor.interval": "2s",
+    # a worker holds one point at a time, the rest wait on the scheduler, longest first
+    # (the default 1.1 gives each single-threaded worker two, which leaves one worker idle
+    # while the other still has a queued point at the end of a study)
+    "distributed.scheduler.worker-saturation": 1.0,
+}
 SLURM_DEFAULTS: dict[str, Any] = {"cores": 1, "processes": 1, "memory": "2GB",
                                   "walltime": "01:00:00", "jobs": 1}
 
@@ -46,7 +62,9 @@ class Serial:
     def __exit__(self, *exc) -> None:
         pass
 
-    def map_unordered(self, fn: Callable, tasks: Sequence) -> Iterator[tuple[int, Any]]:
+    def map_unordered(self, fn: Callable, tasks: Sequence,
+                      priorities: Sequence[float] | None = None
+                      ) -> Iterator[tuple[int, Any]]:
         for i, task in enumerate(tasks):
             yield i, fn(task)
 
@@ -57,8 +75,9 @@ class Serial:
 class DaskExecutor:
     """The tasks on a Dask cluster through a ``distributed.Client``.
 
-    ``target``: a scheduler address (``tcp://HOST:PORT``), or a function that makes a
-    cluster object on entry (closed on exit): no cluster starts unless a point is to run."""
+    ``target``: a scheduler address (``tcp://HOST:PORT``), or a function called on entry
+    that makes a cluster object (closed on exit) or returns an address: no cluster starts
+    unless a point is to run."""
 
     def __init__(self, target: str | Callable[[], Any], connect_timeout: float = 10.0):
         self.target = target
@@ -69,11 +88,15 @@ class DaskExecutor:
 
     def __enter__(self) -> DaskExecutor:
         from distributed import Client
+        address = self.target
         if not isinstance(self.target, str):
-            self.cluster = self.target()
+            made = self.target()
+            if isinstance(made, str):         # the address of a cluster someone else closes
+                address = made
+            else:
+                self.cluster = address = made
         try:
-            self.client = Client(self.cluster if self.cluster is not None else self.target,
-                                 timeout=f"{self.connect_timeout}s")
+            self.client = Client(address, timeout=f"{self.connect_timeout}s")
         except (OSError, TimeoutError) as err:
             self._close_cluster()
             raise BadInput(f"--scheduler {self.target}: cannot connect "
@@ -91,9 +114,15 @@ class DaskExecutor:
             self.cluster.close()
             self.cluster = None
 
-    def map_unordered(self, fn: Callable, tasks: Sequence) -> Iterator[tuple[int, Any]]:
+    def map_unordered(self, fn: Callable, tasks: Sequence,
+                      priorities: Sequence[float] | None = None
+                      ) -> Iterator[tuple[int, Any]]:
+        """``priorities``: higher first (the scheduler's queue order; default: as given)."""
         from distributed import as_completed
-        self.futures = [self.client.submit(fn, task, pure=False) for task in tasks]
+        if priorities is None:
+            priorities = [-i for i in range(len(tasks))]
+        self.futures = [self.client.submit(fn, task, pure=False, priority=prio)
+                        for task, prio in zip(tasks, priorities)]
         position = {f.key: i for i, f in enumerate(self.futures)}
         for fut in as_completed(self.futures):
             i = position[fut.key]
@@ -109,13 +138,16 @@ class DaskExecutor:
             self.futures = []
 
 
-def local_cluster(workers: int | None = None):
+def local_cluster(workers: int | None = None, config: Mapping[str, Any] | None = None):
     """A ``LocalCluster``: ``workers`` processes (default: the usable cores) of one thread
-    each, everything on 127.0.0.1, no dashboard."""
+    each, everything on 127.0.0.1, no dashboard, :data:`LOCAL_CONFIG`."""
+    import dask
     from distributed import LocalCluster
-    return LocalCluster(n_workers=workers or usable_cores(), threads_per_worker=1,
-                        processes=True, host=LOOPBACK, dashboard_address=None,
-                        silence_logs=logging.ERROR)
+    # read by the scheduler and the nannies at start (``config``: instead of LOCAL_CONFIG)
+    with dask.config.set(LOCAL_CONFIG if config is None else config):
+        return LocalCluster(n_workers=workers or usable_cores(), threads_per_worker=1,
+                            processes=True, host=LOOPBACK, dashboard_address=None,
+                            silence_logs=logging.ERROR)
 
 
 def slurm_options(spec_options: Mapping[str, Any], cli_options: Mapping[str, Any]

@@ -53,11 +53,34 @@ class StudyResult:
                 f"cache, {self.refused} refused, {self.failed} failed")
 
 
+# what a search costs, about, in runs (a bisection: the limit, one sample, then halving;
+# the analysis: none); only the order in which the points are handed out depends on it
+SEARCH_RUNS = {"max_round_trip": 10, "theory_round_trip": 0}
+
+
 @dataclass
 class _Pending:
     point: Point
     key: str
     task: dict[str, Any]
+    cost: float = 0.0          # an estimate of its compute: simulator steps
+
+
+def cost(scenario, what: dict[str, Any]) -> float:
+    """The simulator steps a point will take, about (its run and its searches)."""
+    steps = scenario.values["duration"] / scenario.values["dt"]
+    return steps * (int(bool(what["run"]))
+                    + sum(SEARCH_RUNS[s["name"]] for s in what["searches"]))
+
+
+def priorities(pending: list[_Pending]) -> list[float]:
+    """Longest first (on equal cost: in point order), so that the last points to finish
+    are short ones and no worker waits idle for another's long one."""
+    order = sorted(range(len(pending)), key=lambda i: (-pending[i].cost, i))
+    prio = [0.0] * len(pending)
+    for rank, i in enumerate(order):
+        prio[i] = float(len(pending) - rank)
+    return prio
 
 
 def _resolve(spec: StudySpec, base: BaseScenario, code: str, cache: ResultCache,
@@ -82,7 +105,8 @@ def _resolve(spec: StudySpec, base: BaseScenario, code: str, cache: ResultCache,
             rows[point.index] = make_row(spec, point, hit, cached=True)
             res.cached += 1
         else:
-            pending.append(_Pending(point, key, dict(what, data=data, scenario_hash=h)))
+            pending.append(_Pending(point, key, dict(what, data=data, scenario_hash=h),
+                                    cost(scenario, what)))
     return pending
 
 
@@ -120,7 +144,8 @@ def run_study(spec: StudySpec, *, cache: str | Path, executor: Any = None,
         bar = _progress(len(res.points), len(res.points) - len(pending), progress)
         try:
             with executor if executor is not None else Serial() as ex:
-                for i, result in ex.map_unordered(evaluate, [p.task for p in pending]):
+                for i, result in ex.map_unordered(evaluate, [p.task for p in pending],
+                                                  priorities(pending)):
                     job = pending[i]
                     if isinstance(result, BaseException):
                         result = {"status": "failed", "reason": f"{type(result).__name__}: "

@@ -11,7 +11,10 @@ if it gets another scenario than the driver did.
   ``failure`` (the max-delay criterion, ``teleop_analysis.compare.measures.failure_mode``;
   "" when it passes; 1-DOF scenarios only) and the trajectory's digest;
 - ``max_round_trip``: ``teleop_analysis.compare.maxdelay.max_delay`` (the comparison's
-  bisection on T1 = T2, its failure criterion), the point's own delays replaced.
+  bisection on T1 = T2, its failure criterion), the point's own delays replaced;
+- ``theory_round_trip``: ``teleop_analysis.compare.maxdelay.theory``, the largest round trip
+  the analysis certifies at the point's parameters (Llewellyn for the linear laws, the
+  damping condition for pd, passivity for wave and tdpa: inf) and which analysis it is.
 
 Any exception becomes ``status: failed`` with its reason; the result always carries where
 and how long it ran (host, pid, wall and CPU seconds) and the worker's code version.
@@ -33,12 +36,13 @@ from teleop_scenario.kinds import ONE_DOF, kind
 from teleop_runs.kinds import compute_metrics
 from teleop_runs.sim import run_reference
 
-from teleop_analysis.compare.maxdelay import max_delay
+from teleop_analysis.compare.maxdelay import max_delay, theory
 from teleop_analysis.compare.measures import failure_mode
 
 from .cache import code_version, scenario_hash, trajectory_digest
 
 MAX_DELAY_FIELDS = ("ok_rt", "fail_rt", "fail_mode", "bounded_rt", "bounded_fail_rt", "runs")
+THEORY_FIELDS = ("bound_rt", "source")
 
 
 def scalar_metrics(metrics) -> dict[str, float]:
@@ -48,11 +52,16 @@ def scalar_metrics(metrics) -> dict[str, float]:
 
 
 def run_point(scenario) -> dict[str, Any]:
-    """The reference run of ``scenario``: its metrics, verdicts and trajectory digest."""
+    """The reference run of ``scenario``: its metrics, verdicts and trajectory digest;
+    ``compute_s``: the CPU seconds of the run and its metrics alone (this thread's), what
+    a direct ``run_reference`` call costs, for the engine's overhead (bench/bench_study.py)."""
+    t0 = time.thread_time()
     run = run_reference(scenario)
     table = run.trajectory.table()
     metrics = compute_metrics(table, scenario, diverged=run.diverged)
+    compute_s = time.thread_time() - t0
     return {"metrics": scalar_metrics(metrics), "diverged": bool(run.diverged),
+            "compute_s": compute_s,
             "diverged_at": run.diverged_at,
             "failure": (failure_mode(table, scenario, run.diverged)
                         if kind(scenario) == ONE_DOF else ""),
@@ -72,7 +81,16 @@ def search_max_round_trip(data: Mapping[str, Any], controller: str,
     return {name: getattr(r, name) for name in MAX_DELAY_FIELDS}
 
 
-SEARCH_FUNCTIONS = {"max_round_trip": search_max_round_trip}
+def search_theory_round_trip(data: Mapping[str, Any], controller: str,
+                             params: Mapping[str, float]) -> dict[str, Any]:
+    """What the analysis certifies: the largest round trip (s; inf: any; None: no
+    analysis) and its source, on the point's parameters (its own delays aside)."""
+    t = theory(scenario_from_values(copy.deepcopy(dict(data))), controller)
+    return {"bound_rt": t.bound_rt, "source": t.source}
+
+
+SEARCH_FUNCTIONS = {"max_round_trip": search_max_round_trip,
+                    "theory_round_trip": search_theory_round_trip}
 
 
 def _compute(task: Mapping[str, Any]) -> dict[str, Any]:

@@ -15,6 +15,7 @@
     metrics: [tracking_rms, peak_penetration]   # fields of the Metrics of teleop_runs
     search:                           # per point, optional
       max_round_trip: {max: 1.0, resolution: 0.01}
+      theory_round_trip:              # what the analysis certifies (no parameters)
     slurm: {cores: 1, memory: 2GB, walltime: "01:00:00", jobs: 4}   # --cluster slurm
 
 Everything is checked here, in one line naming what is wrong (:class:`BadInput`, exit 2):
@@ -41,7 +42,8 @@ from teleop_runs.metrics.one_dof import Metrics
 ROUND_TRIP = "round_trip"           # the axis that sets T1 = T2 = round_trip / 2
 TOP_KEYS = ("scenario", "set", "axes", "zip", "combine", "metrics", "search", "slurm")
 COMBINE = ("cross", "zip")
-SEARCHES = {"max_round_trip": {"max": 2.0, "resolution": 0.01}}   # name -> defaults (s)
+# name -> its parameters' defaults (s)
+SEARCHES = {"max_round_trip": {"max": 2.0, "resolution": 0.01}, "theory_round_trip": {}}
 DELAY_AXES = (ROUND_TRIP, "channel.T1", "channel.T2")
 
 
@@ -178,7 +180,8 @@ def _searches(data: Mapping[str, Any], axes: Mapping[str, list]) -> tuple[Search
         for key, value in params.items():
             if key not in merged:
                 raise BadInput(f"search {name}.{key}: unknown parameter (known: "
-                               f"{', '.join(merged)})")
+                               f"{', '.join(merged)})" if merged else
+                               f"search {name}.{key}: {name} takes no parameters")
             if isinstance(value, bool) or not isinstance(value, (int, float)) \
                     or not value > 0 or value == float("inf"):
                 raise BadInput(f"search {name}.{key} = {value!r}: expected a number > 0")

@@ -1,0 +1,263 @@
+"""The stability maps' document: per scheme, the largest stable round trip over a grid of
+its two main gains (the study's ``max_round_trip`` search) beside the analysis's certified
+bound at the same gains (``theory_round_trip``).
+
+Each map's spec has exactly two groups of axes (a gain, or gains zipped that move
+together): the first is the map's x, the second its y. :func:`grid` turns a study's rows
+into arrays on that grid (:class:`MapGrid`); :func:`findings` says in numbers what a map
+shows; :func:`plot` draws the maps; :func:`write` is the document.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from pathlib import Path
+from collections.abc import Sequence
+
+import numpy as np
+
+from teleop_runs.criteria import describe
+
+from .engine import StudyResult
+from .points import BaseScenario
+from .spec import StudySpec
+
+SCHEMES = ("impedance", "smc", "pd", "wave", "tdpa")
+MISSING = math.nan
+
+
+@dataclass
+class MapGrid:
+    """One scheme's map. Arrays are (len(y), len(x)), in s; NaN where a point has no result.
+
+    ``ok``: the largest round trip that passed (0: not even one sample each way);
+    ``capped``: it passed at the search's limit (the true largest is at least ``ok``);
+    ``bounded``: the same with divergence as the only failure; ``fail_mode``: how the
+    smallest failing round trip failed ("" if none failed); ``theory``: the certified bound
+    (inf: any delay); ``source``: the analysis."""
+
+    scheme: str
+    x_label: str
+    y_label: str
+    x: list
+    y: list
+    ok: np.ndarray
+    capped: np.ndarray
+    bounded: np.ndarray
+    fail_mode: np.ndarray
+    theory: np.ndarray
+    source: str
+    limit: float
+
+
+def _label(group: Sequence[str]) -> str:
+    return " = ".join(group)
+
+
+def _value(v) -> float:
+    return MISSING if v is None else float(v)
+
+
+def grid(spec: StudySpec, result: StudyResult) -> MapGrid:
+    """The map of one study (its spec's two axis groups as x and y)."""
+    if len(spec.groups) != 2:
+        raise ValueError(f"a stability map needs two axis groups, the spec has "
+                         f"{len(spec.groups)}")
+    gx, gy = spec.groups
+    xs, ys = list(spec.axes[gx[0]]), list(spec.axes[gy[0]])
+    shape = (len(ys), len(xs))
+    ok, capped, bounded, theory = (np.full(shape, MISSING) for _ in range(4))
+    fail = np.full(shape, "", dtype=object)
+    source = ""
+    for row in result.rows:
+        i, j = ys.index(row[gy[0]]), xs.index(row[gx[0]])
+        if row["status"] != "ok":
+            fail[i, j] = row["status"]
+            continue
+        lo, hi = row["max_round_trip_ok_rt"], row["max_round_trip_fail_rt"]
+        ok[i, j] = 0.0 if lo is None else lo
+        capped[i, j] = float(hi is None)
+        b = row["max_round_trip_bounded_rt"]
+        bounded[i, j] = 0.0 if b is None else b
+        fail[i, j] = row["max_round_trip_fail_mode"] or ""
+        theory[i, j] = _value(row["theory_round_trip_bound_rt"])
+        source = row["theory_round_trip_source"] or source
+    controller = dict(item.split("=", 1) for item in spec.overrides
+                      if item.startswith("controller="))["controller"]
+    limit = next(s.params["max"] for s in spec.searches if s.name == "max_round_trip")
+    return MapGrid(controller, _label(gx), _label(gy), xs, ys, ok, capped, bounded, fail,
+                   theory, source, limit)
+
+
+def _ms(v: float) -> str:
+    if math.isnan(v):
+        return "—"
+    if math.isinf(v):
+        return "∞"
+    return f"{v * 1e3:.0f}"
+
+
+def _at(m: MapGrid, i: int, j: int) -> str:
+    return f"{m.x_label} = {m.x[j]:g}, {m.y_label} = {m.y[i]:g}"
+
+
+def findings(m: MapGrid) -> list[str]:
+    """What the map shows, in sentences with its numbers."""
+    n = m.ok.size
+    done = ~np.isnan(m.ok)
+    out = []
+    at_cap = int(np.nansum(m.capped))
+    out.append(f"{at_cap} of {n} gain pairs pass up to the {m.limit * 1e3:.0f} ms limit.")
+    zero = done & (m.ok == 0)
+    if zero.any():
+        modes = sorted({str(f) for f in m.fail_mode[zero] if f})
+        out.append(f"{int(zero.sum())} fail already at one sample each way "
+                   f"({', '.join(modes) or 'failure'}).")
+    inner = done & (m.ok > 0) & (m.capped == 0)
+    if inner.any():
+        i, j = np.unravel_index(np.nanargmin(np.where(inner, m.ok, np.inf)), m.ok.shape)
+        k, l_ = np.unravel_index(np.nanargmax(np.where(inner, m.ok, -np.inf)), m.ok.shape)
+        out.append(f"Between, the largest stable round trip ranges from {_ms(m.ok[i, j])} ms "
+                   f"({_at(m, i, j)}) to {_ms(m.ok[k, l_])} ms ({_at(m, k, l_)}).")
+    unbounded = done & (m.bounded < m.ok + 1e-12) & (m.capped == 0)
+    lost = done & (m.bounded > m.ok) & (m.capped == 0)
+    if lost.any():
+        out.append(f"At {int(lost.sum())} pairs the first failure is not divergence: the run "
+                   f"stays bounded to a longer round trip (criteria: contact lost or "
+                   f"oscillating before it diverges).")
+    elif unbounded.any():
+        out.append("Where a pair fails, it fails by diverging.")
+    finite = done & np.isfinite(m.theory)
+    if np.isinf(m.theory[done]).all():
+        out.append(f"The analysis certifies any delay at every pair ({m.source}); "
+                   f"the time domain agrees up to the limit at {at_cap} of {n}.")
+    elif finite.any():
+        certified = finite & (m.theory > 0)
+        out.append(f"The analysis ({m.source}) certifies a delay at {int(certified.sum())} "
+                   f"of {n} pairs (up to {_ms(np.nanmax(m.theory[finite]))} ms), none at "
+                   f"{int((finite & (m.theory == 0)).sum())}.")
+        contra = done & (m.ok < m.theory - 2 * m.limit / 50)
+        if contra.any():
+            i, j = np.argwhere(contra)[0]
+            out.append(f"**At {int(contra.sum())} pairs the time domain fails below the "
+                       f"certified bound** (e.g. {_at(m, i, j)}: {_ms(m.ok[i, j])} ms against "
+                       f"{_ms(m.theory[i, j])} ms): the criterion here also fails a run for "
+                       f"losing contact, which absolute stability does not promise.")
+        else:
+            out.append("Everywhere the time domain holds at least up to the certified bound "
+                       "(the analysis is conservative, never contradicted).")
+    return out
+
+
+def table(m: MapGrid) -> list[str]:
+    """The map as a Markdown table: per cell the largest stable round trip (ms; ≥: at the
+    limit), bounded to, and the certified bound in brackets."""
+    head = f"| {m.y_label} \\ {m.x_label} | " + " | ".join(f"{v:g}" for v in m.x) + " |"
+    lines = [head, "|---" * (len(m.x) + 1) + "|"]
+    for i, yv in enumerate(m.y):
+        cells = []
+        for j in range(len(m.x)):
+            if math.isnan(m.ok[i, j]):
+                cells.append(str(m.fail_mode[i, j]) or "—")
+                continue
+            ge = "≥ " if m.capped[i, j] else ""
+            b = "" if m.bounded[i, j] == m.ok[i, j] else f", bounded {_ms(m.bounded[i, j])}"
+            cells.append(f"{ge}{_ms(m.ok[i, j])}{b} [{_ms(m.theory[i, j])}]")
+        lines.append(f"| {yv:g} | " + " | ".join(cells) + " |")
+    return lines
+
+
+def plot(maps: Sequence[MapGrid], path: Path) -> None:
+    """One panel per scheme: colour the largest stable round trip, each cell's text that
+    value (ms) over the certified bound in brackets."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    cols = 3
+    rows = math.ceil(len(maps) / cols)
+    fig, axes = plt.subplots(rows, cols, figsize=(4.2 * cols, 3.6 * rows), dpi=90,
+                             squeeze=False)
+    vmax = max(m.limit for m in maps)
+    image = None
+    for ax, m in zip(axes.flat, maps):
+        image = ax.imshow(m.ok, origin="lower", cmap="viridis", vmin=0.0, vmax=vmax,
+                          aspect="auto")
+        for i in range(len(m.y)):
+            for j in range(len(m.x)):
+                ge = "≥" if m.capped[i, j] == 1 else ""
+                ax.text(j, i, f"{ge}{_ms(m.ok[i, j])}\n[{_ms(m.theory[i, j])}]",
+                        ha="center", va="center", fontsize=7,
+                        color="white" if not m.ok[i, j] > 0.6 * vmax else "black")
+        ax.set_xticks(range(len(m.x)), [f"{v:g}" for v in m.x])
+        ax.set_yticks(range(len(m.y)), [f"{v:g}" for v in m.y])
+        ax.set_xlabel(m.x_label, fontsize=8)
+        ax.set_ylabel(m.y_label, fontsize=8)
+        ax.set_title(f"{m.scheme}", fontsize=9)
+    for ax in list(axes.flat)[len(maps):]:
+        ax.axis("off")
+    if image is not None:
+        bar = fig.colorbar(image, ax=axes.ravel().tolist(), shrink=0.8)
+        bar.set_label("largest stable round trip (s)")
+    fig.suptitle("largest stable round trip, ms (≥: at the limit); [certified bound, ms]",
+                 fontsize=9)
+    fig.savefig(path)
+    plt.close(fig)
+
+
+def write(specs: Sequence[StudySpec], results: Sequence[StudyResult], figure: Path) -> str:
+    """The document (Markdown); draws ``figure``."""
+    maps = [grid(s, r) for s, r in zip(specs, results)]
+    plot(maps, figure)
+    limit = max(m.limit for m in maps)
+    resolution = next(s.params["resolution"] for s in specs[0].searches
+                      if s.name == "max_round_trip")
+    base = " ".join(specs[0].overrides)
+    duration = BaseScenario(specs[0].scenario).resolve(specs[0].overrides)[1].values["duration"]
+    shape = " × ".join(sorted({f"{len(m.x)} × {len(m.y)}" for m in maps}))
+    runs = sum(int(r.get("max_round_trip_runs") or 0) for res in results for r in res.rows)
+    lines = [
+        "# Stability maps: the largest stable round trip over each scheme's gains",
+        "",
+        "Generated by `python -m teleop_analysis.study.documents stability_maps` (`make "
+        "studies`) from `studies/stability_map_<scheme>.yaml`; the tables are "
+        "`stability_map_<scheme>.csv` beside this file, one row per gain pair.",
+        "",
+        "## Method",
+        "",
+        f"For every pair of gains on a {shape} grid, the study bisects the round trip "
+        f"(T1 = T2, whole samples, from one sample each way up to {limit * 1e3:.0f} ms, to "
+        f"{resolution * 1e3:.0f} ms or 2 %) on the reference simulator, which the lock-step "
+        f"distributed system reproduces bit for bit. A run *passes* when it is bounded and "
+        f"its contact in the held window is sustained and does not oscillate (the "
+        f"comparison's criterion, `teleop_analysis.compare.measures.failure_mode`, on the "
+        f"thresholds of `teleop_runs.criteria`); *bounded* repeats the bisection with "
+        f"divergence as the only failure. The bisection assumes the passing round trips "
+        f"form one interval from one sample up; a map cell is what it found under that "
+        f"assumption. {runs} runs in all.",
+        "",
+        f"The scenario is `config/paper.yaml` with a path compressed to {duration:g} s (each "
+        f"spec's "
+        f"`set`: `{base}` for the first map): the stability question needs the contact "
+        f"and the hold, not the paper's 50 s.",
+        "",
+        "Beside each cell, in brackets: the round trip the analysis certifies at the same "
+        "gains (`teleop_analysis.compare.maxdelay.theory`): Llewellyn's absolute stability "
+        "on the derived loop model for the impedance and sliding-mode laws, the damping "
+        "condition 4 b_m b_s ≥ k_m k_s T² for pd (sufficient), passivity for wave and tdpa "
+        "(any delay: ∞). A certified bound of 0 means the analysis certifies no delay.",
+        "",
+        "Criteria in force: " + describe(),
+        "",
+        f"![stability maps]({figure.name})",
+        "",
+    ]
+    for spec, m in zip(specs, maps):
+        extra = [o for o in spec.overrides if "observer" in o]
+        lines += [f"## {m.scheme}", ""]
+        if extra:
+            lines += [f"Observers: `{' '.join(extra)}`.", ""]
+        lines += [" ".join(findings(m)), "",
+                  'Largest stable round trip (ms; ≥: passed at the limit; "bounded": the '
+                  "largest without divergence where it differs) [certified, ms]:", ""]
+        lines += table(m) + [""]
+    return "\n".join(lines)

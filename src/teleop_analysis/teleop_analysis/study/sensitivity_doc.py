@@ -1,0 +1,206 @@
+"""The sensitivity document: every scheme with one parameter varied (one spec per
+parameter: the axis ``controller`` crossed with the parameter's axis group), its metrics
+and verdict at the scenario's own delays and its largest stable round trip.
+
+:func:`curves` turns a study's rows into per-scheme series (:class:`Curve`);
+:func:`findings` says what a series shows, with its numbers; :func:`plot` draws them;
+:func:`write` is the document.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from pathlib import Path
+from collections.abc import Sequence
+
+from teleop_runs.criteria import describe
+
+from .engine import StudyResult
+from .points import BaseScenario
+from .spec import StudySpec
+
+# the specs (studies/sensitivity_<name>.yaml) and what each varies, in words
+PARAMETERS = {"observer": "observer gain L (/s), both sides",
+              "dt": "sample time dt (s)",
+              "master_model": "master model m̂_m (kg·m²), ĉ_m zipped at the same ratio"}
+
+
+@dataclass
+class Curve:
+    """One scheme's results along the parameter (lists in the axis' order)."""
+
+    scheme: str
+    values: list
+    ok_rt: list          # s, the largest stable round trip (0: not one sample; None: no row)
+    capped: list         # passed at the search's limit
+    verdict: list        # the criterion at the scenario's own delays ("" passes)
+    tracking: list       # rad, free-motion tracking RMS at the scenario's own delays
+    hold: list           # (mean, std) N·m of the held contact force
+    digests: list        # the trajectory's SHA-256 at the own delays
+
+
+def _param_group(spec: StudySpec) -> tuple[str, ...]:
+    groups = [g for g in spec.groups if g != ("controller",)]
+    if len(groups) != 1:
+        raise ValueError("a sensitivity spec crosses controller with one axis group")
+    return groups[0]
+
+
+def curves(spec: StudySpec, result: StudyResult) -> tuple[str, list[Curve]]:
+    """(the parameter's label, a curve per controller in the spec's order)."""
+    group = _param_group(spec)
+    key = group[0]
+    values = list(spec.axes[key])
+    out = []
+    for scheme in spec.axes["controller"]:
+        rows = {values.index(r[key]): r for r in result.rows if r["controller"] == scheme}
+        c = Curve(scheme, values, [], [], [], [], [], [])
+        for i in range(len(values)):
+            r = rows.get(i)
+            ok = r is not None and r["status"] == "ok"
+            lo = r.get("max_round_trip_ok_rt") if ok else None
+            c.ok_rt.append((0.0 if lo is None else lo) if ok else None)
+            c.capped.append(ok and r.get("max_round_trip_fail_rt") is None)
+            c.verdict.append((r["failure"] or "") if ok else (r or {}).get("reason", "no row"))
+            c.tracking.append(r.get("tracking_rms") if ok else None)
+            c.hold.append((r.get("hold_force_mean"), r.get("hold_force_std")) if ok
+                          else (None, None))
+            c.digests.append(r.get("trajectory_sha256") if ok else None)
+        out.append(c)
+    return " = ".join(group), out
+
+
+def _ms(v) -> str:
+    return "—" if v is None else f"{v * 1e3:.0f}"
+
+
+def _num(v, scale: float = 1.0, fmt: str = ".3g") -> str:
+    return "—" if v is None or (isinstance(v, float) and math.isnan(v)) \
+        else f"{v * scale:{fmt}}"
+
+
+def findings(label: str, c: Curve) -> str:
+    """One sentence or three: what the parameter does to the scheme, with the numbers."""
+    if None not in c.digests and len(set(c.digests)) == 1:
+        return (f"- **{c.scheme}**: every value gives the same run, bit for bit (one "
+                f"trajectory digest): the scheme does not use this parameter.")
+    same = {(o, cap, v, t, h) for o, cap, v, t, h in zip(c.ok_rt, c.capped, c.verdict,
+                                                         c.tracking, c.hold)}
+    if len(same) == 1:
+        return (f"- **{c.scheme}**: the runs differ (in the estimates it records), but the "
+                f"largest stable round trip, the verdict, the tracking and the held force "
+                f"are the same at every value: {_ms(c.ok_rt[0])} ms"
+                f"{' (the limit)' if c.capped[0] else ''}, "
+                f"{c.verdict[0] or 'ok'}, {_num(c.tracking[0], 1e3)} mrad.")
+    parts = []
+    oks = [(v, o, cap) for v, o, cap in zip(c.values, c.ok_rt, c.capped) if o is not None]
+    if oks:
+        if all(cap for _, _, cap in oks):
+            parts.append("stable up to the limit at every value")
+        else:
+            lo = min(oks, key=lambda t: t[1])
+            hi = max(oks, key=lambda t: t[1])
+            parts.append(f"largest stable round trip {_ms(lo[1])} ms at {lo[0]:g} to "
+                         f"{'≥ ' if hi[2] else ''}{_ms(hi[1])} ms at {hi[0]:g}")
+    fails = [f"{v:g}: {f}" for v, f in zip(c.values, c.verdict) if f]
+    parts.append("at 100 ms round trip " + ("passes at every value" if not fails else
+                                            "fails at " + "; ".join(fails)))
+    tr = [(v, t) for v, t in zip(c.values, c.tracking) if t is not None and math.isfinite(t)]
+    if tr:
+        lo = min(tr, key=lambda t: t[1])
+        hi = max(tr, key=lambda t: t[1])
+        parts.append(f"free-motion tracking RMS {lo[1] * 1e3:.3g} mrad at {lo[0]:g}"
+                     + (f" to {hi[1] * 1e3:.3g} mrad at {hi[0]:g}" if hi[1] != lo[1]
+                        else " at every value"))
+    return f"- **{c.scheme}**: " + "; ".join(parts) + "."
+
+
+def table(label: str, cs: Sequence[Curve]) -> list[str]:
+    vals = cs[0].values
+    lines = [f"| scheme \\ {label} | " + " | ".join(f"{v:g}" for v in vals) + " |",
+             "|---" * (len(vals) + 1) + "|"]
+    for c in cs:
+        cells = []
+        for i in range(len(vals)):
+            ge = "≥ " if c.capped[i] else ""
+            mean, std = c.hold[i]
+            cells.append(f"{ge}{_ms(c.ok_rt[i])} ms; {c.verdict[i] or 'ok'}; "
+                         f"{_num(c.tracking[i], 1e3)} mrad; "
+                         f"{_num(mean, 1, '.3g')} ± {_num(std, 1, '.2g')} N·m")
+        lines.append(f"| {c.scheme} | " + " | ".join(cells) + " |")
+    return lines
+
+
+def plot(panels: Sequence[tuple[str, list[Curve]]], path: Path, limit: float) -> None:
+    """Per parameter: the largest stable round trip and the tracking RMS per scheme."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    fig, axes = plt.subplots(2, len(panels), figsize=(4.2 * len(panels), 6.4), dpi=90,
+                             squeeze=False)
+    for k, (label, cs) in enumerate(panels):
+        top, bottom = axes[0, k], axes[1, k]
+        for c in cs:
+            x = list(range(len(c.values)))
+            top.plot(x, [math.nan if o is None else o for o in c.ok_rt], "o-", ms=3,
+                     label=c.scheme)
+            bottom.plot(x, [math.nan if t is None else t * 1e3 for t in c.tracking], "o-",
+                        ms=3, label=c.scheme)
+        for ax in (top, bottom):
+            ax.set_xticks(range(len(cs[0].values)), [f"{v:g}" for v in cs[0].values])
+            ax.grid(alpha=0.3)
+        top.axhline(limit, color="0.6", ls=":", lw=1)
+        top.set_ylabel("largest stable round trip (s)", fontsize=8)
+        bottom.set_ylabel("free-motion tracking RMS (mrad)", fontsize=8)
+        bottom.set_yscale("log")
+        bottom.set_xlabel(label, fontsize=8)
+        top.set_title(label, fontsize=9)
+    axes[0, 0].legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(path)
+    plt.close(fig)
+
+
+def write(specs: Sequence[StudySpec], results: Sequence[StudyResult], figure: Path) -> str:
+    """The document (Markdown); draws ``figure``."""
+    panels = [curves(s, r) for s, r in zip(specs, results)]
+    limit = next(s.params["max"] for s in specs[0].searches if s.name == "max_round_trip")
+    plot(panels, figure, limit)
+    duration = BaseScenario(specs[0].scenario).resolve(specs[0].overrides)[1].values["duration"]
+    runs = sum(int(r.get("max_round_trip_runs") or 0) + 1 for res in results
+               for r in res.rows)
+    lines = [
+        "# Sensitivity: observer gain, sample time, master-side model error",
+        "",
+        "Generated by `python -m teleop_analysis.study.documents sensitivity` (`make "
+        "studies`) from `studies/sensitivity_<parameter>.yaml`; the tables are "
+        "`sensitivity_<parameter>.csv` beside this file.",
+        "",
+        "## Method",
+        "",
+        "Each spec varies one parameter about the paper's value for every scheme, the rest "
+        f"as in `config/paper.yaml` with the path compressed to {duration:g} s (as the "
+        f"stability maps). Per point: the run at the file's own delays (T1 = T2 = 50 ms, a 100 ms round "
+        "trip): its verdict (the comparison's criterion on `teleop_runs.criteria`: bounded, "
+        "contact sustained and not oscillating in the held window), its free-motion tracking "
+        "RMS and held contact force (`teleop_runs.phases` windows); and the largest round "
+        f"trip that passes, by bisection up to {limit * 1e3:.0f} ms (≥: passed at the "
+        f"limit). {runs} runs in all.",
+        "",
+        "Velocity noise and quantisation, and other operator models (a stiff or soft hand, "
+        "an active hand), need scenario parameters the scenario does not have yet; they are "
+        "not in this document.",
+        "",
+        "Criteria in force: " + describe(),
+        "",
+        f"![sensitivity]({figure.name})",
+        "",
+    ]
+    for (name, words), (label, cs) in zip(PARAMETERS.items(), panels):
+        lines += [f"## {words}", "", f"Axis `{label}`; `studies/sensitivity_{name}.yaml`.",
+                  ""]
+        lines += [findings(label, c) for c in cs]
+        lines += ["", "Per cell: largest stable round trip; verdict at 100 ms; tracking "
+                  "RMS; held force:", ""]
+        lines += table(label, cs) + [""]
+    return "\n".join(lines)

@@ -1,0 +1,17 @@
+# A sensitivity study (docs/studies/sensitivity.md; `make studies`): every scheme with one
+# parameter varied about the paper's value, the rest as in config/paper.yaml; per point the
+# metrics and the verdict at the file's own delays (T1 = T2 = 50 ms) and the largest round
+# trip that passes the comparison's criterion (teleop_runs.criteria), by bisection up to 1 s
+# (20 ms resolution). The 12 s compressed path of the stability maps.
+# The force observers' gain L (/s), the same on both sides (Table 1: 10 /s).
+#   teleop-study studies/sensitivity_observer.yaml
+scenario: ../config/paper.yaml
+set: [duration=12, path.t_rise=1, path.rise_time=3, path.t_fall=8, path.fall_time=2]
+axes:
+  controller: [impedance, smc, pd, wave, tdpa]
+  master.observer.gain: [2.0, 5.0, 10.0, 20.0, 50.0]
+  slave.observer.gain: [2.0, 5.0, 10.0, 20.0, 50.0]
+zip: [[master.observer.gain, slave.observer.gain]]
+metrics: [tracking_rms, peak_penetration, hold_force_mean, hold_force_std]
+search:
+  max_round_trip: {max: 1.0, resolution: 0.02}

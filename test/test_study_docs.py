@@ -1,0 +1,149 @@
+"""The shipped studies: the analysis's bound as a search, the stability-map and sensitivity
+documents on tiny specs (2 s runs, a few points), the Dask settings and hand-out order of
+the engine, every shipped spec valid, and bad input to the document command."""
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import pytest
+import yaml
+
+from teleop_control import pd
+from teleop_scenario.config import load_scenario
+
+from teleop_analysis.study import cli, documents, maps_doc, sensitivity_doc
+from teleop_analysis.study.engine import _Pending, priorities, run_study
+from teleop_analysis.study.points import BaseScenario, check_axes, combine
+from teleop_analysis.study.spec import load_spec, spec_from_mapping
+
+REPO = Path(__file__).resolve().parents[1]
+CONFIG = REPO / "config" / "paper.yaml"
+SHORT = ["duration=2", "path.t_rise=0.1", "path.rise_time=0.8", "path.t_fall=1.5",
+         "path.fall_time=0.3"]
+SEARCH = {"max_round_trip": {"max": 0.1, "resolution": 0.02}, "theory_round_trip": None}
+
+
+def pd_map_spec():
+    """A 2 x 2 map of pd's equal springs and dampers."""
+    return spec_from_mapping({
+        "scenario": str(CONFIG), "set": ["controller=pd", *SHORT],
+        "axes": {"pd.k_m": [20.0, 320.0], "pd.k_s": [20.0, 320.0],
+                 "pd.b_m": [0.25, 2.0], "pd.b_s": [0.25, 2.0]},
+        "zip": [["pd.k_m", "pd.k_s"], ["pd.b_m", "pd.b_s"]],
+        "metrics": ["tracking_rms"], "search": SEARCH})
+
+
+@pytest.fixture(scope="module")
+def pd_map(tmp_path_factory):
+    spec = pd_map_spec()
+    return spec, run_study(spec, cache=tmp_path_factory.mktemp("map"))
+
+
+def test_theory_search_is_the_damping_condition_and_passivity(pd_map, tmp_path):
+    spec, res = pd_map
+    for point, row in zip(combine(spec), res.rows):
+        values = load_scenario(CONFIG, overrides=list(point.overrides)).values
+        g = values["pd"]
+        assert row["theory_round_trip_bound_rt"] == pd.max_round_trip(values)
+        assert math.isclose(row["theory_round_trip_bound_rt"],
+                            2 * math.sqrt(g["b_m"] * g["b_s"] / (g["k_m"] * g["k_s"])))
+    wave = run_study(spec_from_mapping({
+        "scenario": str(CONFIG), "set": SHORT, "axes": {"controller": ["wave", "tdpa"]},
+        "metrics": [], "search": {"theory_round_trip": None}}), cache=tmp_path)
+    assert [r["theory_round_trip_bound_rt"] for r in wave.rows] == [math.inf, math.inf]
+    assert all("passiv" in r["theory_round_trip_source"] for r in wave.rows)
+
+
+def test_map_grid_follows_the_rows(pd_map):
+    spec, res = pd_map
+    m = maps_doc.grid(spec, res)
+    assert m.scheme == "pd" and m.ok.shape == (2, 2)
+    assert m.x_label == "pd.k_m = pd.k_s" and m.y_label == "pd.b_m = pd.b_s"
+    for row in res.rows:
+        i, j = m.y.index(row["pd.b_m"]), m.x.index(row["pd.k_m"])
+        assert m.ok[i, j] == (row["max_round_trip_ok_rt"] or 0.0)
+        assert m.capped[i, j] == (row["max_round_trip_fail_rt"] is None)
+        assert m.theory[i, j] == row["theory_round_trip_bound_rt"]
+    # the stiffest, least damped corner fails somewhere below the limit; the softest holds
+    assert m.capped[1, 0] == 1 and m.ok[0, 1] < m.limit
+
+
+def test_map_document_states_the_numbers(pd_map, tmp_path):
+    spec, res = pd_map
+    text = maps_doc.write([spec], [res], tmp_path / "maps.png")
+    assert (tmp_path / "maps.png").stat().st_size > 0
+    m = maps_doc.grid(spec, res)
+    assert f"{int(m.capped.sum())} of 4 gain pairs pass up to the 100 ms limit" in text
+    assert "| pd.b_m = pd.b_s \\ pd.k_m = pd.k_s | 20 | 320 |" in text
+    assert f"[{m.theory[0, 0] * 1e3:.0f}]" in text       # the certified bound, in ms
+
+
+def test_sensitivity_document_on_a_tiny_spec(tmp_path):
+    spec = spec_from_mapping({
+        "scenario": str(CONFIG), "set": SHORT,
+        "axes": {"controller": ["pd", "impedance"], "master.nominal.m_hat": [0.1, 0.2]},
+        "metrics": ["tracking_rms", "hold_force_mean", "hold_force_std"],
+        "search": {"max_round_trip": {"max": 0.06, "resolution": 0.02}}})
+    res = run_study(spec, cache=tmp_path / "cache")
+    label, cs = sensitivity_doc.curves(spec, res)
+    assert label == "master.nominal.m_hat" and [c.scheme for c in cs] == ["pd", "impedance"]
+    by = {(r["controller"], r["master.nominal.m_hat"]): r for r in res.rows}
+    for c in cs:
+        assert c.tracking == [by[(c.scheme, v)]["tracking_rms"] for v in c.values]
+    # the impedance law uses the master's model: its tracking changes with it
+    assert cs[1].tracking[0] != cs[1].tracking[1]
+    text = sensitivity_doc.write([spec], [res], tmp_path / "s.png")
+    assert f"{cs[1].tracking[1] * 1e3:.3g} mrad" in text
+
+
+def test_longest_points_are_handed_out_first():
+    jobs = [_Pending(None, str(i), {}, cost) for i, cost in enumerate([5.0, 9.0, 5.0, 1.0])]
+    prio = priorities(jobs)
+    assert sorted(range(4), key=lambda i: -prio[i]) == [1, 0, 2, 3]
+
+
+def test_local_cluster_has_the_engines_dask_settings():
+    import dask
+    from distributed import Client
+    from teleop_analysis.study.cluster import LOCAL_CONFIG, local_cluster
+    with local_cluster(1) as c, Client(c) as client:
+        got = client.run(lambda: {k: dask.config.get(k) for k in LOCAL_CONFIG})
+        assert list(got.values()) == [LOCAL_CONFIG]
+        assert c.scheduler.WORKER_SATURATION == 1.0
+
+
+@pytest.mark.parametrize("name", sorted(p.name for p in (REPO / "studies").glob("*.yaml")))
+def test_every_shipped_spec_is_valid(name):
+    spec = load_spec(REPO / "studies" / name)
+    check_axes(spec, BaseScenario(spec.scenario))      # every axis value on the scenario
+    assert combine(spec)
+
+
+def test_every_document_names_shipped_specs():
+    for doc in documents.DOCUMENTS.values():
+        for f in doc.specs:
+            assert (documents.STUDIES / f).is_file(), f
+
+
+@pytest.mark.parametrize("body, message", [
+    ({"axes": {"pd.k_m": [True]}}, "axis pd.k_m = True: pd.k_m = True: expected a number"),
+    ({"axes": {"controller": [3]}}, "axis controller = 3"),
+    ({"axes": {"wall.k_w": "1000"}}, "axis wall.k_w = '1000': expected a list"),
+    ({"axes": {"wall": [1]}}, "axis wall = 1: wall: is a section"),
+    ({"search": {"theory_round_trip": {"max": 1}}}, "theory_round_trip takes no parameters"),
+])
+def test_more_bad_input_before_any_point(tmp_path, capsys, body, message):
+    path = tmp_path / "spec.yaml"
+    path.write_text(yaml.safe_dump({"scenario": str(CONFIG), "set": SHORT, **body}))
+    assert cli.main([str(path), "--serial", "--out", str(tmp_path / "out")]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and message in err, err
+    assert not (tmp_path / "out").exists()
+
+
+def test_documents_command_bad_input(capsys, tmp_path):
+    assert documents.main(["nosuch", "--out", str(tmp_path)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "'nosuch': not a shipped document" in err
+    assert documents.main(["--workers", "0", "--out", str(tmp_path)]) == 2
