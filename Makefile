@@ -10,6 +10,7 @@
 #   make report  figures/tables from the recorded runs
 #   make compare the comparison with wave variables, TDPA and PD (docs/report/COMPARISON.md)
 #   make docs    every generated document again (report, comparison, NJOINT.md), recorded
+#   make studies the shipped studies (studies/*.yaml) and their documents (docs/studies/)
 #   make bench   benchmarks
 #   make clean   remove build products (keeps .venv; `make distclean` drops it too)
 
@@ -25,7 +26,8 @@ STAMP  := $(VENV)/.installed.stamp
 # Every ROS process started from here stays on this machine.
 export ROS_AUTOMATIC_DISCOVERY_RANGE := LOCALHOST
 
-.PHONY: venv lint test test-external test-realtime demo report bench compare docs clean distclean
+.PHONY: venv lint test test-external test-realtime demo report bench compare docs studies \
+        clean distclean
 
 venv: $(STAMP)
 
@@ -95,6 +97,13 @@ docs: venv
 	$(VENV)/bin/teleop-report
 	$(VENV)/bin/teleop-compare
 	$(VPY) -m teleop_analysis.njoint_report
+
+# The shipped studies' documents (docs/studies/*.md, their figures, tables and provenance
+# record): every spec's points on a local Dask cluster, cached under build/studies/ (a rerun
+# with the same code computes only what is missing). About 15 min of CPU in all; NAMES=
+# picks documents (stability_maps, sensitivity), WORKERS= the worker processes.
+studies: venv
+	$(VPY) -m teleop_analysis.study.documents $(NAMES) $(if $(WORKERS),--workers $(WORKERS))
 
 bench: venv
 	$(VPY) bench/run.py

@@ -2,7 +2,7 @@
 # parameter varied about the paper's value, the rest as in config/paper.yaml; per point the
 # metrics and the verdict at the file's own delays (T1 = T2 = 50 ms) and the largest round
 # trip that passes the comparison's criterion (teleop_runs.criteria), by bisection up to 1 s
-# (20 ms resolution). The 12 s compressed path of the stability maps.
+# (50 ms resolution). The 12 s compressed path of the stability maps.
 # The sample time dt (s; assumed 1 ms). The delays stay 50 ms: 25, 50 and 100 samples.
 #   teleop-study studies/sensitivity_dt.yaml
 scenario: ../config/paper.yaml
@@ -12,4 +12,4 @@ axes:
   dt: [0.0005, 0.001, 0.002]
 metrics: [tracking_rms, peak_penetration, hold_force_mean, hold_force_std]
 search:
-  max_round_trip: {max: 1.0, resolution: 0.02}
+  max_round_trip: {max: 1.0, resolution: 0.05}

@@ -2,7 +2,7 @@
 # parameter varied about the paper's value, the rest as in config/paper.yaml; per point the
 # metrics and the verdict at the file's own delays (T1 = T2 = 50 ms) and the largest round
 # trip that passes the comparison's criterion (teleop_runs.criteria), by bisection up to 1 s
-# (20 ms resolution). The 12 s compressed path of the stability maps.
+# (50 ms resolution). The 12 s compressed path of the stability maps.
 # Master-side model error: the controller's (and its observer's) model of the master robot,
 # m̂_m and ĉ_m, at half, once and twice the true m_m = 0.2 kg·m², c_m = 0.5 N·m·s/rad
 # (Table 2 scales only the slave's model).
@@ -16,4 +16,4 @@ axes:
 zip: [[master.nominal.m_hat, master.nominal.c_hat]]
 metrics: [tracking_rms, peak_penetration, hold_force_mean, hold_force_std]
 search:
-  max_round_trip: {max: 1.0, resolution: 0.02}
+  max_round_trip: {max: 1.0, resolution: 0.05}

@@ -2,7 +2,7 @@
 # parameter varied about the paper's value, the rest as in config/paper.yaml; per point the
 # metrics and the verdict at the file's own delays (T1 = T2 = 50 ms) and the largest round
 # trip that passes the comparison's criterion (teleop_runs.criteria), by bisection up to 1 s
-# (20 ms resolution). The 12 s compressed path of the stability maps.
+# (50 ms resolution). The 12 s compressed path of the stability maps.
 # The force observers' gain L (/s), the same on both sides (Table 1: 10 /s).
 #   teleop-study studies/sensitivity_observer.yaml
 scenario: ../config/paper.yaml
@@ -14,4 +14,4 @@ axes:
 zip: [[master.observer.gain, slave.observer.gain]]
 metrics: [tracking_rms, peak_penetration, hold_force_mean, hold_force_std]
 search:
-  max_round_trip: {max: 1.0, resolution: 0.02}
+  max_round_trip: {max: 1.0, resolution: 0.05}

@@ -12,7 +12,7 @@ import yaml
 from teleop_control import pd
 from teleop_scenario.config import load_scenario
 
-from teleop_analysis.study import cli, documents, maps_doc, sensitivity_doc
+from teleop_analysis.study import cli, documents, maps_doc, sensitivity_doc, tuning_doc
 from teleop_analysis.study.engine import _Pending, priorities, run_study
 from teleop_analysis.study.points import BaseScenario, check_axes, combine
 from teleop_analysis.study.spec import load_spec, spec_from_mapping
@@ -147,3 +147,22 @@ def test_documents_command_bad_input(capsys, tmp_path):
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "'nosuch': not a shipped document" in err
     assert documents.main(["--workers", "0", "--out", str(tmp_path)]) == 2
+
+
+def test_tuning_picks_the_best_passing_point_and_writes_its_gains(tmp_path):
+    spec = spec_from_mapping({
+        "scenario": str(CONFIG), "set": ["controller=pd", *SHORT],
+        "axes": {"pd.k_m": [20.0, 80.0], "pd.k_s": [20.0, 80.0],
+                 "pd.b_m": [2.0, 0.25], "pd.b_s": [1.0, 0.125]},
+        "zip": [["pd.k_m", "pd.k_s"], ["pd.b_m", "pd.b_s"]], "metrics": ["tracking_rms"]})
+    res = run_study(spec, cache=tmp_path / "cache")
+    passing = [r for r in res.rows if r["failure"] == ""]
+    assert passing                                          # the defaults pass at least
+    best = min(passing, key=lambda r: r["tracking_rms"])
+    c = tuning_doc.choose(spec, res)
+    assert c.default == (0, 0) and c.evaluations == 4
+    assert c.gains == {k: best[k] for k in spec.axes}
+    text = tuning_doc.write([spec], [res], tmp_path / "t.png", tmp_path / "gains.yaml")
+    items = yaml.safe_load((tmp_path / "gains.yaml").read_text())["pd"]
+    assert items == [f"{k}={best[k]!r}" for k in spec.axes]
+    assert f"{best['tracking_rms'] * 1e3:.3g}" in text and "| pd | 4 |" in text

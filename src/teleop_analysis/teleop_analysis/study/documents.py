@@ -8,11 +8,12 @@ The points are computed on one local Dask cluster shared by every spec (``--work
 ``--serial``: in this process) and cached under ``build/studies/<spec>/`` (``--cache``), so
 a rerun after an interruption, or after a change to one document's writer, computes only
 what is missing. Each document's writer is in its own module (:mod:`.maps_doc`,
-:mod:`.sensitivity_doc`): a function of the specs and their results that returns the
-Markdown and draws the figure.
+:mod:`.sensitivity_doc`, :mod:`.tuning_doc`, which also writes ``studies/tuned_gains.yaml``):
+a function of the specs and their results that returns the Markdown and draws the figure.
 """
 from __future__ import annotations
 
+import functools
 import sys
 import time
 from dataclasses import dataclass
@@ -23,7 +24,7 @@ from teleop_scenario.cli import ArgumentParser, BadInput, Exit, command
 
 from teleop_analysis import provenance
 
-from . import cluster, maps_doc, sensitivity_doc
+from . import cluster, maps_doc, sensitivity_doc, tuning_doc
 from .engine import StudyResult, run_study
 from .spec import StudySpec, load_spec
 
@@ -46,6 +47,9 @@ DOCUMENTS = {
                                maps_doc.write),
     "sensitivity": Document(tuple(f"sensitivity_{s}.yaml" for s in sensitivity_doc.PARAMETERS),
                             sensitivity_doc.write),
+    "tuning": Document(tuple(f"tuning_{s}.yaml" for s in maps_doc.SCHEMES),
+                       functools.partial(tuning_doc.write,
+                                         gains_path=STUDIES / "tuned_gains.yaml")),
 }
 
 
