@@ -13,7 +13,13 @@ a loaded machine than the wall clock, but not immune: the clusters' idle CPU (a 
 core per process) grows with the wall time a loaded machine stretches the study to. Medians
 of interleaved repeats: on a shared machine single runs vary by a factor of several. The
 clusters are made by ``teleop_analysis.study.cluster.local_cluster`` (its Dask settings,
-``LOCAL_CONFIG``), as ``teleop-study`` makes them.
+``LOCAL_CONFIG``), as ``teleop-study`` makes them; ``--defaults`` adds clusters with Dask's
+defaults (``dask_defaults``: the before of LOCAL_CONFIG).
+
+The ``in_run_*`` ratios divide all the CPU of a study (driver and cluster) by its points'
+own compute measured in the same run (``compute_s``: the run and metrics' thread CPU on the
+worker), so the same minute of a loaded machine is on both sides; ``busy_fraction_*`` is
+the share of the workers' wall time spent inside a point (1: no worker ever idle).
 
     .venv/bin/python bench/bench_study.py [--points 8] [--duration 5]
 """
