@@ -4,7 +4,8 @@ A study of N points (controllers × round trips, DURATION s each, every metric) 
 direct ``run_reference`` calls (the scenario loaded, the run, its metrics): in process
 (the engine alone: resolution, hashes, cache writes, the table), on a warmed-up 1-worker
 ``LocalCluster`` and on a 2-worker one (the clusters started, and their workers' imports
-done, before the clock starts; the start-up is reported apart). Efficiency = T(1 worker) /
+done, before the clock starts; the start-up is reported apart; one cluster alive at a time,
+started anew for each measurement). Efficiency = T(1 worker) /
 (2 T(2 workers)). CPU seconds too: this process (the driver, which holds the local
 scheduler) plus every worker and nanny process whole over the study (``Client.run`` of
 ``time.process_time`` before and after: their event loops, heartbeats and result transfers
@@ -98,25 +99,23 @@ def run(points: int = 8, duration: float = 5.0, repeats: int = 3,
     n = len(combine(spec))
     warm = make_spec(len(CONTROLLERS), 0.1)
     study(warm, Serial())                                      # imports in process
-    clusters, startup = {}, {}
+    startup: dict[str, list[float]] = {}
     variants = {"one": (1, None), "two": (2, None)}
     if defaults:
         variants.update(one_default=(1, {}), two_default=(2, {}))
-    try:
+    times: dict[str, list] = {k: [] for k in ("direct", "serial", *variants)}
+    for _ in range(repeats):
+        times["direct"].append(direct(spec))
+        times["serial"].append(study(spec, Serial()))
         for name, (workers, config) in variants.items():
+            # one cluster at a time, started for this measurement: the scheduler lives in
+            # this process, and another cluster's idle scheduler would count in its CPU
             t0 = time.perf_counter()
-            clusters[name] = local_cluster(workers, config)
-            study(warm, DaskExecutor(clusters[name].scheduler_address))  # workers' imports
-            startup[name] = time.perf_counter() - t0
-        times: dict[str, list[float]] = {k: [] for k in ("direct", "serial", *variants)}
-        for _ in range(repeats):
-            times["direct"].append(direct(spec))
-            times["serial"].append(study(spec, Serial()))
-            for name in variants:
-                times[name].append(study(spec, DaskExecutor(clusters[name].scheduler_address)))
-    finally:
-        for c in clusters.values():
-            c.close()
+            with local_cluster(workers, config) as cluster:
+                study(warm, DaskExecutor(cluster.scheduler_address))   # workers' imports
+                startup.setdefault(name, []).append(time.perf_counter() - t0)
+                times[name].append(study(spec, DaskExecutor(cluster.scheduler_address)))
+    startup = {k: median(v) for k, v in startup.items()}
     return summarise(times, n, duration, repeats, startup)
 
 

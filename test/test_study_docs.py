@@ -103,14 +103,22 @@ def test_longest_points_are_handed_out_first():
     assert sorted(range(4), key=lambda i: -prio[i]) == [1, 0, 2, 3]
 
 
-def test_local_cluster_has_the_engines_dask_settings():
+def test_local_cluster_settings_and_batches():
+    import operator
+
     import dask
     from distributed import Client
-    from teleop_analysis.study.cluster import LOCAL_CONFIG, local_cluster
-    with local_cluster(1) as c, Client(c) as client:
-        got = client.run(lambda: {k: dask.config.get(k) for k in LOCAL_CONFIG})
-        assert list(got.values()) == [LOCAL_CONFIG]
-        assert c.scheduler.WORKER_SATURATION == 1.0
+    from teleop_analysis.study.cluster import LOCAL_CONFIG, DaskExecutor, local_cluster
+    with local_cluster(1) as c:
+        with Client(c) as client:
+            got = client.run(lambda: {k: dask.config.get(k) for k in LOCAL_CONFIG})
+            assert list(got.values()) == [LOCAL_CONFIG]
+            assert c.scheduler.WORKER_SATURATION == 1.0
+        with DaskExecutor(c.scheduler_address) as ex:
+            assert ex.batch_size(10) == 2 and ex.batch_size(3) == 1
+            assert ex.batch_size(1000) == 8
+            out = list(ex.map_unordered(operator.neg, list(range(10)), list(range(10))))
+        assert sorted(out) == [(i, -i) for i in range(10)]
 
 
 @pytest.mark.parametrize("name", sorted(p.name for p in (REPO / "studies").glob("*.yaml")))

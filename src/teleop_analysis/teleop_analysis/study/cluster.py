@@ -45,6 +45,17 @@ SLURM_DEFAULTS: dict[str, Any] = {"cores": 1, "processes": 1, "memory": "2GB",
                                   "walltime": "01:00:00", "jobs": 1}
 
 
+# points per Dask task: at most this many, and few enough that each worker thread gets
+# this many tasks (DaskExecutor.batch_size)
+MAX_BATCH = 8
+BATCHES_PER_THREAD = 4
+
+
+def run_batch(fn: Callable, tasks: Sequence) -> list:
+    """``fn`` of each task, in order (one Dask task for several points)."""
+    return [fn(task) for task in tasks]
+
+
 def usable_cores() -> int:
     """The cores this process may run on."""
     try:
@@ -114,23 +125,39 @@ class DaskExecutor:
             self.cluster.close()
             self.cluster = None
 
+    def batch_size(self, n: int) -> int:
+        """Points per Dask task for ``n`` points: enough tasks for every worker thread to
+        take :data:`BATCHES_PER_THREAD` of them (the balance at the end of a study), at
+        most :data:`MAX_BATCH` points each (a killed study loses at most a batch a worker)."""
+        threads = max(1, sum(self.client.nthreads().values()))
+        return max(1, min(MAX_BATCH, n // (BATCHES_PER_THREAD * threads)))
+
     def map_unordered(self, fn: Callable, tasks: Sequence,
                       priorities: Sequence[float] | None = None
                       ) -> Iterator[tuple[int, Any]]:
-        """``priorities``: higher first (the scheduler's queue order; default: as given)."""
+        """``priorities``: higher first (the scheduler's queue order; default: as given).
+        Consecutive tasks in that order go to a worker together (:meth:`batch_size`): the
+        scheduler's and the client's cost per Dask task (a few ms of CPU) is paid once per
+        batch; a batch's results arrive together."""
         from distributed import as_completed
+        n = len(tasks)
         if priorities is None:
-            priorities = [-i for i in range(len(tasks))]
-        self.futures = [self.client.submit(fn, task, pure=False, priority=prio)
-                        for task, prio in zip(tasks, priorities)]
-        position = {f.key: i for i, f in enumerate(self.futures)}
+            priorities = [-i for i in range(n)]
+        order = sorted(range(n), key=lambda i: -priorities[i])
+        size = self.batch_size(n) if n else 1
+        groups = [order[k:k + size] for k in range(0, n, size)]
+        self.futures = [self.client.submit(run_batch, fn, [tasks[i] for i in g], pure=False,
+                                           priority=max(priorities[i] for i in g))
+                        for g in groups]
+        position = {f.key: g for f, g in zip(self.futures, groups)}
         for fut in as_completed(self.futures):
-            i = position[fut.key]
+            group = position[fut.key]
             try:
-                yield i, fut.result()
+                results = fut.result()
             except Exception as err:       # a worker died, the result was lost, ...
-                yield i, err
+                results = [err] * len(group)
             fut.release()
+            yield from zip(group, results)
 
     def cancel(self) -> None:
         if self.client is not None and self.futures:
