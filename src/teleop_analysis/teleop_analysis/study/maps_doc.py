@@ -32,7 +32,8 @@ class MapGrid:
 
     ``ok``: the largest round trip that passed (0: not even one sample each way);
     ``capped``: it passed at the search's limit (the true largest is at least ``ok``);
-    ``bounded``: the same with divergence as the only failure; ``fail_mode``: how the
+    ``bounded``: the same with divergence as the only failure (``bounded_capped``: bounded
+    at the limit); ``fail_mode``: how the
     smallest failing round trip failed ("" if none failed); ``theory``: the certified bound
     (inf: any delay); ``source``: the analysis."""
 
@@ -44,6 +45,7 @@ class MapGrid:
     ok: np.ndarray
     capped: np.ndarray
     bounded: np.ndarray
+    bounded_capped: np.ndarray
     fail_mode: np.ndarray
     theory: np.ndarray
     source: str
@@ -66,7 +68,7 @@ def grid(spec: StudySpec, result: StudyResult) -> MapGrid:
     gx, gy = spec.groups
     xs, ys = list(spec.axes[gx[0]]), list(spec.axes[gy[0]])
     shape = (len(ys), len(xs))
-    ok, capped, bounded, theory = (np.full(shape, MISSING) for _ in range(4))
+    ok, capped, bounded, bcapped, theory = (np.full(shape, MISSING) for _ in range(5))
     fail = np.full(shape, "", dtype=object)
     source = ""
     for row in result.rows:
@@ -79,14 +81,16 @@ def grid(spec: StudySpec, result: StudyResult) -> MapGrid:
         capped[i, j] = float(hi is None)
         b = row["max_round_trip_bounded_rt"]
         bounded[i, j] = 0.0 if b is None else b
+        bcapped[i, j] = float(row["max_round_trip_bounded_fail_rt"] is None)
         fail[i, j] = row["max_round_trip_fail_mode"] or ""
         theory[i, j] = _value(row["theory_round_trip_bound_rt"])
-        source = row["theory_round_trip_source"] or source
+        # the analysis, without the per-point detail after its name
+        source = (row["theory_round_trip_source"] or source).split(":")[0]
     controller = dict(item.split("=", 1) for item in spec.overrides
                       if item.startswith("controller="))["controller"]
     limit = next(s.params["max"] for s in spec.searches if s.name == "max_round_trip")
-    return MapGrid(controller, _label(gx), _label(gy), xs, ys, ok, capped, bounded, fail,
-                   theory, source, limit)
+    return MapGrid(controller, _label(gx), _label(gy), xs, ys, ok, capped, bounded, bcapped,
+                   fail, theory, source, limit)
 
 
 def _ms(v: float) -> str:
@@ -117,35 +121,45 @@ def findings(m: MapGrid) -> list[str]:
     if inner.any():
         i, j = np.unravel_index(np.nanargmin(np.where(inner, m.ok, np.inf)), m.ok.shape)
         k, l_ = np.unravel_index(np.nanargmax(np.where(inner, m.ok, -np.inf)), m.ok.shape)
-        out.append(f"Between, the largest stable round trip ranges from {_ms(m.ok[i, j])} ms "
-                   f"({_at(m, i, j)}) to {_ms(m.ok[k, l_])} ms ({_at(m, k, l_)}).")
-    unbounded = done & (m.bounded < m.ok + 1e-12) & (m.capped == 0)
-    lost = done & (m.bounded > m.ok) & (m.capped == 0)
+        if m.ok[i, j] == m.ok[k, l_]:
+            out.append(f"The other {int(inner.sum())} hold to {_ms(m.ok[i, j])} ms.")
+        else:
+            out.append(f"The others hold to between {_ms(m.ok[i, j])} ms ({_at(m, i, j)}) "
+                       f"and {_ms(m.ok[k, l_])} ms ({_at(m, k, l_)}).")
+    failing = done & (m.capped == 0)
+    lost = failing & (m.bounded > m.ok)
     if lost.any():
-        out.append(f"At {int(lost.sum())} pairs the first failure is not divergence: the run "
-                   f"stays bounded to a longer round trip (criteria: contact lost or "
-                   f"oscillating before it diverges).")
-    elif unbounded.any():
+        always = bool((lost == failing).all() and (m.bounded_capped[failing] == 1).all())
+        out.append(f"At {int(lost.sum())} of the {int(failing.sum())} failing pairs the first "
+                   f"failure is the contact (lost or oscillating), not divergence"
+                   + (": every run stays bounded up to the limit." if always else "."))
+    elif failing.any():
         out.append("Where a pair fails, it fails by diverging.")
     finite = done & np.isfinite(m.theory)
     if np.isinf(m.theory[done]).all():
-        out.append(f"The analysis certifies any delay at every pair ({m.source}); "
-                   f"the time domain agrees up to the limit at {at_cap} of {n}.")
+        out.append(f"The analysis ({m.source}) certifies any delay at every pair; the runs "
+                   f"stay bounded up to the limit at {int(np.nansum(m.bounded_capped))} of "
+                   f"{n} and pass the whole criterion at {at_cap}.")
     elif finite.any():
         certified = finite & (m.theory > 0)
+        top = f" (up to {_ms(np.nanmax(m.theory[finite]))} ms)" if certified.any() else ""
         out.append(f"The analysis ({m.source}) certifies a delay at {int(certified.sum())} "
-                   f"of {n} pairs (up to {_ms(np.nanmax(m.theory[finite]))} ms), none at "
-                   f"{int((finite & (m.theory == 0)).sum())}.")
-        contra = done & (m.ok < m.theory - 2 * m.limit / 50)
-        if contra.any():
-            i, j = np.argwhere(contra)[0]
-            out.append(f"**At {int(contra.sum())} pairs the time domain fails below the "
-                       f"certified bound** (e.g. {_at(m, i, j)}: {_ms(m.ok[i, j])} ms against "
-                       f"{_ms(m.theory[i, j])} ms): the criterion here also fails a run for "
-                       f"losing contact, which absolute stability does not promise.")
+                   f"of {n} pairs{top}.")
+        tol = 2 * m.limit / 50                   # the bisection's resolution, at most
+        unbounded_below = done & (m.bounded_capped == 0) & (m.bounded < m.theory - tol)
+        below = done & (m.capped == 0) & (m.ok < m.theory - tol)
+        if unbounded_below.any():
+            i, j = np.argwhere(unbounded_below)[0]
+            out.append(f"**At {int(unbounded_below.sum())} pairs a run diverges below the "
+                       f"certified bound** (e.g. {_at(m, i, j)}: bounded to "
+                       f"{_ms(m.bounded[i, j])} ms against {_ms(m.theory[i, j])} ms).")
         else:
-            out.append("Everywhere the time domain holds at least up to the certified bound "
-                       "(the analysis is conservative, never contradicted).")
+            out.append("No run diverges below the certified bound.")
+        if below.any():
+            i, j = np.argwhere(below)[0]
+            out.append(f"At {int(below.sum())} pairs the contact fails below it (e.g. "
+                       f"{_at(m, i, j)}: {_ms(m.ok[i, j])} ms against {_ms(m.theory[i, j])} "
+                       f"ms): the bound is about stability, not about keeping contact.")
     return out
 
 
@@ -175,8 +189,8 @@ def plot(maps: Sequence[MapGrid], path: Path) -> None:
     import matplotlib.pyplot as plt
     cols = 3
     rows = math.ceil(len(maps) / cols)
-    fig, axes = plt.subplots(rows, cols, figsize=(4.2 * cols, 3.6 * rows), dpi=90,
-                             squeeze=False)
+    fig, axes = plt.subplots(rows, cols, figsize=(4.4 * cols, 3.9 * rows), dpi=90,
+                             squeeze=False, layout="constrained")
     vmax = max(m.limit for m in maps)
     image = None
     for ax, m in zip(axes.flat, maps):
