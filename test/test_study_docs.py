@@ -174,3 +174,9 @@ def test_tuning_picks_the_best_passing_point_and_writes_its_gains(tmp_path):
     items = yaml.safe_load((tmp_path / "gains.yaml").read_text())["pd"]
     assert items == [f"{k}={best[k]!r}" for k in spec.axes]
     assert f"{best['tracking_rms'] * 1e3:.3g}" in text and "| pd | 4 |" in text
+
+
+def test_committed_study_documents_match_their_scenario_and_spec_files():
+    from teleop_analysis import provenance
+    folder = REPO / "docs" / "studies"
+    assert provenance.stale(folder, REPO) == [], "regenerate with `make studies`"

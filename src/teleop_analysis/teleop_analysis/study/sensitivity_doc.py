@@ -38,6 +38,8 @@ class Curve:
     tracking: list       # rad, free-motion tracking RMS at the scenario's own delays
     hold: list           # (mean, std) N·m of the held contact force
     digests: list        # the trajectory's SHA-256 at the own delays
+    reasons: dict        # value -> why its point failed or was refused (none: computed)
+    own_rt: float = 0.1  # s, the scenario's own round trip (T1 + T2)
 
 
 def _param_group(spec: StudySpec) -> tuple[str, ...]:
@@ -51,18 +53,21 @@ def curves(spec: StudySpec, result: StudyResult) -> tuple[str, list[Curve]]:
     """(the parameter's label, a curve per controller in the spec's order)."""
     group = _param_group(spec)
     key = group[0]
+    ch = BaseScenario(spec.scenario).resolve(spec.overrides)[1].values["channel"]
     values = list(spec.axes[key])
     out = []
     for scheme in spec.axes["controller"]:
         rows = {values.index(r[key]): r for r in result.rows if r["controller"] == scheme}
-        c = Curve(scheme, values, [], [], [], [], [], [])
+        c = Curve(scheme, values, [], [], [], [], [], [], {}, ch["T1"] + ch["T2"])
         for i in range(len(values)):
             r = rows.get(i)
             ok = r is not None and r["status"] == "ok"
             lo = r.get("max_round_trip_ok_rt") if ok else None
             c.ok_rt.append((0.0 if lo is None else lo) if ok else None)
             c.capped.append(ok and r.get("max_round_trip_fail_rt") is None)
-            c.verdict.append((r["failure"] or "") if ok else (r or {}).get("reason", "no row"))
+            c.verdict.append((r["failure"] or "") if ok else (r or {}).get("status", "no row"))
+            if not ok:
+                c.reasons[values[i]] = (r or {}).get("reason", "no row")
             c.tracking.append(r.get("tracking_rms") if ok else None)
             c.hold.append((r.get("hold_force_mean"), r.get("hold_force_std")) if ok
                           else (None, None))
@@ -82,6 +87,19 @@ def _num(v, scale: float = 1.0, fmt: str = ".3g") -> str:
 
 def findings(label: str, c: Curve) -> str:
     """One sentence or three: what the parameter does to the scheme, with the numbers."""
+    why = "".join(f" At {v:g} the point {c.verdict[c.values.index(v)]}: {r}."
+                  for v, r in c.reasons.items())
+    if why:
+        done = [i for i, d in enumerate(c.digests) if d is not None]
+        c = Curve(c.scheme, *([getattr(c, f)[i] for i in done] for f in (
+            "values", "ok_rt", "capped", "verdict", "tracking", "hold", "digests")), {},
+            c.own_rt)
+        if not c.values:
+            return f"- **{c.scheme}**: no point computed.{why}"
+    return _findings(label, c) + why
+
+
+def _findings(label: str, c: Curve) -> str:
     if None not in c.digests and len(set(c.digests)) == 1:
         return (f"- **{c.scheme}**: every value gives the same run, bit for bit (one "
                 f"trajectory digest): the scheme does not use this parameter.")
@@ -104,8 +122,16 @@ def findings(label: str, c: Curve) -> str:
             parts.append(f"largest stable round trip {_ms(lo[1])} ms at {lo[0]:g} to "
                          f"{'≥ ' if hi[2] else ''}{_ms(hi[1])} ms at {hi[0]:g}")
     fails = [f"{v:g}: {f}" for v, f in zip(c.values, c.verdict) if f]
-    parts.append("at 100 ms round trip " + ("passes at every value" if not fails else
-                                            "fails at " + "; ".join(fails)))
+    own = f"{c.own_rt * 1e3:.0f} ms"
+    parts.append(f"at the {own} round trip " + ("passes at every value" if not fails else
+                                                "fails at " + "; ".join(fails)))
+    gaps = [v for v, o, f in zip(c.values, c.ok_rt, c.verdict)
+            if o is not None and not f and o < c.own_rt]
+    if gaps:
+        parts.append(f"at {', '.join(f'{v:g}' for v in gaps)} it passes at {own} but the "
+                     f"bisection found a failure below (the passing round trips are not one "
+                     f"interval from one sample up there, and the bisection's number is not "
+                     f"the largest that passes)")
     tr = [(v, t) for v, t in zip(c.values, c.tracking) if t is not None and math.isfinite(t)]
     if tr:
         lo = min(tr, key=lambda t: t[1])

@@ -170,7 +170,8 @@ def write(specs: Sequence[StudySpec], results: Sequence[StudyResult], figure: Pa
         "held window; `teleop_runs.criteria`). A scheme none of whose runs passes keeps "
         "its defaults.",
         "",
-        "The tuning scenario is not the test scenario: `" + " ".join(specs[0].overrides)
+        "The tuning scenario is not the test scenario: `"
+        + " ".join(o for o in specs[0].overrides if not o.startswith("controller="))
         + "` on `config/paper.yaml` (a nearer, stiffer wall, a lower path, a 200 ms round "
         "trip), so that the gains are not chosen on the runs they are judged by.",
         "",
