@@ -17,6 +17,11 @@ clusters are made by ``teleop_analysis.study.cluster.local_cluster`` (its Dask s
 ``LOCAL_CONFIG``), as ``teleop-study`` makes them; ``--defaults`` adds clusters with Dask's
 defaults (``dask_defaults``: the before of LOCAL_CONFIG).
 
+``engine_fixed_s`` and ``engine_per_point_s`` fit the 1-worker study's CPU as a + b N on
+studies of 8 and 32 points of 10 steps (the compute next to nothing): a is paid once per
+study (the client, the first task), b per point; ``engine_per_point_ratio`` is b against
+a point's own compute here (the target: <= 0.05).
+
 The ``in_run_*`` ratios divide all the CPU of a study (driver and cluster) by its points'
 own compute measured in the same run (``compute_s``: the run and metrics' thread CPU on the
 worker), so the same minute of a loaded machine is on both sides; ``busy_fraction_*`` is
@@ -35,6 +40,8 @@ import time
 from _common import ROOT, median
 
 CONTROLLERS = ["smc", "impedance", "pd", "tdpa"]
+FIT_POINTS = (8, 32)        # the engine-cost fit's study sizes
+FIT_DURATION = 0.01         # s: its points' scenario (10 steps)
 
 
 def make_spec(points: int, duration: float):
@@ -61,12 +68,24 @@ def direct(spec) -> tuple[float, float, float, float]:
     return wall, cpu, cpu, wall
 
 
+_CLIENTS: dict = {}     # address -> the measuring client, kept open for the cluster's life
+
+
 def _cluster_cpu(address: str) -> float:
-    """CPU s so far of every worker and nanny process of the cluster at ``address``."""
+    """CPU s so far of every worker and nanny process of the cluster at ``address`` (through
+    one client kept open: no connection of its own inside a measured interval)."""
     from distributed import Client
-    with Client(address, timeout="10s") as c:
-        return (sum(c.run(time.process_time).values())
-                + sum(c.run(time.process_time, nanny=True).values()))
+    if address not in _CLIENTS:
+        _CLIENTS[address] = Client(address, timeout="10s")
+    c = _CLIENTS[address]
+    return (sum(c.run(time.process_time).values())
+            + sum(c.run(time.process_time, nanny=True).values()))
+
+
+def _close_client(address: str) -> None:
+    client = _CLIENTS.pop(address, None)
+    if client is not None:
+        client.close()
 
 
 def study(spec, executor) -> tuple[float, float, float, float]:
@@ -104,6 +123,7 @@ def run(points: int = 8, duration: float = 5.0, repeats: int = 3,
     if defaults:
         variants.update(one_default=(1, {}), two_default=(2, {}))
     times: dict[str, list] = {k: [] for k in ("direct", "serial", *variants)}
+    fit: dict[int, list[float]] = {}
     for _ in range(repeats):
         times["direct"].append(direct(spec))
         times["serial"].append(study(spec, Serial()))
@@ -112,11 +132,25 @@ def run(points: int = 8, duration: float = 5.0, repeats: int = 3,
             # this process, and another cluster's idle scheduler would count in its CPU
             t0 = time.perf_counter()
             with local_cluster(workers, config) as cluster:
-                study(warm, DaskExecutor(cluster.scheduler_address))   # workers' imports
+                address = cluster.scheduler_address
+                _cluster_cpu(address)                                 # its client, now
+                study(warm, DaskExecutor(address))                    # workers' imports
                 startup.setdefault(name, []).append(time.perf_counter() - t0)
-                times[name].append(study(spec, DaskExecutor(cluster.scheduler_address)))
+                times[name].append(study(spec, DaskExecutor(address)))
+                if name == "one":                 # the engine's own cost: fixed and per point
+                    for m in FIT_POINTS:
+                        fit.setdefault(m, []).append(
+                            study(make_spec(m, FIT_DURATION), DaskExecutor(address))[1])
+                _close_client(address)
     startup = {k: median(v) for k, v in startup.items()}
-    return summarise(times, n, duration, repeats, startup)
+    out = summarise(times, n, duration, repeats, startup)
+    # the 1-worker study's CPU against its number of points, at FIT_DURATION (the compute
+    # next to nothing): a + b N, a the cost per study, b per point
+    (n1, c1), (n2, c2) = ((m, median(v)) for m, v in sorted(fit.items()))
+    per_point = (c2 - c1) / (n2 - n1)
+    out.update(engine_fixed_s=c1 - per_point * n1, engine_per_point_s=per_point,
+               engine_per_point_ratio=per_point / (out["cpu_direct_s"] / n))
+    return out
 
 
 def _paired(times: dict, num: str, den: str, i: int, factor: float = 1.0) -> float:

@@ -11,7 +11,6 @@ table with its reason.
 """
 from __future__ import annotations
 
-import copy
 import itertools
 import json
 import math
@@ -85,7 +84,7 @@ class BaseScenario:
         with_controller_defaults(self._raw)
 
     def data(self, items: tuple[str, ...] | list[str]) -> dict[str, Any]:
-        data = copy.deepcopy(self._raw)
+        data = plain_copy(self._raw)
         for item in items:
             key, value = parse_set(item)
             apply_override(data, key, value)
@@ -97,6 +96,16 @@ class BaseScenario:
         scenario = scenario_from_values(data)
         check_steps(scenario.values, self.max_steps)
         return data, scenario
+
+
+def plain_copy(value: Any) -> Any:
+    """A copy of YAML data (mappings, lists, scalars), several times faster than
+    ``copy.deepcopy``, which a study pays once per point."""
+    if isinstance(value, dict):
+        return {k: plain_copy(v) for k, v in value.items()}
+    if isinstance(value, list):
+        return [plain_copy(v) for v in value]
+    return value
 
 
 def _why(err: ConfigError) -> str:
