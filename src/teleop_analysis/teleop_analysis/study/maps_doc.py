@@ -50,6 +50,8 @@ class MapGrid:
     theory: np.ndarray
     source: str
     limit: float
+    own_rt: float = math.nan          # s, the scenario's own round trip
+    own_pass: np.ndarray | None = None   # 1.0: the run at own_rt passes the criterion
 
 
 def _label(group: Sequence[str]) -> str:
@@ -68,7 +70,7 @@ def grid(spec: StudySpec, result: StudyResult) -> MapGrid:
     gx, gy = spec.groups
     xs, ys = list(spec.axes[gx[0]]), list(spec.axes[gy[0]])
     shape = (len(ys), len(xs))
-    ok, capped, bounded, bcapped, theory = (np.full(shape, MISSING) for _ in range(5))
+    ok, capped, bounded, bcapped, theory, own = (np.full(shape, MISSING) for _ in range(6))
     fail = np.full(shape, "", dtype=object)
     source = ""
     for row in result.rows:
@@ -82,6 +84,7 @@ def grid(spec: StudySpec, result: StudyResult) -> MapGrid:
         b = row["max_round_trip_bounded_rt"]
         bounded[i, j] = 0.0 if b is None else b
         bcapped[i, j] = float(row["max_round_trip_bounded_fail_rt"] is None)
+        own[i, j] = float(row["failure"] == "")
         fail[i, j] = row["max_round_trip_fail_mode"] or ""
         theory[i, j] = _value(row["theory_round_trip_bound_rt"])
         # the analysis, without the per-point detail after its name
@@ -89,8 +92,9 @@ def grid(spec: StudySpec, result: StudyResult) -> MapGrid:
     controller = dict(item.split("=", 1) for item in spec.overrides
                       if item.startswith("controller="))["controller"]
     limit = next(s.params["max"] for s in spec.searches if s.name == "max_round_trip")
+    ch = BaseScenario(spec.scenario).resolve(spec.overrides)[1].values["channel"]
     return MapGrid(controller, _label(gx), _label(gy), xs, ys, ok, capped, bounded, bcapped,
-                   fail, theory, source, limit)
+                   fail, theory, source, limit, ch["T1"] + ch["T2"], own)
 
 
 def _ms(v: float) -> str:
@@ -126,6 +130,14 @@ def findings(m: MapGrid) -> list[str]:
         else:
             out.append(f"The others hold to between {_ms(m.ok[i, j])} ms ({_at(m, i, j)}) "
                        f"and {_ms(m.ok[k, l_])} ms ({_at(m, k, l_)}).")
+    if m.own_pass is not None:
+        gap = done & (m.own_pass == 1) & (m.ok < m.own_rt)
+        if gap.any():
+            out.append(f"**At {int(gap.sum())} pairs the run at the scenario's own "
+                       f"{m.own_rt * 1e3:.0f} ms passes although the bisection found a "
+                       f"failure below it**: there the passing round trips are not one "
+                       f"interval from one sample up, and the number shown is not the "
+                       f"largest that passes.")
     failing = done & (m.capped == 0)
     lost = failing & (m.bounded > m.ok)
     if lost.any():
