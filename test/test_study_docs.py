@@ -121,7 +121,11 @@ def test_local_cluster_settings_and_batches():
         assert sorted(out) == [(i, -i) for i in range(10)]
 
 
-@pytest.mark.parametrize("name", sorted(p.name for p in (REPO / "studies").glob("*.yaml")))
+GAINS = REPO / "studies" / "tuned_gains.yaml"      # an output of the tuning, not a spec
+
+
+@pytest.mark.parametrize("name", sorted(p.name for p in (REPO / "studies").glob("*.yaml")
+                                        if p != GAINS))
 def test_every_shipped_spec_is_valid(name):
     spec = load_spec(REPO / "studies" / name)
     check_axes(spec, BaseScenario(spec.scenario))      # every axis value on the scenario
@@ -180,3 +184,17 @@ def test_committed_study_documents_match_their_scenario_and_spec_files():
     from teleop_analysis import provenance
     folder = REPO / "docs" / "studies"
     assert provenance.stale(folder, REPO) == [], "regenerate with `make studies`"
+
+
+def test_tuned_gains_are_set_items_of_the_scenario():
+    gains = yaml.safe_load(GAINS.read_text())
+    assert sorted(gains) == sorted(maps_doc.SCHEMES)
+    for controller, items in gains.items():
+        sc = load_scenario(CONFIG, overrides=[f"controller={controller}", *items])
+        for item in items:
+            key, value = item.split("=")
+            section, name = key.rsplit(".", 1)
+            got = sc.values
+            for part in section.split("."):
+                got = got[part]
+            assert got[name] == float(value)
