@@ -7,7 +7,8 @@ direct ``run_reference`` calls (the scenario loaded, the run, its metrics): in p
 done, before the clock starts; the start-up is reported apart; one cluster alive at a time,
 started anew for each measurement). Efficiency = T(1 worker) /
 (2 T(2 workers)). CPU seconds too: this process (the driver, which holds the local
-scheduler) plus every worker and nanny process whole over the study (``Client.run`` of
+scheduler and, on a LocalCluster, the nannies) plus every worker process (and nanny
+process elsewhere) whole over the study (``Client.run`` of
 ``time.process_time`` before and after: their event loops, heartbeats and result transfers
 count, not only the points' own compute), against the direct calls' CPU. Less sensitive to
 a loaded machine than the wall clock, but not immune: the clusters' idle CPU (a few % of a
@@ -73,13 +74,16 @@ _CLIENTS: dict = {}     # address -> the measuring client, kept open for the clu
 
 def _cluster_cpu(address: str) -> float:
     """CPU s so far of every worker and nanny process of the cluster at ``address`` (through
-    one client kept open: no connection of its own inside a measured interval)."""
+    one client kept open: no connection of its own inside a measured interval); a nanny in
+    this process (a LocalCluster's) is in this process's CPU already."""
     from distributed import Client
     if address not in _CLIENTS:
         _CLIENTS[address] = Client(address, timeout="10s")
     c = _CLIENTS[address]
+    # a LocalCluster's nannies live in this process, whose CPU is counted already
+    elsewhere = any(pid != os.getpid() for pid in c.run(os.getpid, nanny=True).values())
     return (sum(c.run(time.process_time).values())
-            + sum(c.run(time.process_time, nanny=True).values()))
+            + (sum(c.run(time.process_time, nanny=True).values()) if elsewhere else 0.0))
 
 
 def _close_client(address: str) -> None:
