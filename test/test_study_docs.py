@@ -198,3 +198,14 @@ def test_tuned_gains_are_set_items_of_the_scenario():
             for part in section.split("."):
                 got = got[part]
             assert got[name] == float(value)
+
+
+def test_round_trip_search_at_a_sample_time_above_1_ms(tmp_path):
+    spec = spec_from_mapping({
+        "scenario": str(CONFIG), "set": ["controller=pd", "dt=0.002", *SHORT],
+        "axes": {"pd.b_s": [1.0]}, "metrics": ["tracking_rms"],
+        "search": {"max_round_trip": {"max": 0.04, "resolution": 0.02}}})
+    row = run_study(spec, cache=tmp_path).rows[0]
+    assert row["status"] == "ok", row["reason"]
+    n = row["max_round_trip_ok_rt"] / (2 * 0.002)          # whole samples each way
+    assert n >= 1 and abs(n - round(n)) < 1e-9

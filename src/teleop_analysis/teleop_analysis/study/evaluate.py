@@ -71,10 +71,15 @@ def run_point(scenario) -> dict[str, Any]:
 def search_max_round_trip(data: Mapping[str, Any], controller: str,
                           params: Mapping[str, float]) -> dict[str, Any]:
     """The largest round trip that passes the comparison's criterion, by its bisection."""
+    dt = float(data["dt"])
+
     def make_scenario(t1: float, t2: float):
+        # max_delay reads the sample time off a scenario at T1 = T2 = 1 ms, shorter than one
+        # sample when dt > 1 ms: that probe gets one sample instead (its bisection's own
+        # delays are whole samples, at least one, and stay as they are)
         d = copy.deepcopy(dict(data))
-        apply_override(d, "channel.T1", t1)
-        apply_override(d, "channel.T2", t2)
+        apply_override(d, "channel.T1", max(t1, dt))
+        apply_override(d, "channel.T2", max(t2, dt))
         return scenario_from_values(d)
     r = max_delay(make_scenario, controller, max_rt=params["max"],
                   resolution_rt=params["resolution"])
