@@ -106,9 +106,9 @@ def _findings(label: str, c: Curve) -> str:
     same = {(o, cap, v, t, h) for o, cap, v, t, h in zip(c.ok_rt, c.capped, c.verdict,
                                                          c.tracking, c.hold)}
     if len(same) == 1:
-        return (f"- **{c.scheme}**: the runs differ (in the estimates it records), but the "
-                f"largest stable round trip, the verdict, the tracking and the held force "
-                f"are the same at every value: {_ms(c.ok_rt[0])} ms"
+        return (f"- **{c.scheme}**: the trajectories differ (in columns beyond these "
+                f"measures), but the largest stable round trip, the verdict, the tracking and "
+                f"the held force are the same at every value: {_ms(c.ok_rt[0])} ms"
                 f"{' (the limit)' if c.capped[0] else ''}, "
                 f"{c.verdict[0] or 'ok'}, {_num(c.tracking[0], 1e3)} mrad.")
     parts = []
