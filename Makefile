@@ -62,8 +62,8 @@ test: lint
 test-realtime: venv
 	$(VPY) -m pytest -q -m realtime_host test
 
-# the real-time launch with both robots external (teleop-robot): not yet reliable on a
-# loaded machine (docs/hardware.md), so kept out of `make test`
+# the real-time launch with both robots external (teleop-robot): five real-time processes
+# at 1 kHz need a machine that holds them (docs/hardware.md), so kept out of `make test`
 test-external: venv
 	$(VPY) -m pytest -q -m external test
 
@@ -82,21 +82,23 @@ demo: venv
 	@echo "  the timeline is the simulated time); PlotJuggler: docs/plotjuggler_layout.xml"
 
 report: venv
-	$(VENV)/bin/teleop-report
+	$(VENV)/bin/teleop-report --reuse-bags
 
 # 45 lock-step launches (the five one-sample-delay ones take most of the time), then the
 # bisection, a grid and the Bode runs on the reference simulator: 20 min measured on the
 # shared 2-core machine at a load average of 6-10 (docs/report/COMPARISON.md, Wall time)
 compare: venv
-	$(VENV)/bin/teleop-compare
+	$(VENV)/bin/teleop-compare --reuse-bags --bags docs/report/bags
 
 # Every generated document (REPORT.md, COMPARISON.md, NJOINT.md and their CSVs) in one
 # command, a progress line per run; each records its scenario and code hashes and its
-# command in docs/report/provenance.json (test/test_provenance.py checks them).
+# command in docs/report/provenance.json (test/test_provenance.py checks them). A run whose bag
+# under docs/report/bags/ was recorded from the same resolved scenario by the same recording
+# code is read again instead of launched (teleop_analysis.recorded).
+# teleop-report writes NJOINT.md and its CSVs from the same 2-DOF runs as REPORT.md's section.
 docs: venv
-	$(VENV)/bin/teleop-report
-	$(VENV)/bin/teleop-compare
-	$(VPY) -m teleop_analysis.njoint_report
+	$(VENV)/bin/teleop-report --reuse-bags
+	$(VENV)/bin/teleop-compare --reuse-bags --bags docs/report/bags
 
 # The shipped studies' documents (docs/studies/*.md, their figures, tables and provenance
 # record): every spec's points on a local Dask cluster, cached under build/studies/ (a rerun

@@ -12,10 +12,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from teleop_analysis import h1
 from teleop_analysis.report import claims, metrics, plan, stability, transparency
 from teleop_analysis.report.cli import main as report_main
 from teleop_analysis.report.metrics import RunMetrics, Setting
 from teleop_runs.phases import Windows
+from teleop_runs.metrics.residuals import delayed, impedance_residuals
 from teleop_analysis.report.results import ReportRuns, RunOutcome
 from teleop_analysis.report.tables import markdown_table, MD_SHORT, csv_row
 from teleop_analysis.report.verdicts import (THRESHOLDS, check_contact, check_estimation,
@@ -42,30 +44,34 @@ def test_impedance_residuals_vanish_on_trajectories_that_meet_the_targets():
     """x_m, f_h, f_e and x_s built to satisfy (17) and (22) exactly: the residuals are the
     O(dt²) of the central difference."""
     st = _setting()
+    sc = load_scenario(case="nominal", controller="impedance")     # T1 = T2 = 50 ms, dt 1 ms
+    assert (sc.d1, sc.d2, sc.dt) == (st.d1, st.d2, st.dt)
+    assert tuple(sc.values["master"]["impedance"].values()) == st.master
+    assert tuple(sc.values["slave"]["impedance"].values()) == st.slave
     t = np.arange(20000) * DT
     w = 2.0
     x_m, v_m, a_m = np.sin(w * t), w * np.cos(w * t), -w * w * np.sin(w * t)
     f_e = 1.0 + 0.5 * np.cos(3.0 * t)
     mb, cb, kb = st.master
-    f_e_T = metrics.delayed(f_e, st.d2)
+    f_e_T = delayed(f_e, st.d2)
     f_h = mb * a_m + cb * v_m + kb * x_m + st.kf * f_e_T           # (17) holds
     xt = 0.01 * np.sin(4.0 * t)                                      # x̃, chosen
     mbs, cbs, kbs = st.slave
     f_e2 = -(mbs * (-16.0 * xt) + cbs * 0.04 * np.cos(4.0 * t) + kbs * xt)   # (22) holds
-    x_s = st.kp * metrics.delayed(x_m, st.d1) + xt
-    v_s = st.kp * metrics.delayed(v_m, st.d1) + 0.04 * np.cos(4.0 * t)
+    x_s = st.kp * delayed(x_m, st.d1) + xt
+    v_s = st.kp * delayed(v_m, st.d1) + 0.04 * np.cos(4.0 * t)
     cols = {"x_m": x_m, "v_m": v_m, "f_h": f_h, "x_s": x_s, "v_s": v_s, "f_e": f_e}
-    i_m, _ = metrics.impedance_residuals(cols, st)
+    i_m, _ = impedance_residuals(cols, sc)
     cols["f_e"] = f_e2
-    cols["f_h"] = mb * a_m + cb * v_m + kb * x_m + st.kf * metrics.delayed(f_e2, st.d2)
-    _, i_s = metrics.impedance_residuals(cols, st)
+    cols["f_h"] = mb * a_m + cb * v_m + kb * x_m + st.kf * delayed(f_e2, st.d2)
+    _, i_s = impedance_residuals(cols, sc)
     inner = slice(200, -200)
     assert np.isnan(i_m[:50]).all()                                  # f_e(t − T2) unknown
     assert np.nanmax(np.abs(i_m[inner])) < 1e-5
     assert np.nanmax(np.abs(i_s[inner])) < 1e-5
     # and they see a violation: 0.1 N·m more operator force than the target asks for
     cols["f_h"] = cols["f_h"] + 0.1
-    i_m, _ = metrics.impedance_residuals(cols, st)
+    i_m, _ = impedance_residuals(cols, sc)
     assert np.nanmean(i_m[inner]) == pytest.approx(-0.1, abs=1e-5)
 
 
@@ -78,14 +84,14 @@ def test_h1_recovers_a_discrete_filter_exactly_and_coherence_flags_noise():
     y = np.zeros_like(u)
     for k in range(1, len(u)):
         y[k] = a * y[k - 1] + b * u[k - 1]
-    fr = transparency.h1_estimate(u, y, DT, ex.t_start, ex.base, ex.harmonics)
+    fr = h1.h1_estimate(u, y, DT, ex.t_start, ex.base, ex.harmonics)
     z = np.exp(-1j * fr.omega * DT)
     exact = b * z / (1 - a * z)
     assert fr.segments == 4 and fr.samples_per_segment == round(2 * np.pi / (ex.base * DT))
     np.testing.assert_allclose(fr.H, exact, rtol=1e-9)
     assert fr.coherence.min() > 1 - 1e-9
     noisy = y + np.random.default_rng(1).normal(0.0, 0.2 * y.std(), y.shape)
-    fn = transparency.h1_estimate(u, noisy, DT, ex.t_start, ex.base, ex.harmonics)
+    fn = h1.h1_estimate(u, noisy, DT, ex.t_start, ex.base, ex.harmonics)
     assert fn.coherence.min() < 0.999
     assert np.max(np.abs(fn.H - exact) / np.abs(exact)) < 0.3
 
@@ -103,7 +109,7 @@ def test_h1_measures_the_impedance_of_a_mass_damper_driven_through_the_operator(
     for k in range(n):
         v[k], f[k] = st.v, hand(k * DT, st.x, st.v)
         st = rk4_step(plant, st, k * DT, DT, 0.0, hand)
-    fr = transparency.h1_estimate(v, f, DT, ex.t_start, ex.base, ex.harmonics)
+    fr = h1.h1_estimate(v, f, DT, ex.t_start, ex.base, ex.harmonics)
     np.testing.assert_allclose(fr.H, plant.m * 1j * fr.omega + plant.c, rtol=2e-3)
 
 
@@ -149,9 +155,12 @@ GOOD = {"tracking_rms_free_motion_rad": 1e-4, "contact_onsets": 1.0, "settling_t
         "held_force_std_Nm": 1e-3, "peak_force_onset_Nm": 6.6,
         "peak_penetration_onset_rad": 0.0066, "f_h_rel_error": 0.02, "f_e_rel_error": 0.02,
         "f_h_rms_error_Nm": 0.08, "f_e_rms_error_Nm": 0.08,
-        **{f"x_s_deviation_{w}_rad": 0.0 for w in metrics.WINDOWS}}
+        "f_e_error_onset_Nm": 0.2, "f_e_error_held_Nm": 2e-5,
+        "peak_alpha_m_Nm": 0.5, "peak_alpha_s_Nm": 1.2,
+        **{f"x_s_deviation_{w}_rad": 0.0 for w in metrics.WINDOWS},
+        **{f"impedance_residual_slave_rms_{w}_Nm": 1e-3 for w in metrics.WINDOWS}}
 LIMIT_CYCLE = {"contact_onsets": 8.0, "settling_time_s": float("nan"), "held_contact_fraction": 0.8,
-               "f_h_rel_error": 0.3, "f_e_rel_error": 0.3}
+               "f_h_rel_error": 0.3, "f_e_rel_error": 0.3, "f_e_error_held_Nm": 2.0}
 
 
 def _outcome(case, controller, delay, *, diverged_at=None, phi=None, **values):
@@ -196,7 +205,7 @@ def test_tracking_and_contact_follow_the_windows_and_the_sweeps():
     runs.sweep[("smc", 200.0)] = _outcome("nominal", "smc", 200, diverged_at=12.5,
                                           tracking_rms_free_motion_rad=0.5)
     cl = claims.judge(runs, 1.5, "T1 = T2 = 50 ms")
-    assert len(cl) == 7
+    assert len(cl) == 10
     v1 = _claim(cl, "Free-motion tracking").verdict
     assert v1.startswith("**holds only when T1 = T2 ≤ 50 ms**") and "fails at 200" in v1
     assert any("diverged at 12.50 s" in ln for ln in _claim(cl, "Free-motion").numbers)
@@ -233,7 +242,9 @@ def test_each_threshold_rejects_a_counter_example_and_accepts_a_good_run():
     """Claim 1: the nominal runs' free-motion tracking passes, a run that lets the release
     transient in (the old window, 1.07 mrad) fails; claims 3 and 4: an impact bounce at the
     onset passes, a loss of contact in the held window fails, so does a force that never
-    settles; claim 5: 2 % estimation error passes, 30 % fails."""
+    settles; claim 5: 2 % estimation error passes, 30 % of f_h fails, and so does an f_e
+    estimate 20 % of the held force off at the contact onset (the whole-run RMS would not
+    show it)."""
     lim = THRESHOLDS["tracking"] * 1.5
     for v, ok in ((1.86e-7, True), (1.28e-5, True), (1.07e-3, False)):
         r = _outcome("nominal", "smc", 50, tracking_rms_free_motion_rad=v)
@@ -244,7 +255,66 @@ def test_each_threshold_rejects_a_counter_example_and_accepts_a_good_run():
     assert check_contact(lost).passed is False
     assert check_contact(_outcome("nominal", "smc", 50, **LIMIT_CYCLE)).passed is False
     assert check_estimation(_outcome("nominal", "smc", 50)).passed is True
-    assert check_estimation(_outcome("nominal", "smc", 50, f_e_rel_error=0.3)).passed is False
+    assert check_estimation(_outcome("nominal", "smc", 50, f_h_rel_error=0.3)).passed is False
+    late = _outcome("nominal", "smc", 50, f_e_error_onset_Nm=0.2 * 6.9, f_e_rel_error=0.02)
+    assert check_estimation(late).passed is False
+
+
+def test_fig4_claim_needs_a_large_growth_that_fails_the_tracking_criterion():
+    """Claim 8 accepts off-nominal tracking 139× and 36× the nominal run's (both failing
+    claim 1's 0.15 mrad) and rejects a case that grows only 5× (within the criterion)."""
+    runs = _runs()
+    nominal = dict(tracking_rms_free_motion_rad=1.28e-5)
+    runs.matrix[("nominal", "impedance")] = _outcome("nominal", "impedance", 50, **nominal)
+    runs.matrix[("over", "impedance")] = _outcome("over", "impedance", 50,
+                                                  tracking_rms_free_motion_rad=1.77e-3)
+    runs.matrix[("under", "impedance")] = _outcome("under", "impedance", 50,
+                                                   tracking_rms_free_motion_rad=4.55e-4)
+    v = _claim(claims.judge(runs, 1.5, "x"), "Fig. 4").verdict
+    assert v.startswith("**holds**") and "138× (over)" in v and "35.5× (under)" in v
+    runs.matrix[("under", "impedance")] = _outcome("under", "impedance", 50,
+                                                   tracking_rms_free_motion_rad=6.4e-5)
+    v = _claim(claims.judge(runs, 1.5, "x"), "Fig. 4").verdict
+    assert v.startswith("**does not hold**: under")
+
+
+def test_sliding_impedance_claim_compares_the_target_residuals():
+    """Claim 9 holds when smc's slave residual is at most the impedance law's everywhere and
+    fails when it is larger in one case-window."""
+    runs = _runs(**{f"impedance_residual_slave_rms_{w}_Nm": 5e-4 for w in metrics.WINDOWS})
+    assert _claim(claims.judge(runs, 1.5, "x"), "The desired impedance").verdict.startswith(
+        "**holds**")
+    runs.matrix[("over", "smc")] = _outcome("over", "smc", 50, **{
+        "impedance_residual_slave_rms_held_contact_Nm": 2e-3})
+    cl = _claim(claims.judge(runs, 1.5, "x"), "The desired impedance")
+    assert cl.verdict.startswith("**does not hold**") and "in 1 of 6 case-windows" in cl.verdict
+
+
+def test_gain_condition_claim_checks_the_measured_alpha_against_k_g():
+    """Claim 10 passes with max |α| 1.2 N·m < K_g = 2 N·m and fails at 2.5 N·m."""
+    runs = _runs()
+    cl = _claim(claims.judge(runs, 1.5, "x"), "The switching gains")
+    assert cl.verdict.startswith("**holds**") and "largest 1.2 N·m" in cl.verdict
+    runs.matrix[("under", "smc")] = _outcome("under", "smc", 50, peak_alpha_s_Nm=2.5)
+    v = _claim(claims.judge(runs, 1.5, "x"), "The switching gains").verdict
+    assert v.startswith("**does not hold**") and "1 of 6 side-runs" in v
+
+
+def test_sliding_disturbance_of_a_known_surface():
+    """α = −(m ṡ + K_g sat(s/φ)): for s(t) = a t on a smc run the peak |α| after the
+    reaching time is m a + K_g min(1, a t_end / φ)."""
+    sc = load_scenario(case="nominal", controller="smc")
+    t = np.arange(0, 3.0, sc.dt)
+    a = 0.1
+    cols = {"t": t, "s_m": a * t, "s_s": a * t}
+    am, as_ = metrics.sliding_disturbance(cols, sc)
+    v = sc.values
+    for got, side in ((am, "master"), (as_, "slave")):
+        m, k_g, phi = v[side]["plant"]["m"], v[side]["sliding"]["k_g"], v[side]["sliding"]["phi"]
+        assert got == pytest.approx(m * a + k_g * min(1.0, a * t[-1] / phi), rel=1e-9)
+    imp = load_scenario(case="nominal", controller="impedance")
+    assert metrics.sliding_disturbance(cols, imp)[1] == pytest.approx(v["slave"]["plant"]["m"] * a)
+    assert all(math.isnan(x) for x in metrics.sliding_disturbance({"t": t}, sc))
 
 
 def test_robustness_is_judged_comparatively_with_the_ratio():
@@ -333,7 +403,7 @@ FIGURES = ["fig3.png", "fig4.png", "fig5.png", "fig6.png", "contact.png", "sweep
 TABLES = ["REPORT.md"] + [f"{n}.{x}" for n in ("metrics", "windows", "contact", "impedance",
                                                 "sweep", "phi_sweep", "stability",
                                                 "transparency") for x in ("md", "csv")] \
-    + ["robustness.csv"]
+    + ["robustness.csv", "ablation.csv"]
 
 
 @pytest.fixture(scope="module")
@@ -351,8 +421,10 @@ def test_report_writes_every_file_and_every_figure_is_an_image(generated):
         assert (out / name).is_file() and (out / name).stat().st_size > 0, name
     bags = sorted(p.name for p in (out / "bags").glob("*.mcap")
                   if not p.name.startswith("planar2_"))       # the 2-DOF ones: below
-    # 6 Table 2, 2 sweep (10 ms), 1 φ (0.05), 2 stability (2 and 58 ms), 4 transparency
-    assert len(bags) == 15, bags
+    # 6 Table 2, 2 sweep (10 ms), 1 φ (0.05), 2 stability (2 and 58 ms), 4 transparency,
+    # 4 observer ablation
+    assert len(bags) == 19, bags
+    assert sum("_true_observer" in b for b in bags) == 4, bags
     assert "nominal_smc_T50ms_exc_wall.mcap" in bags and "nominal_smc_T58ms.mcap" in bags
     for name in FIGURES:
         data = (out / name).read_bytes()
@@ -420,3 +492,37 @@ def test_report_includes_the_2dof_experiment_with_measured_numbers(generated):
         assert "DIVERGED at 0." in rows[f"{ctrl}, over"][1], rows[f"{ctrl}, over"]
     assert "### Stability for n joints" in section and "### Verdict" in section
     assert "The paper's n-DOF statement" in section and "(not run: --no-max-delay)" in section
+    # NJOINT.md and its CSVs are written from the same runs as this section
+    njoint = (out / "NJOINT.md").read_text()
+    assert njoint.startswith("# The 2-DOF experiment")
+    assert njoint.split("\n", 1)[1].strip() in text
+    with open(out / "njoint_metrics.csv") as fh:
+        names = [row["name"] for row in csv.DictReader(fh)]
+    assert set(names) == {n[:-len(".mcap")] for n in expected}
+    with open(out / "njoint_phi_sweep.csv") as fh:
+        from teleop_analysis.report.plan import DEFAULT_PHIS
+        assert [float(r["phi_radps"]) for r in csv.DictReader(fh)] == list(DEFAULT_PHIS)
+    import json
+    record = json.loads((out / "provenance.json").read_text())
+    assert {"NJOINT.md", "njoint_metrics.csv", "njoint_phi_sweep.csv"} <= set(record)
+
+
+def test_the_observer_ablation_states_the_share_of_the_deviation():
+    """Claim 2's mechanism: a case deviating 2.5 mrad that deviates 0.3 mrad with the slave
+    observer's model at the true plant owes 88 % of its deviation to the observer."""
+    runs = _runs(x_s_deviation_free_motion_rad=0.0025)
+    for c in CASES:
+        if c != "nominal":
+            runs.matrix[(c, "impedance")] = _outcome(c, "impedance", 50,
+                                                     x_s_deviation_free_motion_rad=0.0025)
+            for k in CONTROLLERS[:2]:
+                runs.ablation[(c, k)] = _outcome(c, k, 50, x_s_deviation_free_motion_rad=3e-4)
+    assert claims.observer_share(runs.matrix[("over", "smc")],
+                                 runs.ablation[("over", "smc")]) == pytest.approx(0.88)
+    cl = _claim(claims.judge(runs, 1.5, "x"), "Robustness")
+    assert cl.verdict.startswith("**does not hold**")
+    assert "accounts for 88.0 % (over), 88.0 % (under) of the smc run's deviation" in cl.verdict
+    assert any(ln.startswith("over: impedance: free-motion deviation 0.0025 rad → 0.0003 rad")
+               for ln in cl.numbers)
+    runs.ablation.clear()
+    assert "ablation" not in _claim(claims.judge(runs, 1.5, "x"), "Robustness").verdict

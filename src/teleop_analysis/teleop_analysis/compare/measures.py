@@ -6,13 +6,15 @@ final rest [t_fall + fall_time, end] is the window of the drift. Units: rad, N·
 """
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, fields
 from collections.abc import Mapping
 
 import numpy as np
 
 from teleop_runs.criteria import CRITERIA
 from teleop_runs.kinds import compute_metrics
+from teleop_runs.metrics.one_dof import Metrics
+from teleop_runs.metrics.residuals import delayed, impedance_residuals
 from teleop_runs.phases import PathTimes, Windows, phase_windows
 
 PASSIVE_TOL = 1e-6         # J: min network energy >= -this counts as no deficit
@@ -58,11 +60,38 @@ def own_energy_margin(cols: Mapping[str, np.ndarray]) -> float:
     return float("nan")
 
 
-def _delayed(x: np.ndarray, d: int) -> np.ndarray:
-    out = np.full_like(x, np.nan)
-    if d < len(x):
-        out[d:] = x[:len(x) - d]
-    return out
+@dataclass(frozen=True)
+class PassivityActivity:
+    """TDPA's passivity controllers (PCs) in one window, from their telemetry
+    (teleop_control.tdpa); every field NaN for a controller without them."""
+
+    energy_m: float        # J, dissipated by the master's PC (rise of its e_pc)
+    energy_s: float        # J, dissipated by the slave's PC
+    active_m: float        # share of the window's samples with α > 0
+    active_s: float        # share with β > 0
+    force_m: float         # N·m, mean of the master PC's term α v_m in the displayed force
+    received_m: float      # N·m, mean of the displayed force before it, f_disp − α v_m
+
+
+def passivity_activity(cols: Mapping[str, np.ndarray], window: np.ndarray
+                       ) -> PassivityActivity:
+    """:class:`PassivityActivity` over ``window`` (a bool mask over the samples): the
+    displayed force is F_md = F_s^T + α v_m (teleop_control.tdpa_core.impedance_pc), so
+    ``received_m + force_m`` is the mean displayed force exactly."""
+    nan = float("nan")
+    if "e_pc_m" not in cols or not np.any(window):
+        return PassivityActivity(nan, nan, nan, nan, nan, nan)
+    idx = np.flatnonzero(window)
+    i, j = idx[0], idx[-1]
+
+    def rise(c: str) -> float:
+        e = np.asarray(cols[c])
+        return float(e[j] - (e[i - 1] if i > 0 else 0.0))
+    alpha, beta = np.asarray(cols["alpha"])[idx], np.asarray(cols["beta"])[idx]
+    term = alpha * np.asarray(cols["v_m"])[idx]
+    return PassivityActivity(rise("e_pc_m"), rise("e_pc_s"), float(np.mean(alpha > 0)),
+                             float(np.mean(beta > 0)), float(np.mean(term)),
+                             float(np.mean(np.asarray(cols["f_disp"])[idx] - term)))
 
 
 def _rms(x: np.ndarray) -> float:
@@ -76,34 +105,25 @@ def _mean(x: np.ndarray) -> float:
 
 def target_residuals(cols: Mapping[str, np.ndarray], scenario, controller: str
                      ) -> tuple[float, float]:
-    """RMS residuals (N·m) of the paper's targets with the true forces, for the controllers
-    that have them (impedance, smc): master m̄ẍ + c̄ẋ + k̄x - (f_h - kf f_e^T), slave
-    m̄ x̃'' + c̄ x̃' + k̄ x̃ + f_e, x̃ = x_s - kp x_m^T; accelerations by central differences.
-    (NaN, NaN) for the others (no target impedance)."""
+    """RMS over the run (N·m) of the paper's target residuals I_m, I_s
+    (:func:`teleop_runs.metrics.residuals.impedance_residuals`), for the controllers that
+    have them (impedance, smc); (NaN, NaN) for the others (no target impedance)."""
     if controller not in ("impedance", "smc"):
         return float("nan"), float("nan")
-    dt = scenario.dt
-    im, is_ = scenario.values["master"]["impedance"], scenario.values["slave"]["impedance"]
-    x_m, v_m, f_h = (np.asarray(cols[c]) for c in ("x_m", "v_m", "f_h"))
-    x_s, v_s, f_e = (np.asarray(cols[c]) for c in ("x_s", "v_s", "f_e"))
-    a_m, a_s = np.gradient(v_m, dt), np.gradient(v_s, dt)
-    r_m = (im["m_bar"] * a_m + im["c_bar"] * v_m + im["k_bar"] * x_m
-           - (f_h - scenario.kf * _delayed(f_e, scenario.d2)))
-    d1, kp = scenario.d1, scenario.kp
-    xt = x_s - kp * _delayed(x_m, d1)
-    vt = v_s - kp * _delayed(v_m, d1)
-    at = a_s - kp * _delayed(a_m, d1)
-    r_s = is_["m_bar"] * at + is_["c_bar"] * vt + is_["k_bar"] * xt + f_e
-    skip = np.arange(len(x_m)) > max(d1, scenario.d2) + 2
-    return _rms(r_m[skip]), _rms(r_s[skip])
+    i_m, i_s = impedance_residuals(cols, scenario)
+    return _rms(i_m), _rms(i_s)
 
 
 @dataclass
 class RunMeasures:
-    """Everything the comparison reports for one run."""
+    """Everything the comparison reports for one run: ``metrics`` (the shared metrics of
+    every document, :class:`teleop_runs.metrics.one_dof.Metrics`), the comparison's own
+    figures, and the shared ones again under the short names its tables use
+    (:data:`SHARED_ALIASES`; the CSV writes only ``metrics.columns()`` for them)."""
 
+    metrics: Metrics               # the one accumulator's metrics of this run
     tracking_rms: float            # rad, free motion: x_s - kp x_m(t - T1)
-    onsets: int                    # contact onsets (first touch plus re-contacts after bounces)
+    onsets: int                    # contact onsets before the path withdraws
     bounces: int                   # impact bounces: onsets after the first in the onset phase
     onset_time: float              # s, first contact
     settling_time: float           # s after the onset (NaN: never settles)
@@ -124,11 +144,31 @@ class RunMeasures:
     energy_min: float              # J, min of the network energy (<0: a deficit)
     energy_final: float            # J
     own_margin: float              # J, the scheme's own accounting (wave, tdpa)
+    pc_energy_held_m: float        # J, tdpa: dissipated by the master's PC in held contact
+    pc_energy_held_s: float        # J, tdpa: dissipated by the slave's PC in held contact
+    pc_active_held_m: float        # tdpa: share of the held window with α > 0
+    pc_active_held_s: float        # tdpa: share of the held window with β > 0
+    pc_force_held_m: float         # N·m, tdpa: mean master PC term α v_m, held contact
+    pc_received_held_m: float      # N·m, tdpa: mean displayed force before it (F_s^T)
     diverged: bool
     failure: str                   # "" or diverged / no contact / contact oscillation
 
     def as_dict(self) -> dict:
         return asdict(self)
+
+    def columns(self) -> dict:
+        """The CSV row: the shared metrics under their document names, then the
+        comparison's own figures."""
+        own = {f.name: getattr(self, f.name) for f in fields(self)
+               if f.name != "metrics" and f.name not in SHARED_ALIASES}
+        return {**self.metrics.columns(), **own}
+
+
+# RunMeasures' short names of the shared metrics (values straight from ``metrics``)
+SHARED_ALIASES = ("tracking_rms", "onsets", "bounces", "onset_time", "settling_time",
+                  "peak_penetration", "hold_force_mean", "hold_force_std",
+                  "held_contact_fraction", "force_error_rms", "force_ratio",
+                  "f_e_error_onset", "f_e_error_held", "diverged")
 
 
 def failure_mode(cols: Mapping[str, np.ndarray], scenario, diverged: bool) -> str:
@@ -154,18 +194,17 @@ def measure(cols: Mapping[str, np.ndarray], scenario, controller: str,
     t, f_e = np.asarray(cols["t"]), np.asarray(cols["f_e"])
     x_m, x_s = np.asarray(cols["x_m"]), np.asarray(cols["x_s"])
     w = windows(cols, scenario)
-    contact = f_e > 0.0
-    rises = np.flatnonzero(np.diff(contact.astype(int)) == 1) + 1
-    onsets = int(rises.size + (1 if contact.size and contact[0] else 0))
     held = w.mask("held_contact", t)
     rest = t >= scenario.path.t_fall + scenario.path.fall_time
-    fe_T = scenario.kf * _delayed(f_e, scenario.d2)
+    fe_T = scenario.kf * delayed(f_e, scenario.d2)
     disp = displayed_force(cols, scenario)
     e = network_energy(cols)
     r_m, r_s = target_residuals(cols, scenario, controller)
+    pc = passivity_activity(cols, held)
     kp = scenario.kp
     return RunMeasures(
-        tracking_rms=base.tracking_rms, onsets=onsets, bounces=base.bounces,
+        metrics=base, tracking_rms=base.tracking_rms, onsets=base.contact_onsets,
+        bounces=base.bounces,
         onset_time=base.first_contact, settling_time=base.settling_time,
         peak_penetration=base.peak_penetration, hold_force_mean=base.hold_force_mean,
         hold_force_std=base.hold_force_std, held_contact_fraction=base.hold_contact_fraction,
@@ -178,5 +217,8 @@ def measure(cols: Mapping[str, np.ndarray], scenario, controller: str,
         drift=_mean((x_m - x_s / kp)[rest]),
         residual_m=r_m, residual_s=r_s,
         energy_min=float(e.min()), energy_final=float(e[-1]),
-        own_margin=own_energy_margin(cols), diverged=diverged,
+        own_margin=own_energy_margin(cols), pc_energy_held_m=pc.energy_m,
+        pc_energy_held_s=pc.energy_s, pc_active_held_m=pc.active_m,
+        pc_active_held_s=pc.active_s, pc_force_held_m=pc.force_m,
+        pc_received_held_m=pc.received_m, diverged=diverged,
         failure=failure_mode(cols, scenario, diverged))

@@ -28,14 +28,12 @@ import tempfile
 import threading
 import time
 from dataclasses import dataclass, field
-from datetime import datetime
 from pathlib import Path
 
 from teleop_channel import dds_profile, topics
 from teleop_channel.scheduling import (RECORDER_PRIORITY, RECORDER_PRIORITY_ENV,
                                        realtime_permitted)
-from teleop_scenario.cli import (ArgumentParser, BadInput, Exit, add_scenario_arguments,
-                                 command, scenario_from_args)
+from teleop_scenario.cli import BadInput, Exit, command, scenario_from_args
 
 from teleop_bringup.launch import child_sched
 
@@ -45,15 +43,15 @@ from teleop_bringup.launch.checks import NODES as SUMMARY_NODES, read_summaries,
 from teleop_runs.divergence import describe as describe_divergence, find as find_divergence
 from teleop_scenario.config import ConfigError
 from teleop_scenario.hardware import check_mode
-from teleop_bringup.launch.params import (LATE_WARN, NODES, ROBOT_NODES, ROBOTS,
-                                          with_external_robots, bag_destination, check_foxglove,
-                            parse_node_params, view_params, write_params)
+from teleop_bringup.launch.args import PROG, build_parser, default_bag_path
+from teleop_bringup.launch.params import (LATE_WARN, NODES, ROBOT_NODES,
+                                          bag_destination, check_foxglove, check_operator,
+                                          operator_line, parse_node_params, view_params,
+                                          with_external_robots, write_params)
 from teleop_bringup.launch.timings import format_cpu, format_timings, phase_timings, run_cpu
-from teleop_bringup.view.live import DEFAULT_ADDRESS, parse_address
+from teleop_bringup.view.live import parse_address
 from teleop_bringup.launch.rt_budget import RtBudget, kernel_rt_limit, throttle_hint
 
-PROG = "teleop-launch"
-MODES = ("lockstep", "realtime")
 STATIONS = ("master", "slave", "channel")
 ALL_NODES = {**NODES, **ROBOT_NODES}
 POLL_S = 0.01               # how often the launcher looks at its children
@@ -84,56 +82,6 @@ class LaunchResult:
         parameters before the recorder had created the bag)."""
         note = f"no readable bag ({' '.join(str(err).split())})"
         return note + (f"; {self.error}" if self.error else "")
-
-
-def build_parser() -> ArgumentParser:
-    p = ArgumentParser(
-        prog=PROG, description="Run the distributed teleoperation system (master, slave and "
-        "channel nodes, MCAP recorder) as separate processes and record the run. Exit "
-        "status: 0 done, 1 the run failed (diverged, a node died, a message lost or foreign, "
-        "a full disk: one line says why), 2 bad input, 130 interrupted, 143 terminated.")
-    add_scenario_arguments(p)
-    p.add_argument("--mode", choices=MODES, default="lockstep",
-                   help="lockstep: deterministic, as fast as possible, bit-exact against "
-                        "teleop-sim (default); realtime: 1/dt against the wall clock")
-    p.add_argument("--robots", choices=ROBOTS, default="internal",
-                   help="internal: the simulated plants inside the stations (default); "
-                        "external: each station drives a teleop-robot process over "
-                        "JointState and effort commands, as a ros2_control robot "
-                        "(--mode realtime only; docs/hardware.md)")
-    p.add_argument("--bag", metavar="PATH",
-                   help="bag file (default: bags/<case>_<controller>_<mode>_<time>.mcap; "
-                        ".mcap is appended if missing)")
-    p.add_argument("--timeout", type=float, metavar="S",
-                   help="give up after S wall seconds (default: generous for the mode)")
-    p.add_argument("--quiet", action="store_true", help="no progress bar")
-    p.add_argument("--timings", action="store_true",
-                   help="print where the wall time went (start-up, stepping, finishing, "
-                        "report...) and the CPU time of each process on stderr at the end")
-    p.add_argument("--no-view", dest="view", action="store_false",
-                   help="record the raw topics only, without the per-sample view topics "
-                        "(/teleop/view/..., /clock; see docs/view.md)")
-    p.add_argument("--foxglove", nargs="?", const=DEFAULT_ADDRESS, metavar="[HOST:]PORT",
-                   help=f"serve the view live to Foxglove (WebSocket) at HOST:PORT while "
-                        f"the run lasts (default {DEFAULT_ADDRESS}; HOST defaults to "
-                        f"127.0.0.1: another interface only if named)")
-    p.add_argument("--node-param", dest="node_params", action="append", default=[],
-                   metavar="NODE:NAME=VALUE",
-                   help="an extra ROS parameter for one node (master, slave, channel or "
-                        "recorder), e.g. master:stall_timeout=5 or recorder:flush_period=0.5 "
-                        "(repeatable; checked against the node's parameters before the run)")
-    p.add_argument("--late-bound", type=float, metavar="S",
-                   help="real time: a step that starts more than S after its deadline is "
-                        "late (default: one period, dt)")
-    p.add_argument("--late-warn", type=float, default=LATE_WARN, metavar="FRACTION",
-                   help=f"real time: warn when more than this fraction of the steps are late "
-                        f"(default {LATE_WARN:g})")
-    return p
-
-
-def default_bag_path(case: str, controller: str, mode: str) -> Path:
-    stamp = datetime.now().strftime("%Y%m%d-%H%M%S")
-    return Path("bags") / f"{case}_{controller}_{mode}_{stamp}.mcap"
 
 
 def ros_environment(env: dict[str, str], domain_id: int | None = None) -> dict[str, str]:
@@ -345,6 +293,9 @@ class Launcher:
                 status = self._reap(status)
             finally:
                 self.stop(STATIONS, grace=5.0)
+                # the robots too (an interrupted or failed run did not stop them): a
+                # launcher run in-process (a bench, the report) otherwise left them serving
+                self.stop(self.robots, sig=signal.SIGTERM, grace=5.0)
                 self.stop(["recorder"], grace=15.0)
                 signal.signal(signal.SIGINT, previous)
                 signal.signal(signal.SIGTERM, prev_term)
@@ -491,11 +442,14 @@ class Launcher:
         sent: dict[str, int] = {}
         for n in (*STATIONS, *self.robots):
             sent.update(summaries[n].get("sent", {}))
+        operator = summaries["recorder"].get("operator")
+        sent.update(operator["sent"] if operator else {})
         received = summaries["recorder"].get("received", {})
         self.result.sent, self.result.received = sent, received
         diverged = self.diverged_at is not None
         print(f"bag: {self.bag}")
-        counted = (*topics.ALL_TOPICS, *self.robot_topics)
+        counted = (*topics.ALL_TOPICS, *self.robot_topics,
+                   *([topics.OPERATOR_TOPIC] if operator else []))
         width = max(34, *map(len, counted))
         print(f"{'topic':{width}s} {'published':>10s} {'recorded':>10s}")
         lost = extra = 0
@@ -522,6 +476,8 @@ class Launcher:
             print(f"view: {len(view)} topics (/teleop/view/..., /clock), "
                   f"{min(view.values())}..{max(view.values())} messages each")
         print(back.metrics.summary())
+        if operator:
+            print(operator_line(operator))
         if self.mode == "realtime":
             print(back.realtime_summary())
             budget = self.rt_budget
@@ -570,11 +526,12 @@ def main(argv: list[str] | None = None) -> int:
     if args.bag and Path(args.bag).suffix != ".mcap":
         print(f"{PROG}: --bag {args.bag!r} has no .mcap suffix: recording to {str(bag)!r}",
               file=sys.stderr)
-    if args.foxglove is not None:
-        try:
+    try:
+        check_operator(args.operator, scenario, args.mode, args.robots, args.foxglove)
+        if args.foxglove is not None:
             check_foxglove(args.foxglove)
-        except ValueError as err:
-            raise BadInput(str(err)) from None
+    except ValueError as err:
+        raise BadInput(str(err)) from None
     try:
         domain = domains.acquire(dict(os.environ))
     except ValueError as err:
@@ -583,7 +540,8 @@ def main(argv: list[str] | None = None) -> int:
                                * scenario.duration)
     try:
         launcher = Launcher(scenario, args.mode, bag, timeout, args.quiet, node_params,
-                            view_params(args.mode, args.view, args.foxglove), domain=domain,
+                            view_params(args.mode, args.view, args.foxglove,
+                                        args.operator), domain=domain,
                             late_bound=args.late_bound, late_warn=args.late_warn)
         status = launcher.run()
     finally:

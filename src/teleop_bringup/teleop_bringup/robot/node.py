@@ -5,7 +5,9 @@ A stand-in for a real robot: it publishes ``sensor_msgs/JointState`` on the scen
 ``hardware.<side>.command_topic`` (the values in ``controller_joints`` order, as a
 ``JointGroupEffortController`` takes them), stepping the plant at 1/dt against the monotonic
 clock with the last command held, like a ros2_control hardware loop, and zero torque once the
-commands are older than ``command_timeout`` (teleop_plants.robot_sim). ``side`` master is
+commands are older than ``command_timeout`` (teleop_plants.robot_sim). Its physics keeps the
+wall clock's pace: a loop that wakes late takes every period that has passed (at most 100 at
+once, ``robot_sim.periods_due``) with the held command, and publishes the newest state. ``side`` master is
 "device + hand": the master's plant with the simulated operator's spring-damper on it; slave
 is the slave's plant against the wall. Each JointState's header stamp is the time of the
 state it holds (the system clock); its effort is the torque applied over the period that led
@@ -23,7 +25,7 @@ from teleop_channel.joint_state_wire import encode_joint_state
 from teleop_channel.node_params import ROBOT_PARAMS, declare
 from teleop_channel.parameters import DescribedNode
 from teleop_channel.rclpy_private import destroy_private, private_subscription, take_all
-from teleop_channel.proc_stats import write_summary
+from teleop_channel.proc_stats import cpu_seconds, write_summary
 from teleop_channel.run_loop import run_node, wait_acked
 from teleop_channel.station_node import create_tap
 from teleop_channel.scheduling import (DEMOTE_AFTER, RECORDER_PRIORITY, demote_thread,
@@ -31,7 +33,8 @@ from teleop_channel.scheduling import (DEMOTE_AFTER, RECORDER_PRIORITY, demote_t
 from teleop_channel.codec import DecodeError
 from teleop_channel.topics import RECORDER_SLACK_S, teleop_qos
 from teleop_channel.wire import wire_parse
-from teleop_plants.robot_sim import HeldCommandRobot, hand_environment, wall_environment
+from teleop_plants.robot_sim import (HeldCommandRobot, hand_environment, periods_due,
+                                     wall_environment)
 from teleop_scenario.cli import Exit, command
 from teleop_scenario.config import ConfigError
 from teleop_scenario.hardware import SIDES, external_robot, side_defaults
@@ -39,6 +42,7 @@ from teleop_scenario.ros_params import declare_scenario
 
 PROG = "teleop-robot"
 STATE_DEPTH = 2000
+COMMAND_DEPTH = 1000
 ROBOT_PRIORITY = RECORDER_PRIORITY      # the lowest real-time priority of a run's threads
 
 
@@ -58,6 +62,8 @@ class RobotNode(DescribedNode):
         self.summary_path = declare(self, ROBOT_PARAMS, "summary_path")
         run_id = declare(self, ROBOT_PARAMS, "run_id")
         tapped = declare(self, ROBOT_PARAMS, "record_tap")
+        self.arrivals_kept = declare(self, ROBOT_PARAMS, "arrivals_kept")
+        self.arrivals: list[float] = []     # of the first arrivals_kept commands (s, epoch)
         hw = external_robot(sc.values, self.side) or side_defaults()
         self.hw = hw
         env = (hand_environment(sc.operator, sc.path) if self.side == "master"
@@ -80,12 +86,16 @@ class RobotNode(DescribedNode):
             self.pub_tap, self.tap = create_tap(self, hw.state_topic,
                                                 len(self._state_bytes(0.0)), 1.0 / sc.dt,
                                                 run_id)
+        # a history of 1 s of commands: a loop stalled for a while takes them all (only the
+        # newest is applied, the others counted as superseded) instead of the reader's
+        # history dropping the oldest unseen (at depth 10, 2 % of a loaded run's commands)
         self.sub = self.create_subscription(Float64MultiArray, hw.command_topic,
-                                            lambda msg: None, 10, raw=True)
+                                            lambda msg: None, COMMAND_DEPTH, raw=True)
         private_subscription(self, self.sub)
         self.published = 0
         self.bad_commands = 0           # not a command of the controller's joints
         self.superseded = 0             # commands a newer one of the same period replaced
+        self.catch_up_steps = 0         # periods taken by a late loop beyond one per wake-up
         self.done = False
         self.exit_code = Exit.OK
         self._finished = False
@@ -95,7 +105,11 @@ class RobotNode(DescribedNode):
     def _take_commands(self, now: float) -> None:
         """The newest command queued (the robot holds the last one; the older ones of the
         period are superseded, counted as commands), parsed from its bytes (wire)."""
-        queued = [raw for raw, _ in take_all(self.sub)]
+        queued = []
+        for raw, arrival in take_all(self.sub):
+            queued.append(raw)
+            if len(self.arrivals) < self.arrivals_kept:
+                self.arrivals.append(arrival)
         while queued:
             try:
                 data = wire_parse(queued.pop()).data
@@ -144,8 +158,11 @@ class RobotNode(DescribedNode):
                         and self.scheduling.startswith("SCHED")):
                     self.scheduling = demote_thread(k, started - deadline)
                 self._take_commands(started)
-                self.robot.step(started)
-                k += 1
+                due = periods_due(started, t0, dt, k)
+                for _ in range(due):
+                    self.robot.step(started)
+                self.catch_up_steps += due - 1
+                k += due
                 now = time.monotonic()
                 not_before = now + (now - started)
                 if not all(map(math.isfinite, (self.robot.state.x, self.robot.state.v))):
@@ -181,10 +198,12 @@ class RobotNode(DescribedNode):
                 "sent": {self.hw.state_topic: self.published},
                 "commands": r.commands, "refused_commands": r.refused,
                 "bad_commands": self.bad_commands, "superseded": self.superseded,
-                "stale_steps": r.stale_steps,
+                "stale_steps": r.stale_steps, "catch_up_steps": self.catch_up_steps,
                 "tap": None if self.tap is None else {
                     "messages": self.tap.messages, "batches": self.tap.batches},
                 "x": r.state.x, "v": r.state.v, "exit_code": self.exit_code,
+                "cpu_s": cpu_seconds(),
+                **({"command_arrivals": self.arrivals} if self.arrivals_kept else {}),
                 "scheduling": getattr(self, "scheduling", "")}
 
     def destroy_node(self):
