@@ -1,13 +1,15 @@
 """Where the points run: in process, on a local Dask cluster, on an existing scheduler, or on
 Slurm jobs (dask-jobqueue).
 
-Each executor is a context manager with ``map_unordered(fn, tasks)``, which yields
-``(position, result)`` as the tasks finish, ``result`` being the exception for a task that
-could not finish (a worker that died, a result that did not arrive), and ``cancel()``.
+Each executor is a context manager with ``map_unordered(fn, tasks, priorities)``, which
+yields ``(position, result)`` as the tasks finish (higher priority handed out first),
+``result`` being the exception for a task that could not finish (a worker that died, a
+result that did not arrive), and ``cancel()``.
 
 - :class:`Serial`: one after the other in this process (no Dask);
 - :class:`DaskExecutor` on a ``LocalCluster`` (:func:`local_cluster`): one single-threaded
-  worker process per usable core, scheduler and workers on 127.0.0.1, no dashboard;
+  worker process per usable core, scheduler and workers on 127.0.0.1, no dashboard, and
+  the Dask settings of :data:`LOCAL_CONFIG`;
 - on ``tcp://HOST:PORT``: an existing scheduler (one line and exit 2 if it cannot be
   reached within ``connect_timeout``);
 - on a ``SLURMCluster`` (:func:`slurm_cluster`): ``jobs`` batch jobs of one worker each; its
@@ -25,8 +27,33 @@ from collections.abc import Callable, Iterator, Mapping, Sequence
 from teleop_scenario.cli import BadInput, one_line
 
 LOOPBACK = "127.0.0.1"
+# The local cluster's Dask settings (bench/bench_study.py measured each; docs/studies.md):
+# a point is one task of 0.1 s to minutes with nothing to share, so
+LOCAL_CONFIG: dict[str, Any] = {
+    # no statistical profiler sampling the running point every 10 ms (CPU of the worker)
+    "distributed.worker.profile.enabled": False,
+    # event-loop health check every 200 ms, not 20 ms; system monitor every 2 s, not 0.5 s
+    # (the idle CPU of the scheduler's and each worker's process)
+    "distributed.admin.tick.interval": "200ms",
+    "distributed.admin.system-monitor.interval": "2s",
+    # a worker holds one point at a time, the rest wait on the scheduler, longest first
+    # (the default 1.1 gives each single-threaded worker two, which leaves one worker idle
+    # while the other still has a queued point at the end of a study)
+    "distributed.scheduler.worker-saturation": 1.0,
+}
 SLURM_DEFAULTS: dict[str, Any] = {"cores": 1, "processes": 1, "memory": "2GB",
                                   "walltime": "01:00:00", "jobs": 1}
+
+
+# points per Dask task: at most this many, and few enough that each worker thread gets
+# this many tasks (DaskExecutor.batch_size)
+MAX_BATCH = 8
+BATCHES_PER_THREAD = 4
+
+
+def run_batch(fn: Callable, tasks: Sequence) -> list:
+    """``fn`` of each task, in order (one Dask task for several points)."""
+    return [fn(task) for task in tasks]
 
 
 def usable_cores() -> int:
@@ -46,7 +73,9 @@ class Serial:
     def __exit__(self, *exc) -> None:
         pass
 
-    def map_unordered(self, fn: Callable, tasks: Sequence) -> Iterator[tuple[int, Any]]:
+    def map_unordered(self, fn: Callable, tasks: Sequence,
+                      priorities: Sequence[float] | None = None
+                      ) -> Iterator[tuple[int, Any]]:
         for i, task in enumerate(tasks):
             yield i, fn(task)
 
@@ -57,8 +86,9 @@ class Serial:
 class DaskExecutor:
     """The tasks on a Dask cluster through a ``distributed.Client``.
 
-    ``target``: a scheduler address (``tcp://HOST:PORT``), or a function that makes a
-    cluster object on entry (closed on exit): no cluster starts unless a point is to run."""
+    ``target``: a scheduler address (``tcp://HOST:PORT``), or a function called on entry
+    that makes a cluster object (closed on exit) or returns an address: no cluster starts
+    unless a point is to run."""
 
     def __init__(self, target: str | Callable[[], Any], connect_timeout: float = 10.0):
         self.target = target
@@ -69,11 +99,15 @@ class DaskExecutor:
 
     def __enter__(self) -> DaskExecutor:
         from distributed import Client
+        address = self.target
         if not isinstance(self.target, str):
-            self.cluster = self.target()
+            made = self.target()
+            if isinstance(made, str):         # the address of a cluster someone else closes
+                address = made
+            else:
+                self.cluster = address = made
         try:
-            self.client = Client(self.cluster if self.cluster is not None else self.target,
-                                 timeout=f"{self.connect_timeout}s")
+            self.client = Client(address, timeout=f"{self.connect_timeout}s")
         except (OSError, TimeoutError) as err:
             self._close_cluster()
             raise BadInput(f"--scheduler {self.target}: cannot connect "
@@ -91,17 +125,39 @@ class DaskExecutor:
             self.cluster.close()
             self.cluster = None
 
-    def map_unordered(self, fn: Callable, tasks: Sequence) -> Iterator[tuple[int, Any]]:
+    def batch_size(self, n: int) -> int:
+        """Points per Dask task for ``n`` points: enough tasks for every worker thread to
+        take :data:`BATCHES_PER_THREAD` of them (the balance at the end of a study), at
+        most :data:`MAX_BATCH` points each (a killed study loses at most a batch a worker)."""
+        threads = max(1, sum(self.client.nthreads().values()))
+        return max(1, min(MAX_BATCH, n // (BATCHES_PER_THREAD * threads)))
+
+    def map_unordered(self, fn: Callable, tasks: Sequence,
+                      priorities: Sequence[float] | None = None
+                      ) -> Iterator[tuple[int, Any]]:
+        """``priorities``: higher first (the scheduler's queue order; default: as given).
+        Consecutive tasks in that order go to a worker together (:meth:`batch_size`): the
+        scheduler's and the client's cost per Dask task (a few ms of CPU) is paid once per
+        batch; a batch's results arrive together."""
         from distributed import as_completed
-        self.futures = [self.client.submit(fn, task, pure=False) for task in tasks]
-        position = {f.key: i for i, f in enumerate(self.futures)}
+        n = len(tasks)
+        if priorities is None:
+            priorities = [-i for i in range(n)]
+        order = sorted(range(n), key=lambda i: -priorities[i])
+        size = self.batch_size(n) if n else 1
+        groups = [order[k:k + size] for k in range(0, n, size)]
+        self.futures = [self.client.submit(run_batch, fn, [tasks[i] for i in g], pure=False,
+                                           priority=max(priorities[i] for i in g))
+                        for g in groups]
+        position = {f.key: g for f, g in zip(self.futures, groups)}
         for fut in as_completed(self.futures):
-            i = position[fut.key]
+            group = position[fut.key]
             try:
-                yield i, fut.result()
+                results = fut.result()
             except Exception as err:       # a worker died, the result was lost, ...
-                yield i, err
+                results = [err] * len(group)
             fut.release()
+            yield from zip(group, results)
 
     def cancel(self) -> None:
         if self.client is not None and self.futures:
@@ -109,13 +165,16 @@ class DaskExecutor:
             self.futures = []
 
 
-def local_cluster(workers: int | None = None):
+def local_cluster(workers: int | None = None, config: Mapping[str, Any] | None = None):
     """A ``LocalCluster``: ``workers`` processes (default: the usable cores) of one thread
-    each, everything on 127.0.0.1, no dashboard."""
+    each, everything on 127.0.0.1, no dashboard, :data:`LOCAL_CONFIG`."""
+    import dask
     from distributed import LocalCluster
-    return LocalCluster(n_workers=workers or usable_cores(), threads_per_worker=1,
-                        processes=True, host=LOOPBACK, dashboard_address=None,
-                        silence_logs=logging.ERROR)
+    # read by the scheduler and the nannies at start (``config``: instead of LOCAL_CONFIG)
+    with dask.config.set(LOCAL_CONFIG if config is None else config):
+        return LocalCluster(n_workers=workers or usable_cores(), threads_per_worker=1,
+                            processes=True, host=LOOPBACK, dashboard_address=None,
+                            silence_logs=logging.ERROR)
 
 
 def slurm_options(spec_options: Mapping[str, Any], cli_options: Mapping[str, Any]
