@@ -48,9 +48,13 @@ def _bisect(passes: Callable[[int], bool], n_max: int, resolution: int
 
 def max_delay(make_scenario: Callable[[float, float], object], controller: str, *,
               max_rt: float = 2.0, resolution_rt: float = 0.01,
-              progress: Callable[[str], None] | None = None) -> MaxDelay:
-    """Bisect the round trip for ``controller``; ``make_scenario(T1, T2)`` builds the run."""
-    dt = make_scenario(0.001, 0.001).dt
+              progress: Callable[[str], None] | None = None,
+              dt: float | None = None) -> MaxDelay:
+    """Bisect the round trip for ``controller``; ``make_scenario(T1, T2)`` builds the run.
+    The delays are whole samples of ``dt`` (s; default: the sample time of the scenario at
+    one sample each way, probed at T1 = T2 = 1 ms)."""
+    if dt is None:
+        dt = make_scenario(0.001, 0.001).dt
     n_max = max(1, int(round(max_rt / (2 * dt))))
     res = max(1, int(round(resolution_rt / (2 * dt))))
     cache: dict[int, str] = {}

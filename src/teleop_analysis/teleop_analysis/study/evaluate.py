@@ -74,15 +74,12 @@ def search_max_round_trip(data: Mapping[str, Any], controller: str,
     dt = float(data["dt"])
 
     def make_scenario(t1: float, t2: float):
-        # max_delay reads the sample time off a scenario at T1 = T2 = 1 ms, shorter than one
-        # sample when dt > 1 ms: that probe gets one sample instead (its bisection's own
-        # delays are whole samples, at least one, and stay as they are)
         d = copy.deepcopy(dict(data))
-        apply_override(d, "channel.T1", max(t1, dt))
-        apply_override(d, "channel.T2", max(t2, dt))
+        apply_override(d, "channel.T1", t1)
+        apply_override(d, "channel.T2", t2)
         return scenario_from_values(d)
     r = max_delay(make_scenario, controller, max_rt=params["max"],
-                  resolution_rt=params["resolution"])
+                  resolution_rt=params["resolution"], dt=dt)
     return {name: getattr(r, name) for name in MAX_DELAY_FIELDS}
 
 
