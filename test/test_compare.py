@@ -88,9 +88,11 @@ def test_small_study_end_to_end(tmp_path, capsys):
     for text in ("## Summary", "| pd |", "| wave |", "survives up to", "In plain words",
                  "comparison/overlay_rt20ms.png", "Transparency Bode"):
         assert text in doc, text
+    assert "## Tuned gains (the fair tuning)" in doc and "`pd.k_m=80.0`" in doc
     with open(out / "comparison" / "runs.csv") as fh:
         rows = list(csv.DictReader(fh))
-    assert [r["controller"] for r in rows] == ["pd", "wave"]
+    assert [r["controller"] for r in rows] == ["pd", "wave", "pd", "wave"]
+    assert [r["run"].endswith("_tuned") for r in rows] == [False, False, True, True]
     assert all(r["failure"] == "" and r["status"] == "0" for r in rows)
     assert float(rows[0]["energy_min"]) >= -1e-6
     for name in ("overlay_rt20ms.png", "energy.png", "bode.png", "max_delay.csv", "bode.csv"):
@@ -108,7 +110,7 @@ def test_the_cases_are_the_scenario_files(tmp_path):
     cfg = tmp_path / "renamed.yaml"
     cfg.write_text(renamed)
     args = cli.build_parser().parse_args(["--config", str(cfg), "--controllers", "pd",
-                                          "--delays", "20", "--no-impaired"])
+                                          "--delays", "20", "--no-impaired", "--no-tuned"])
     ref, others = cli.file_cases(args)
     assert (ref, others) == ("exact", ("heavy", "light"))
     plan = cli._plan(args, ref, others)
@@ -142,3 +144,28 @@ def test_no_headline_calls_a_static_force_match_transparency():
     labels = [label for _, label, *_ in document.LOWER_IS_BETTER]
     assert not any("transparency" in label and "static" not in label for label in labels)
     assert any(label.startswith("static force match") for label in labels)
+
+
+def test_tuned_gains_are_read_with_their_budget_and_refused_when_malformed(tmp_path):
+    """The shipped tuned gains carry their budget (rows of the tuning tables) and tuning
+    scenario; a malformed file is one ConfigError; a plan runs every delay again tuned."""
+    from teleop_analysis.compare import tuned
+    root = cli.Path(__file__).parents[1]
+    gains = tuned.load(root / "studies" / "tuned_gains.yaml", ["pd", "wave"])
+    assert set(gains) == {"pd", "wave"} and gains["pd"].evaluations == 25
+    assert "wall.k_w=3000" in gains["pd"].tuning_set
+    assert not any(s.startswith("controller=") for s in gains["pd"].tuning_set)
+    bad = tmp_path / "gains.yaml"
+    for text in ("- just a list\n", "pd: [not an override]\n", "pd: 3\n"):
+        bad.write_text(text)
+        with pytest.raises(cli.ConfigError, match="--tuned"):
+            tuned.load(bad, ["pd"])
+    args = cli.build_parser().parse_args(["--controllers", "pd", "--delays", "20", "100",
+                                          "--no-cases", "--no-impaired",
+                                          "--tuned", str(root / "studies" / "tuned_gains.yaml")])
+    plan = cli._plan(args, "nominal", ())
+    assert [(s.round_trip_ms, bool(s.tuned)) for s in plan] == [
+        (20.0, False), (100.0, False), (20.0, True), (100.0, True)]
+    assert plan[2].name == "nominal_pd_rt20ms_tuned" and plan[2].tuned == gains["pd"].items
+    sc, _ = cli.build_scenario(plan[2], None, [], None)
+    assert sc.values["pd"]["k_m"] == 80.0

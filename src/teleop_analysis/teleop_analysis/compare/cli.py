@@ -26,7 +26,7 @@ from teleop_scenario.config import ConfigError, default_config_path, load_scenar
 
 from ..cases import reference_case
 from ..provenance import stamp_written
-from . import document, figures
+from . import document, figures, tuned
 from .bode import measure_bode
 from .markdown import Study, write_markdown
 from .maxdelay import HARSH, grid_verdicts, max_delay, theory
@@ -70,6 +70,11 @@ def build_parser() -> ArgumentParser:
                    help="skip the time-domain grid with a stiff hand and wall")
     p.add_argument("--max-delay", type=float, default=2.0, metavar="S",
                    help="upper end of the bisection, round trip (default 2 s)")
+    p.add_argument("--tuned", default=str(tuned.DEFAULT), metavar="FILE",
+                   help="the fair tuning's gains (default studies/tuned_gains.yaml, written by "
+                        "`make studies`): the delay matrix runs again with them beside the "
+                        "defaults; a missing default file skips it")
+    p.add_argument("--no-tuned", action="store_true", help="skip the tuned-gains runs")
     p.add_argument("--bode-delays", nargs="*", type=float, default=[100.0, 1000.0],
                    metavar="MS", help="round trips of the transparency Bode (default 100 1000)")
     return p
@@ -87,8 +92,18 @@ def file_cases(args) -> tuple[str, tuple[str, ...]]:
     return ref, tuple(c for c in cases if c != ref)
 
 
+def tuned_gains(args) -> dict[str, tuned.Tuned]:
+    """The tuned gains to run (ConfigError on a bad --tuned file); {} if skipped."""
+    if args.no_tuned or (args.tuned == str(tuned.DEFAULT) and not tuned.DEFAULT.exists()):
+        return {}
+    return tuned.load(args.tuned, args.controllers)
+
+
 def _plan(args, ref: str, others: tuple[str, ...]) -> list[RunSpec]:
     specs = [RunSpec(c, ref, d) for d in args.delays for c in args.controllers]
+    gains = tuned_gains(args)
+    specs += [RunSpec(c, ref, d, tuned=gains[c].items) for d in args.delays
+              for c in args.controllers if c in gains]
     if not args.no_cases:
         specs += [RunSpec(c, case, args.case_delay) for c in args.controllers
                   for case in others]
@@ -133,7 +148,9 @@ def _run_matrix(args, specs, scenarios, st: Study) -> bool:
         verdict = r.note or (r.measures.failure if r.measures else "") or "ok"
         _say(f"run {i}/{len(specs)}: {spec.name}: {verdict}, {r.wall_time:.1f} s wall "
              f"({time.monotonic() - start:.0f} s elapsed)")
-        if spec.impaired:
+        if spec.tuned:
+            st.tuned[(spec.controller, spec.round_trip_ms)] = r
+        elif spec.impaired:
             st.impaired[spec.controller] = r
         elif spec.case != st.reference:
             st.cases[(spec.controller, spec.case)] = r
@@ -213,7 +230,8 @@ def _write(args, st: Study) -> None:
                   for d in args.bode_delays]
         figures.bode(groups, sub / "bode.png")
         st.figures["bode"] = "comparison/bode.png"
-    results = list(st.sweep.values()) + list(st.cases.values()) + list(st.impaired.values())
+    results = (list(st.sweep.values()) + list(st.cases.values())
+               + list(st.impaired.values()) + list(st.tuned.values()))
     document.write_runs_csv(sub / "runs.csv", results)
     document.write_maxdelay_csv(sub / "max_delay.csv", st.maxd, st.theory)
     document.write_bode_csv(sub / "bode.csv", st.bodes)
@@ -235,7 +253,8 @@ def main(argv: list[str] | None = None) -> int:
     command = " ".join([PROG] + [shlex.quote(a) for a in (sys.argv[1:] if argv is None
                                                             else argv)])
     st = Study(command, list(args.controllers), list(args.delays), args.case_delay,
-               args.impaired_delay, base, reference=ref, other_cases=others)
+               args.impaired_delay, base, reference=ref, other_cases=others,
+               gains=tuned_gains(args))
     _say(f"{len(specs)} launches, then {'' if args.no_bisect else 'the bisection and '}"
          f"the Bode runs; output {args.out}/COMPARISON.md")
     started = time.time()

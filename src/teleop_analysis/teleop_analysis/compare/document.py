@@ -268,7 +268,8 @@ def winners(sweep: Mapping, controllers, delays, key: str, tie: float = 0.0):
     return out
 
 
-def _best_lines(sweep: Mapping, controllers, delays) -> list[str]:
+def best_lines(sweep: Mapping, controllers, delays) -> list[str]:
+    """The plain-words 'best ...' sentences over the runs of SWEEP ((controller, rt) keys)."""
     lines = []
     for key, label, scale, unit, tie in LOWER_IS_BETTER:
         w = winners(sweep, controllers, delays, key, tie)
@@ -380,7 +381,7 @@ def summary_lines(sweep: Mapping, controllers, delays, maxd: Mapping, impaired: 
                   duration: float = 50.0, theory: Mapping | None = None,
                   impaired_rt: float = 200.0, bodes: Sequence = ()) -> list[str]:
     """The plain-words summary: one computed sentence per finding."""
-    return (_best_lines(sweep, controllers, delays) + dynamic_lines(bodes)
+    return (best_lines(sweep, controllers, delays) + dynamic_lines(bodes)
             + tdpa_lines(sweep, impaired, impaired_rt)
             + _delay_lines(maxd, theory, harsh, duration)
             + _energy_lines(controllers, energy_rows, impaired, impaired_rt))

@@ -12,7 +12,7 @@ from .figures import rt_label
 from teleop_runs.criteria import CRITERIA, describe
 
 from ..h1 import COHERENCE_MIN, SETTLE_S
-from . import bode
+from . import bode, tuned
 from .measures import PASSIVE_TOL
 from .maxdelay import HARSH
 from .runs import IMPAIRED
@@ -38,6 +38,8 @@ class Study:
     figures: dict = field(default_factory=dict)    # name -> relative path
     timings: dict = field(default_factory=dict)    # phase -> wall s
     warnings: list = field(default_factory=list)
+    gains: dict = field(default_factory=dict)      # controller -> tuned.Tuned
+    tuned: dict = field(default_factory=dict)      # (controller, rt ms) -> RunResult, tuned
 
 
 def _params(sc, c: str) -> str:
@@ -262,7 +264,8 @@ def write_markdown(path: Path, st: Study) -> None:
     energy_rows = [((c, d), r) for (c, d), r in st.sweep.items()]
     L += doc.summary_lines(st.sweep, ctl, st.delays, st.maxd, st.impaired, energy_rows,
                            st.harsh, st.base.duration, st.theory, st.impaired_rt, st.bodes)
-    L += ["", "## Controllers", "", "| controller | what | parameters (config/paper.yaml) |",
+    L += [""] + tuned.section(st.gains, st.tuned, st.sweep, ctl, st.delays)
+    L += ["## Controllers", "", "| controller | what | parameters (config/paper.yaml) |",
           "|---|---|---|"]
     for c in ctl:
         L.append(f"| {c} | {registry.get(c).summary} | {_params(st.base, c)} |")

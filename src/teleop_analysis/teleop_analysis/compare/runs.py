@@ -32,6 +32,7 @@ class RunSpec:
     case: str
     round_trip_ms: float        # 0: one sample each way
     impaired: bool = False
+    tuned: tuple[str, ...] = ()  # the tuned gains' section.key=value items (compare.tuned)
 
     def delays(self, dt: float) -> tuple[float, float]:
         if self.round_trip_ms == 0:
@@ -42,7 +43,7 @@ class RunSpec:
     @property
     def name(self) -> str:
         return (f"{self.case}_{self.controller}_rt{self.round_trip_ms:g}ms"
-                + ("_impaired" if self.impaired else ""))
+                + ("_impaired" if self.impaired else "") + ("_tuned" if self.tuned else ""))
 
 
 @dataclass
@@ -68,7 +69,7 @@ def build_scenario(spec: RunSpec, config: str | None, overrides: list[str],
     dt = load_scenario(config, overrides=overrides, controller=spec.controller).dt
     t1, t2 = spec.delays(dt)
     items = [*overrides, f"channel.T1={t1!r}", f"channel.T2={t2!r}",
-             *(IMPAIRED if spec.impaired else ())]
+             *(IMPAIRED if spec.impaired else ()), *spec.tuned]
     err = io.StringIO()
     with contextlib.redirect_stderr(err):
         sc = load_scenario(config, case=spec.case, controller=spec.controller,
