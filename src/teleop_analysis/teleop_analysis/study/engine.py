@@ -54,8 +54,10 @@ class StudyResult:
 
 
 # what a search costs, about, in runs (a bisection: the limit, one sample, then halving;
-# the analysis: none); only the order in which the points are handed out depends on it
-SEARCH_RUNS = {"max_round_trip": 10, "theory_round_trip": 0}
+# the analysis: none; a Bode: about 4 runs of a 12 s scenario); only the order in which
+# the points are handed out depends on it
+SEARCH_RUNS = {"max_round_trip": 10, "theory_round_trip": 0, "max_wall_stiffness": 10,
+               "free_space_impedance": 4, "wall_impedance": 4}
 
 
 @dataclass

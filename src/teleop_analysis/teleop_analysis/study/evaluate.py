@@ -14,7 +14,10 @@ if it gets another scenario than the driver did.
   bisection on T1 = T2, its failure criterion), the point's own delays replaced;
 - ``theory_round_trip``: ``teleop_analysis.compare.maxdelay.theory``, the largest round trip
   the analysis certifies at the point's parameters (Llewellyn for the linear laws, the
-  damping condition for pd, passivity for wave and tdpa: inf) and which analysis it is.
+  damping condition for pd, passivity for wave and tdpa: inf) and which analysis it is;
+- ``max_wall_stiffness``, ``free_space_impedance``, ``wall_impedance``: the Z-width
+  searches of :mod:`.impedance` (the stiffest wall held by bisection on log k_w; the
+  transparency Bode in free space and against the wall).
 
 Any exception becomes ``status: failed`` with its reason; the result always carries where
 and how long it ran (host, pid, wall and CPU seconds) and the worker's code version.
@@ -39,6 +42,7 @@ from teleop_runs.sim import run_reference
 from teleop_analysis.compare.maxdelay import max_delay, theory
 from teleop_analysis.compare.measures import failure_mode
 
+from . import impedance
 from .cache import code_version, scenario_hash, trajectory_digest
 
 MAX_DELAY_FIELDS = ("ok_rt", "fail_rt", "fail_mode", "bounded_rt", "bounded_fail_rt", "runs")
@@ -91,8 +95,29 @@ def search_theory_round_trip(data: Mapping[str, Any], controller: str,
     return {"bound_rt": t.bound_rt, "source": t.source}
 
 
+def search_max_wall_stiffness(data: Mapping[str, Any], controller: str,
+                              params: Mapping[str, float]) -> dict[str, Any]:
+    """The stiffest wall k_w (N·m/rad) held by the criterion, by bisection on log k_w."""
+    return impedance.max_wall_stiffness(data, params)
+
+
+def search_free_space_impedance(data: Mapping[str, Any], controller: str,
+                                params: Mapping[str, float]) -> dict[str, Any]:
+    """Z_t felt in free space (measured, beside the analytic h11 where there is one)."""
+    return impedance.free_space_impedance(data)
+
+
+def search_wall_impedance(data: Mapping[str, Any], controller: str,
+                          params: Mapping[str, float]) -> dict[str, Any]:
+    """Z_t felt against the point's wall, in held contact."""
+    return impedance.wall_impedance(data)
+
+
 SEARCH_FUNCTIONS = {"max_round_trip": search_max_round_trip,
-                    "theory_round_trip": search_theory_round_trip}
+                    "theory_round_trip": search_theory_round_trip,
+                    "max_wall_stiffness": search_max_wall_stiffness,
+                    "free_space_impedance": search_free_space_impedance,
+                    "wall_impedance": search_wall_impedance}
 
 
 def _compute(task: Mapping[str, Any]) -> dict[str, Any]:

@@ -16,6 +16,9 @@
     search:                           # per point, optional
       max_round_trip: {max: 1.0, resolution: 0.01}
       theory_round_trip:              # what the analysis certifies (no parameters)
+      max_wall_stiffness: {min: 100, max: 1.0e6, resolution: 0.1}  # N·m/rad; decades
+      free_space_impedance:           # the transparency Bode with the wall moved away
+      wall_impedance:                 # the transparency Bode in held contact
     slurm: {cores: 1, memory: 2GB, walltime: "01:00:00", jobs: 4}   # --cluster slurm
 
 Everything is checked here, in one line naming what is wrong (:class:`BadInput`, exit 2):
@@ -43,8 +46,17 @@ ROUND_TRIP = "round_trip"           # the axis that sets T1 = T2 = round_trip / 
 TOP_KEYS = ("scenario", "set", "axes", "zip", "combine", "metrics", "search", "slurm")
 COMBINE = ("cross", "zip")
 # name -> its parameters' defaults (s)
-SEARCHES = {"max_round_trip": {"max": 2.0, "resolution": 0.01}, "theory_round_trip": {}}
+SEARCHES = {"max_round_trip": {"max": 2.0, "resolution": 0.01}, "theory_round_trip": {},
+            # N·m/rad; resolution in decades of k_w
+            "max_wall_stiffness": {"min": 100.0, "max": 1.0e6, "resolution": 0.1},
+            "free_space_impedance": {}, "wall_impedance": {}}
 DELAY_AXES = (ROUND_TRIP, "channel.T1", "channel.T2")
+# what each search sets itself (in words) and the axes that would fight it
+SEARCH_SETS = {"max_round_trip": ("channel.T1 and channel.T2", DELAY_AXES),
+               "theory_round_trip": ("channel.T1 and channel.T2", DELAY_AXES),
+               "max_wall_stiffness": ("wall.k_w", ("wall.k_w",)),
+               "free_space_impedance": ("wall.x_w", ("wall.x_w",)),
+               "wall_impedance": ("", ())}
 
 
 def metric_names() -> tuple[str, ...]:
@@ -186,10 +198,13 @@ def _searches(data: Mapping[str, Any], axes: Mapping[str, list]) -> tuple[Search
                     or not value > 0 or value == float("inf"):
                 raise BadInput(f"search {name}.{key} = {value!r}: expected a number > 0")
             merged[key] = float(value)
-        fights = [a for a in DELAY_AXES if a in axes]
+        if "min" in merged and not merged["min"] < merged["max"]:
+            raise BadInput(f"search {name}: min = {merged['min']:g} is not below max = "
+                           f"{merged['max']:g}")
+        words, fighting = SEARCH_SETS[name]
+        fights = [a for a in fighting if a in axes]
         if fights:
-            raise BadInput(f"search {name} sets channel.T1 and channel.T2 itself: drop "
-                           f"the axis {fights[0]}")
+            raise BadInput(f"search {name} sets {words} itself: drop the axis {fights[0]}")
         out.append(Search(name, merged))
     return tuple(out)
 
