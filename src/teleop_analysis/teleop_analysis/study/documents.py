@@ -8,7 +8,8 @@ The points are computed on one local Dask cluster shared by every spec (``--work
 ``--serial``: in this process) and cached under ``build/studies/<spec>/`` (``--cache``), so
 a rerun after an interruption, or after a change to one document's writer, computes only
 what is missing. Each document's writer is in its own module (:mod:`.maps_doc`,
-:mod:`.sensitivity_doc`, :mod:`.tuning_doc`, which also writes ``studies/tuned_gains.yaml``):
+:mod:`.sensitivity_doc`, :mod:`.tuning_doc`, which also writes ``studies/tuned_gains.yaml``,
+:mod:`.zwidth_doc`, :mod:`.discrimination_doc`):
 a function of the specs and their results that returns the Markdown and draws the figure.
 """
 from __future__ import annotations
@@ -24,7 +25,7 @@ from teleop_scenario.cli import ArgumentParser, BadInput, Exit, command
 
 from teleop_analysis import provenance
 
-from . import cluster, maps_doc, sensitivity_doc, tuning_doc
+from . import cluster, discrimination_doc, maps_doc, sensitivity_doc, tuning_doc, zwidth_doc
 from .engine import StudyResult, run_study
 from .spec import StudySpec, load_spec
 
@@ -50,6 +51,9 @@ DOCUMENTS = {
     "tuning": Document(tuple(f"tuning_{s}.yaml" for s in maps_doc.SCHEMES),
                        functools.partial(tuning_doc.write,
                                          gains_path=STUDIES / "tuned_gains.yaml")),
+    "z_width": Document(("z_width.yaml", "z_width_dt.yaml"), zwidth_doc.write),
+    "stiffness_discrimination": Document(("stiffness_discrimination.yaml",),
+                                         discrimination_doc.write),
 }
 
 
