@@ -102,8 +102,9 @@ docs: venv
 
 # The shipped studies' documents (docs/studies/*.md, their figures, tables and provenance
 # record): every spec's points on a local Dask cluster, cached under build/studies/ (a rerun
-# with the same code computes only what is missing). About 15 min of CPU in all; NAMES=
-# picks documents (stability_maps, sensitivity, tuning), WORKERS= the worker processes.
+# with the same code computes only what is missing). About 17 min of CPU in all; NAMES=
+# picks documents (stability_maps, sensitivity, tuning, z_width, stiffness_discrimination),
+# WORKERS= the worker processes.
 studies: venv
 	$(VPY) -m teleop_analysis.study.documents $(NAMES) $(if $(WORKERS),--workers $(WORKERS))
 
