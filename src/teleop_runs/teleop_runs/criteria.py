@@ -21,6 +21,7 @@ print.
 """
 from __future__ import annotations
 
+import math
 from dataclasses import asdict, dataclass
 
 
@@ -92,6 +93,29 @@ class Criteria:
 
 
 CRITERIA = Criteria()
+
+
+class HeldContactWords:
+    """The criteria's words on a run's metrics, for the metrics classes of every robot kind
+    (:mod:`teleop_runs.metrics`): they need ``first_contact`` (s, NaN: no contact) and the
+    held window's ``hold_contact_fraction``, ``hold_force_mean`` and ``hold_force_std``."""
+
+    @property
+    def contact(self) -> bool:
+        """The slave touched the wall."""
+        return not math.isnan(self.first_contact)
+
+    @property
+    def sustained_contact(self) -> bool:
+        """Contact force > 0 during at least :attr:`Criteria.contact_kept` of the held
+        window."""
+        return self.hold_contact_fraction >= CRITERIA.contact_kept
+
+    @property
+    def contact_oscillation(self) -> bool:
+        """std of the contact force above :attr:`Criteria.oscillation_cv` of its mean in the
+        held window (no held window counts as oscillation: nothing held)."""
+        return not self.hold_force_std <= CRITERIA.oscillation_cv * self.hold_force_mean
 
 
 def describe(c: Criteria = CRITERIA) -> str:

@@ -54,7 +54,7 @@ from teleop_plants.joint_layouts import joint_field
 from teleop_scenario import arm as arm_scenario
 
 from teleop_runs.blocks import BlockQueue
-from teleop_runs.criteria import CRITERIA
+from teleop_runs.criteria import CRITERIA, HeldContactWords
 from teleop_runs.phases import Hold, PathTimes, Windows, contact_spans, phase_windows
 from teleop_runs.window_stream import Delay, SumSq, WindowStream, rms
 
@@ -88,7 +88,7 @@ def _shift(x: np.ndarray, d: int) -> np.ndarray:
 
 
 @dataclass(frozen=True)
-class ArmMetrics:
+class ArmMetrics(HeldContactWords):
     tracking_rms: float
     task_tracking_rms: float
     peak_penetration: float
@@ -118,21 +118,6 @@ class ArmMetrics:
         """The metrics by the documents' column names (:data:`COLUMNS`)."""
         return {name: getattr(self, f) for f, name in COLUMNS.items()}
 
-    @property
-    def contact(self) -> bool:
-        """The slave's tip touched the wall."""
-        return not math.isnan(self.first_contact)
-
-    @property
-    def sustained_contact(self) -> bool:
-        """Normal force > 0 during at least :attr:`Criteria.contact_kept` of the held window."""
-        return self.hold_contact_fraction >= CRITERIA.contact_kept
-
-    @property
-    def contact_oscillation(self) -> bool:
-        """std of the normal force above :attr:`Criteria.oscillation_cv` of its mean in the
-        held window (no held window counts as oscillation: nothing held)."""
-        return not self.hold_force_std <= CRITERIA.oscillation_cv * self.hold_force_mean
 
     def summary(self) -> str:
         if not self.contact:

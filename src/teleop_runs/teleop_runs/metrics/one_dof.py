@@ -30,7 +30,6 @@ same accumulator fed the whole table.
 """
 from __future__ import annotations
 
-import math
 from dataclasses import asdict, dataclass
 from collections.abc import Mapping
 
@@ -39,7 +38,7 @@ import numpy as np
 from teleop_scenario.config import Scenario
 
 from teleop_runs.blocks import BlockQueue
-from teleop_runs.criteria import CRITERIA
+from teleop_runs.criteria import CRITERIA, HeldContactWords
 from teleop_runs.phases import Hold, PathTimes, contact_spans
 from teleop_runs.window_stream import Delay, SumSq, WindowStream, rms
 
@@ -47,7 +46,7 @@ NAN = float("nan")
 
 
 @dataclass(frozen=True)
-class Metrics:
+class Metrics(HeldContactWords):
     tracking_rms: float
     peak_penetration: float
     first_contact: float
@@ -75,20 +74,6 @@ class Metrics:
         d = asdict(self)
         return {col: d[field] for field, col in COLUMNS.items()}
 
-    @property
-    def contact(self) -> bool:
-        """The slave touched the wall."""
-        return not math.isnan(self.first_contact)
-
-    @property
-    def sustained_contact(self) -> bool:
-        """f_e > 0 during at least :attr:`Criteria.contact_kept` of the held window."""
-        return self.hold_contact_fraction >= CRITERIA.contact_kept
-
-    @property
-    def contact_oscillation(self) -> bool:
-        """std f_e above :attr:`Criteria.oscillation_cv` of its mean in the held window."""
-        return not self.hold_force_std <= CRITERIA.oscillation_cv * self.hold_force_mean
 
     def summary(self) -> str:
         if self.contact:
