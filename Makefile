@@ -84,9 +84,10 @@ demo: venv
 report: venv
 	$(VENV)/bin/teleop-report --reuse-bags
 
-# 45 lock-step launches (the five one-sample-delay ones take most of the time), then the
-# bisection, a grid and the Bode runs on the reference simulator: 20 min measured on the
-# shared 2-core machine at a load average of 6-10 (docs/report/COMPARISON.md, Wall time)
+# 45 lock-step launches plus the delay matrix again with the tuned gains of
+# studies/tuned_gains.yaml (the one-sample-delay runs take most of the time), then the
+# bisection, a grid and the Bode runs on the reference simulator; a run whose bag under
+# docs/report/bags/ is up to date is read again (docs/report/COMPARISON.md, Wall time)
 compare: venv
 	$(VENV)/bin/teleop-compare --reuse-bags --bags docs/report/bags
 
