@@ -39,3 +39,16 @@ def wait_for(predicate, timeout=5.0, *, interval=0.01, spin=None, message=None,
         return value
     what = message or getattr(predicate, "__name__", repr(predicate))
     raise WaitTimeout(f"timed out after {timeout:g} s waiting for {what}")
+
+
+def assert_spec_refused(spec: dict, tmp_path, capsys, message: str) -> None:
+    """teleop-study refuses ``spec`` with one line containing ``message`` (exit 2) before
+    any point runs: no output folder is made."""
+    import yaml
+    from teleop_analysis.study import cli
+    path = tmp_path / "spec.yaml"
+    path.write_text(yaml.safe_dump(spec))
+    assert cli.main([str(path), "--serial", "--out", str(tmp_path / "out")]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and message in err, err
+    assert not (tmp_path / "out").exists()

@@ -8,11 +8,12 @@ from pathlib import Path
 
 import pytest
 import yaml
+from helpers import assert_spec_refused
 
 from teleop_control import pd
 from teleop_scenario.config import load_scenario
 
-from teleop_analysis.study import cli, documents, maps_doc, sensitivity_doc, tuning_doc
+from teleop_analysis.study import documents, maps_doc, sensitivity_doc, tuning_doc
 from teleop_analysis.study.engine import _Pending, priorities, run_study
 from teleop_analysis.study.points import BaseScenario, check_axes, combine
 from teleop_analysis.study.spec import load_spec, spec_from_mapping
@@ -146,12 +147,8 @@ def test_every_document_names_shipped_specs():
     ({"search": {"theory_round_trip": {"max": 1}}}, "theory_round_trip takes no parameters"),
 ])
 def test_more_bad_input_before_any_point(tmp_path, capsys, body, message):
-    path = tmp_path / "spec.yaml"
-    path.write_text(yaml.safe_dump({"scenario": str(CONFIG), "set": SHORT, **body}))
-    assert cli.main([str(path), "--serial", "--out", str(tmp_path / "out")]) == 2
-    err = capsys.readouterr().err
-    assert err.count("\n") == 1 and message in err, err
-    assert not (tmp_path / "out").exists()
+    assert_spec_refused({"scenario": str(CONFIG), "set": SHORT, **body}, tmp_path, capsys,
+                        message)
 
 
 def test_documents_command_bad_input(capsys, tmp_path):

@@ -9,14 +9,14 @@ from types import SimpleNamespace
 
 import numpy as np
 import pytest
-import yaml
+from helpers import assert_spec_refused
 
 from teleop_scenario.config import load_scenario
 from teleop_runs.sim import run_reference
 
 from teleop_analysis.compare.measures import failure_mode
 from teleop_analysis.report.transparency import AGREEMENT, analytic_for
-from teleop_analysis.study import cli, discrimination_doc, impedance, zwidth_doc
+from teleop_analysis.study import discrimination_doc, impedance, zwidth_doc
 from teleop_analysis.study.engine import StudyResult, run_study
 from teleop_analysis.study.spec import spec_from_mapping
 
@@ -111,12 +111,8 @@ def test_free_space_impedance_is_h11_and_differs_from_the_wall(tmp_path):
     ({"search": {"wall_impedance": {"max": 1}}}, "wall_impedance takes no parameters"),
 ])
 def test_bad_input_to_the_zwidth_searches(tmp_path, capsys, body, message):
-    path = tmp_path / "spec.yaml"
-    path.write_text(yaml.safe_dump({"scenario": str(CONFIG), "set": SHORT, **body}))
-    assert cli.main([str(path), "--serial", "--out", str(tmp_path / "out")]) == 2
-    err = capsys.readouterr().err
-    assert err.count("\n") == 1 and message in err, err
-    assert not (tmp_path / "out").exists()
+    assert_spec_refused({"scenario": str(CONFIG), "set": SHORT, **body}, tmp_path, capsys,
+                        message)
 
 
 def _result(rows) -> StudyResult:
