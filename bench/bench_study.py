@@ -1,6 +1,7 @@
 """teleop-study: the engine's overhead per point and the 2-worker efficiency.
 
-A study of N points (controllers × round trips, DURATION s each, every metric) against N
+A study of N points (controllers × round trips, DURATION s each, every metric; default the
+paper's 50 s run, the point of the shipped studies and the comparison) against N
 direct ``run_reference`` calls (the scenario loaded, the run, its metrics): in process
 (the engine alone: resolution, hashes, cache writes, the table), on a warmed-up 1-worker
 ``LocalCluster`` and on a 2-worker one (the clusters started, and their workers' imports
@@ -28,7 +29,7 @@ own compute measured in the same run (``compute_s``: the run and metrics' thread
 worker), so the same minute of a loaded machine is on both sides; ``busy_fraction_*`` is
 the share of the workers' wall time spent inside a point (1: no worker ever idle).
 
-    .venv/bin/python bench/bench_study.py [--points 8] [--duration 5]
+    .venv/bin/python bench/bench_study.py [--points 8] [--duration 50]
 """
 from __future__ import annotations
 
@@ -111,7 +112,7 @@ def study(spec, executor) -> tuple[float, float, float, float]:
             sum(r["wall_s"] for r in res.rows))
 
 
-def run(points: int = 8, duration: float = 5.0, repeats: int = 3,
+def run(points: int = 8, duration: float = 50.0, repeats: int = 3,
         defaults: bool = False) -> dict:
     """Medians over ``repeats``, the variants interleaved (the machine's load is shared);
     ``defaults``: also on clusters with Dask's default settings (``one_default``,
@@ -207,7 +208,7 @@ def summarise(times: dict, n: int, duration: float, repeats: int, startup: dict)
 if __name__ == "__main__":
     p = argparse.ArgumentParser()
     p.add_argument("--points", type=int, default=8)
-    p.add_argument("--duration", type=float, default=5.0)
+    p.add_argument("--duration", type=float, default=50.0)
     p.add_argument("--repeats", type=int, default=3)
     p.add_argument("--defaults", action="store_true",
                    help="also on clusters with Dask's default settings (before/after)")

@@ -32,14 +32,21 @@ LOOPBACK = "127.0.0.1"
 LOCAL_CONFIG: dict[str, Any] = {
     # no statistical profiler sampling the running point every 10 ms (CPU of the worker)
     "distributed.worker.profile.enabled": False,
-    # event-loop health check every 200 ms, not 20 ms; system monitor every 2 s, not 0.5 s
-    # (the idle CPU of the scheduler's and each worker's process)
-    "distributed.admin.tick.interval": "200ms",
-    "distributed.admin.system-monitor.interval": "2s",
+    # event-loop health check every second, not every 20 ms; system monitor every 10 s, not
+    # 0.5 s; the worker's and nanny's memory check every second, not every 100 ms (the
+    # idle CPU of the scheduler's and each worker's process: one of them runs beside each
+    # point)
+    "distributed.admin.tick.interval": "1s",
+    "distributed.admin.system-monitor.interval": "10s",
+    "distributed.worker.memory.monitor-interval": "1s",
+    # the LocalCluster's own status poll (the driver's process)
+    "distributed.deploy.cluster-repr-interval": "10s",
     # a worker holds one point at a time, the rest wait on the scheduler, longest first
     # (the default 1.1 gives each single-threaded worker two, which leaves one worker idle
-    # while the other still has a queued point at the end of a study)
+    # while the other still has a queued point at the end of a study); with nothing queued
+    # on a worker there is nothing to steal, and the scheduler's stealing pass goes
     "distributed.scheduler.worker-saturation": 1.0,
+    "distributed.scheduler.work-stealing": False,
 }
 SLURM_DEFAULTS: dict[str, Any] = {"cores": 1, "processes": 1, "memory": "2GB",
                                   "walltime": "01:00:00", "jobs": 1}
