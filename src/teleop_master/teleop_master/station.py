@@ -1,7 +1,9 @@
 """The master station: plant, operator, observer and the controller's law as one sampled system.
 
 Sampled-data contract (docs/sampled_data.md), at step k, t = k dt:
- 1. sample x_m[k], v_m[k];
+ 1. sample x_m[k], v_m[k] (through the side's sensing, teleop_plants.sensing: noise and
+    quantisation, off by default; the law, the observer and the sample get the measured
+    values, the telemetry and the operator's force the true state);
  2. take the newest delivered slave sample;
  3. estimate f̂_h[k] with the observer;
  4. the controller's master law gives tau_m[k] (teleop_control.base);
@@ -31,6 +33,7 @@ from teleop_plants.observer import observer_estimate, observer_init, observer_up
 from teleop_plants.operator import operator_force_at
 from teleop_plants.path import desired
 from teleop_plants.plant import ExternalForce, PlantState, SimulatedPlant
+from teleop_plants.sensing import make_sensor
 from teleop_scenario.resolve import MasterParams, resolve
 
 
@@ -57,6 +60,7 @@ class MasterStation:
         self.plant = (SimulatedPlant(params.plant, params.dt, self._operator, initial)
                       if params.robot is None else ExternalPlant(params.robot))
         self.external = self.plant.external
+        self.sensor = make_sensor(params.sensing, "master", params.dt)   # None: the truth
         self.obs = observer_init(params.observer, initial.v)
         self.k = 0
         self.layouts = params.layouts
@@ -112,19 +116,23 @@ class MasterStation:
             self.target.step(t)
         plant = self.plant
         x, v = plant.sense()
+        # xs, vs: what the sensing measures (the law, the observer, the sample); x, v: the
+        # true state (the hand's force, the telemetry)
+        xs, vs = (x, v) if self.sensor is None else self.sensor.measure(x, v)
         safe = safe or plant.safe
-        f_h_hat = observer_estimate(p.observer, self.obs, v)
-        tau, f_e_hat_T, sample_extra, tel_extra = self.law.step(k, x, v, f_h_hat, remote, safe)
+        f_h_hat = observer_estimate(p.observer, self.obs, vs)
+        tau, f_e_hat_T, sample_extra, tel_extra = self.law.step(k, xs, vs, f_h_hat, remote,
+                                                                safe)
 
         x_d, v_d = self._desired(t)
         f_h = self._operator(t, x, v) if not self.external else float("nan")
-        sample = self._sample(float(k), t, x, v, f_h_hat, f_e_hat_T, *sample_extra)
+        sample = self._sample(float(k), t, xs, vs, f_h_hat, f_e_hat_T, *sample_extra)
         telemetry = self._telemetry(
             float(k), t, x_d, v_d, x, v, f_h, f_h_hat, f_e_hat_T, remote.x_s, remote.v_s,
             remote.k, tau, *tel_extra, 0.0,
             (k - remote.k) * p.dt if remote.k >= 0 else float("nan"), 1.0 if safe else 0.0)
 
-        self.obs = observer_update(p.observer, self.obs, p.dt, v, tau)
+        self.obs = observer_update(p.observer, self.obs, p.dt, vs, tau)
         plant.actuate(t, tau)
         self.k = k + 1
         return sample, telemetry

@@ -8,6 +8,15 @@ With an :class:`Excitation` (the transparency experiment, off unless the scenari
 ``x_d + e`` and ``x_d' + e'`` (``quantity = "position"``, rad), or to its force,
 ``f_h + e`` (``quantity = "force"``, N·m). Without one the force is computed exactly as
 before, operation for operation.
+
+An active operator (:class:`ActiveForce`, the scenario's ``operator.active``; off unless a
+value is set) adds a force of the hand's own, independent of the device's motion, to the
+passive impedance: ``f_h = K_h (x_d - x_m) + B_h (x_d' - x_m') + f_a(t)``, the two-port
+operator model ``f_h = f_h* − Z_h v_m`` of the haptics literature (Hannaford 1989;
+Hashtrudi-Zaad & Salcudean 2001) whose exogenous force f_h* is what makes the hand active.
+f_a is a voluntary push plus a tremor:
+``f_a(t) = F_0 + A sin(2π f (t − t_0))`` for t ≥ t_0, 0 before (N·m; physiological tremor is
+8–12 Hz). It is evaluated at every RK4 stage, as the rest of the hand's force.
 """
 from __future__ import annotations
 
@@ -95,13 +104,57 @@ def multisine(quantity: str, rms: float, omega_min: float, omega_max: float, lin
     return Excitation(quantity, amp, base, harmonics, t_start, periods)
 
 
+# operator.active: the hand's own force (ActiveForce); all zero (the default): passive.
+ACTIVE_DEFAULTS = {"push": 0.0, "amplitude": 0.0, "frequency": 8.0, "t_start": 0.0}
+
+
+@dataclass(frozen=True)
+class ActiveForce:
+    """f_a(t) = push + amplitude sin(2π frequency (t − t_start)) for t ≥ t_start, else 0.
+
+    Attributes
+    ----------
+    push : float
+        F_0, a constant voluntary force (N·m).
+    amplitude : float
+        A, the tremor's amplitude (N·m).
+    frequency : float
+        f, the tremor's frequency (Hz).
+    t_start : float
+        t_0, when the hand starts acting (s).
+    """
+
+    push: float = 0.0
+    amplitude: float = 0.0
+    frequency: float = 8.0
+    t_start: float = 0.0
+
+    def force(self, t: float) -> float:
+        """f_a(t) (N·m)."""
+        tau = t - self.t_start
+        if tau < 0.0:
+            return 0.0
+        return self.push + self.amplitude * math.sin(2.0 * math.pi * self.frequency * tau)
+
+
+def active_force(push: float, amplitude: float, frequency: float,
+                 t_start: float) -> ActiveForce | None:
+    """The scenario's ``operator.active`` as an :class:`ActiveForce`; None (a passive hand)
+    when push and amplitude are both 0."""
+    if push == 0.0 and amplitude == 0.0:
+        return None
+    return ActiveForce(push, amplitude, frequency, t_start)
+
+
 @dataclass(frozen=True)
 class OperatorParams:
-    """Hand stiffness K_h (N·m/rad) and damping B_h (N·m·s/rad); an optional excitation."""
+    """Hand stiffness K_h (N·m/rad) and damping B_h (N·m·s/rad); an optional excitation
+    and an optional force of the hand's own (an active operator)."""
 
     k_h: float = 50.0
     b_h: float = 5.0
     excitation: Excitation | None = None
+    active: ActiveForce | None = None
 
 
 def operator_force(op: OperatorParams, path: PathParams, t: float, x: float, v: float) -> float:
@@ -116,8 +169,12 @@ def operator_force_at(op: OperatorParams, x_d: float, v_d: float, t: float, x: f
     the same arithmetic, for a caller that evaluated the path at t already."""
     ex = op.excitation
     if ex is None:
-        return op.k_h * (x_d - x) + op.b_h * (v_d - v)
-    e, de = ex.value(t)
-    if ex.quantity == "position":
-        return op.k_h * (x_d + e - x) + op.b_h * (v_d + de - v)
-    return op.k_h * (x_d - x) + op.b_h * (v_d - v) + e
+        f = op.k_h * (x_d - x) + op.b_h * (v_d - v)
+    else:
+        e, de = ex.value(t)
+        if ex.quantity == "position":
+            f = op.k_h * (x_d + e - x) + op.b_h * (v_d + de - v)
+        else:
+            f = op.k_h * (x_d - x) + op.b_h * (v_d - v) + e
+    active = op.active
+    return f if active is None else f + active.force(t)

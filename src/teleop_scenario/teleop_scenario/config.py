@@ -23,12 +23,14 @@ from collections.abc import Mapping
 import yaml
 
 from teleop_plants.observer import MASTER_SIGN, SLAVE_SIGN, ObserverParams
-from teleop_plants.operator import EXCITATION_QUANTITIES, Excitation, OperatorParams, multisine
+from teleop_plants.operator import (ACTIVE_DEFAULTS, EXCITATION_QUANTITIES, Excitation,
+                                    OperatorParams, active_force, multisine)
 from teleop_plants.path import PathParams
 from teleop_plants.plant import PlantParams
 from teleop_plants.schema import (ConfigError, boolean, finite, integer_at_least, nonnegative,
                                   one_of, optional_nonnegative, optional_positive, positive,
                                   probability)
+from teleop_plants.sensing import SENSING_DEFAULTS, SENSING_SCHEMA, SensingParams, check_sensing
 from teleop_plants.wall import WallParams
 
 from teleop_control import registry
@@ -65,6 +67,7 @@ def _side():
         "plant": _plant(),
         "nominal": {"m_hat": positive, "c_hat": nonnegative},
         "observer": {"gain": positive, "m_hat": optional_positive, "c_hat": optional_nonnegative},
+        "sensing": SENSING_SCHEMA,
     }
 
 
@@ -103,6 +106,23 @@ EXCITATION_SCHEMA = {
     "periods": integer_at_least(2),         # the first: fade-in and settling; the rest measured
 }
 
+# operator.active: a force of the hand's own (teleop_plants.operator.ActiveForce), on top of
+# its spring-damper: f_a = push + amplitude sin(2π frequency (t − t_start)) from t_start.
+ACTIVE_SCHEMA = {
+    "push": finite,                         # N·m: a constant voluntary force
+    "amplitude": nonnegative,               # N·m: the tremor's amplitude
+    "frequency": positive,                  # Hz: the tremor's frequency (below 1/(2 dt))
+    "t_start": nonnegative,                 # s
+}
+
+# Optional sections of a 1-DOF scenario: a file that leaves one (or some of its keys) out
+# gets these defaults (with_defaults), which leave every run as it was without them.
+OPTIONAL_SECTIONS: dict[str, Mapping[str, Any]] = {
+    "master.sensing": SENSING_DEFAULTS,
+    "slave.sensing": SENSING_DEFAULTS,
+    "operator.active": ACTIVE_DEFAULTS,
+}
+
 _BASE_SCHEMA: dict[str, Any] = {
     "dt": positive,
     "duration": positive,
@@ -113,7 +133,7 @@ _BASE_SCHEMA: dict[str, Any] = {
     "watchdog": {"timeout": positive, "in_lockstep": boolean},
     "master": _side(),
     "slave": _side(),
-    "operator": {"k_h": nonnegative, "b_h": nonnegative},
+    "operator": {"k_h": nonnegative, "b_h": nonnegative, "active": ACTIVE_SCHEMA},
     "wall": {"x_w": finite, "k_w": nonnegative, "b_w": nonnegative},
     "path": {"t_rise": nonnegative, "rise_time": positive, "level": finite,
              "t_fall": nonnegative, "fall_time": positive},
@@ -293,7 +313,13 @@ class Scenario:
 
     @property
     def operator(self) -> OperatorParams:
-        return OperatorParams(**self.values["operator"], excitation=self.excitation)
+        o = self.values["operator"]
+        return OperatorParams(o["k_h"], o["b_h"], excitation=self.excitation,
+                              active=active_force(**o["active"]))
+
+    def sensing(self, side: str) -> SensingParams:
+        """What ``side``'s station measures of its robot (teleop_plants.sensing)."""
+        return SensingParams(**self.values[side]["sensing"])
 
     @property
     def excitation(self) -> Excitation | None:
@@ -340,6 +366,7 @@ class Scenario:
             node[parts[-1]] = value
         case = nested.get("case", "nominal")
         nested["cases"] = {case: {"m_hat_scale": 1.0, "c_hat_scale": 1.0}}  # already applied
+        with_optional_sections(nested)
         hw = hardware.validate(nested, model_kind(nested) == ONE_DOF)
         if _arm_model(nested):
             from . import arm
@@ -428,6 +455,13 @@ def _finish(values: dict[str, Any]) -> dict[str, Any]:
         if obs["m_hat"] is None or obs["c_hat"] is None:
             raise ConfigError(f"{side}.observer: model unresolved")
     _check_excitation(values["excitation"], dt)
+    for side in ("master", "slave"):
+        check_sensing(values[side]["sensing"], f"{side}.sensing")
+    nyquist = 0.5 / dt
+    if values["operator"]["active"]["frequency"] >= nyquist:
+        raise ConfigError(f"operator.active.frequency = "
+                          f"{values['operator']['active']['frequency']!r}: must be below the "
+                          f"Nyquist frequency 1/(2 dt) = {nyquist:.6g} Hz")
     check = registry.get(values["controller"]).check
     if check is not None:
         check(values)
@@ -501,6 +535,7 @@ def load_scenario(path: str | os.PathLike | None = None, *, case: str | None = N
     (including more than ``max_steps`` steps; None: no limit)."""
     data = read_yaml(path if path is not None else default_config_path())
     with_controller_defaults(data)
+    with_optional_sections(data)
     # the optional hardware section, so that --set can name its keys (dropped again below
     # if both robots stay internal)
     data.setdefault(hardware.SECTION, {side: {} for side in hardware.SIDES})
@@ -533,6 +568,7 @@ def scenario_from_values(values: Mapping[str, Any]) -> Scenario:
     import copy
     data = copy.deepcopy(dict(values))
     with_controller_defaults(data)
+    with_optional_sections(data)
     hw = hardware.validate(data, model_kind(data) == ONE_DOF)
     if _arm_model(data):
         from . import arm
@@ -572,6 +608,23 @@ def with_controller_defaults(data: dict[str, Any]) -> None:
             node = node.get(part) if isinstance(node, dict) else None
         if isinstance(node, dict) and last not in node:
             node[last] = {k: fill(v) for k, v in defaults[path].items()}
+
+
+def with_optional_sections(data: dict[str, Any]) -> None:
+    """Fill :data:`OPTIONAL_SECTIONS` that a 1-DOF scenario's nested values leave out (the
+    whole section, or some of its keys) with their defaults, in place; an arm scenario and
+    values that are not mappings where a section belongs are left for validation to refuse."""
+    if not isinstance(data, dict) or model_kind(data) != ONE_DOF:
+        return
+    for path, defaults in OPTIONAL_SECTIONS.items():
+        parent, last = path.split(".")
+        node = data.get(parent)
+        if not isinstance(node, dict):
+            continue
+        given = node.setdefault(last, {})
+        if isinstance(given, dict):
+            for k, v in defaults.items():
+                given.setdefault(k, v)
 
 
 def _arm_model(data: dict[str, Any]) -> bool:

@@ -21,6 +21,7 @@ from teleop_plants.observer import MASTER_SIGN, SLAVE_SIGN, ObserverParams
 from teleop_plants.operator import OperatorParams
 from teleop_plants.path import PathParams
 from teleop_plants.plant import PlantParams
+from teleop_plants.sensing import SensingParams
 from teleop_plants.wall import WallParams
 
 from . import arm as arm_scenario
@@ -64,6 +65,7 @@ class MasterParams:
     law: Law
     layouts: LayoutSet
     robot: ExternalRobot | None = None     # None: the internal robot (the model above)
+    sensing: SensingParams = SensingParams()   # what the station measures (default: truth)
 
 
 @dataclass(frozen=True)
@@ -77,6 +79,7 @@ class SlaveParams:
     law: Law
     layouts: LayoutSet
     robot: ExternalRobot | None = None     # None: the internal robot (the model above)
+    sensing: SensingParams = SensingParams()   # what the station measures (default: truth)
 
 
 @dataclass(frozen=True)
@@ -162,10 +165,10 @@ def resolve(scenario) -> Resolved:
         layouts = spec.layouts
         master = MasterParams(scenario.plant("master"), scenario.observer("master"),
                               scenario.operator, scenario.path, dt, master_law, layouts,
-                              external_robot(values, "master"))
+                              external_robot(values, "master"), scenario.sensing("master"))
         slave = SlaveParams(scenario.plant("slave"), scenario.observer("slave"),
                             scenario.wall, dt, slave_law, layouts,
-                            external_robot(values, "slave"))
+                            external_robot(values, "slave"), scenario.sensing("slave"))
         return Resolved(ONE_DOF, master, slave)
     joints = arm_scenario.joints(scenario)
     layouts = arm_scenario.arm_layouts(scenario, spec)

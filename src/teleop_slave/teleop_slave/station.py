@@ -1,7 +1,9 @@
 """The slave station: plant, wall, observer and the controller's law as one sampled system.
 
 Sampled-data contract (docs/sampled_data.md), at step k, t = k dt:
- 1. sample x_s[k], v_s[k];
+ 1. sample x_s[k], v_s[k] (through the side's sensing, teleop_plants.sensing: noise and
+    quantisation, off by default; the law, the observer and the sample get the measured
+    values, the telemetry and the wall's force the true state);
  2. take the newest delivered master sample;
  3. estimate f̂_e[k] with the observer;
  4. the controller's slave law gives tau_s[k] (teleop_control.base);
@@ -25,6 +27,7 @@ from __future__ import annotations
 from teleop_plants.external import ExternalPlant
 from teleop_plants.observer import observer_estimate, observer_init, observer_update
 from teleop_plants.plant import PlantState, SimulatedPlant
+from teleop_plants.sensing import make_sensor
 from teleop_plants.wall import wall_force
 from teleop_scenario.resolve import SlaveParams, resolve
 
@@ -48,6 +51,7 @@ class SlaveStation:
         self.plant = (SimulatedPlant(params.plant, params.dt, self._environment, initial)
                       if params.robot is None else ExternalPlant(params.robot))
         self.external = self.plant.external
+        self.sensor = make_sensor(params.sensing, "slave", params.dt)   # None: the truth
         self.obs = observer_init(params.observer, initial.v)
         self.k = 0
         self.layouts = params.layouts
@@ -72,18 +76,21 @@ class SlaveStation:
         t = k * p.dt
         plant = self.plant
         x, v = plant.sense()
+        # xs, vs: what the sensing measures (the law, the observer, the sample); x, v: the
+        # true state (the wall's force, the telemetry)
+        xs, vs = (x, v) if self.sensor is None else self.sensor.measure(x, v)
         safe = safe or plant.safe
-        f_e_hat = observer_estimate(p.observer, self.obs, v)
-        tau, held, sample_extra, tel_extra = self.law.step(k, x, v, f_e_hat, remote, safe)
+        f_e_hat = observer_estimate(p.observer, self.obs, vs)
+        tau, held, sample_extra, tel_extra = self.law.step(k, xs, vs, f_e_hat, remote, safe)
 
-        sample = self._sample(float(k), t, x, v, f_e_hat, *sample_extra)
+        sample = self._sample(float(k), t, xs, vs, f_e_hat, *sample_extra)
         telemetry = self._telemetry(
             float(k), t, x, v,
             wall_force(p.wall, x, v) if not self.external else float("nan"), f_e_hat, *held, remote.k, tau,
             *tel_extra, 0.0, (k - remote.k) * p.dt if remote.k >= 0 else float("nan"),
             1.0 if safe else 0.0)
 
-        self.obs = observer_update(p.observer, self.obs, p.dt, v, tau)
+        self.obs = observer_update(p.observer, self.obs, p.dt, vs, tau)
         plant.actuate(t, tau)
         self.k = k + 1
         return sample, telemetry

@@ -21,7 +21,7 @@ from typing import Any
 from teleop_scenario.cli import BadInput, one_line
 from teleop_scenario.config import (MAX_STEPS, ConfigError, Scenario, apply_override,
                                     check_steps, parse_set, read_yaml, scenario_from_values,
-                                    with_controller_defaults)
+                                    with_controller_defaults, with_optional_sections)
 
 from .spec import ROUND_TRIP, StudySpec
 
@@ -82,6 +82,7 @@ class BaseScenario:
         self.max_steps = max_steps
         self._raw = read_yaml(path)
         with_controller_defaults(self._raw)
+        with_optional_sections(self._raw)
 
     def data(self, items: tuple[str, ...] | list[str]) -> dict[str, Any]:
         data = plain_copy(self._raw)
