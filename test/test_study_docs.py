@@ -91,11 +91,33 @@ def test_sensitivity_document_on_a_tiny_spec(tmp_path):
     assert label == "master.nominal.m_hat" and [c.scheme for c in cs] == ["pd", "impedance"]
     by = {(r["controller"], r["master.nominal.m_hat"]): r for r in res.rows}
     for c in cs:
-        assert c.tracking == [by[(c.scheme, v)]["tracking_rms"] for v in c.values]
+        assert c.values == ["0.1", "0.2"]
+        assert c.tracking == [by[(c.scheme, v)]["tracking_rms"] for v in (0.1, 0.2)]
     # the impedance law uses the master's model: its tracking changes with it
     assert cs[1].tracking[0] != cs[1].tracking[1]
     text = sensitivity_doc.write([spec], [res], tmp_path / "s.png")
     assert f"{cs[1].tracking[1] * 1e3:.3g} mrad" in text
+
+
+def test_sensitivity_points_that_share_a_first_value_are_told_apart(tmp_path):
+    """The operator models: the paper's hand twice, passive and with a tremor (an active
+    hand): labelled by every value of the group, each row at its own point."""
+    spec = spec_from_mapping({
+        "scenario": str(CONFIG), "set": SHORT,
+        "axes": {"controller": ["impedance"], "operator.k_h": [50.0, 50.0],
+                 "operator.active.amplitude": [0.0, 1.0]},
+        "zip": [["operator.k_h", "operator.active.amplitude"]],
+        "metrics": ["tracking_rms", "hold_force_mean", "hold_force_std"],
+        "search": {"max_round_trip": {"max": 0.06, "resolution": 0.02}}})
+    res = run_study(spec, cache=tmp_path / "cache")
+    label, (c,) = sensitivity_doc.curves(spec, res)
+    assert label == "operator.k_h = operator.active.amplitude"
+    assert c.values == ["50/0", "50/1"]
+    by = {r["operator.active.amplitude"]: r for r in res.rows}
+    assert c.tracking == [by[0.0]["tracking_rms"], by[1.0]["tracking_rms"]]
+    assert c.tracking[0] != c.tracking[1]      # the tremor moves the hand in free motion
+    text = sensitivity_doc.write([spec], [res], tmp_path / "s.png")
+    assert "| scheme \\ operator.k_h = operator.active.amplitude | 50/0 | 50/1 |" in text
 
 
 def test_longest_points_are_handed_out_first():

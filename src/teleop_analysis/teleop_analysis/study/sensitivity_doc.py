@@ -23,7 +23,12 @@ from .spec import StudySpec
 PARAMETERS = {"observer": "observer gain L (/s), both sides",
               "dt": "sample time dt (s)",
               "master_model": "master model m̂_m (kg·m²), ĉ_m zipped at the same ratio",
-              "operator": "operator hand k_h (N·m/rad), b_h zipped: soft, paper, stiff"}
+              "operator": "operator hand k_h (N·m/rad), b_h zipped, and its tremor (N·m): "
+                          "soft, paper, stiff, paper with a tremor of two amplitudes",
+              "velocity_noise": "velocity noise σ_v (rad/s), both sides",
+              "position_noise": "position noise σ_x (rad), both sides",
+              "quantisation": "encoder resolution q_x (rad), both sides, velocity "
+                              "differenced"}
 
 
 @dataclass
@@ -31,7 +36,7 @@ class Curve:
     """One scheme's results along the parameter (lists in the axis' order)."""
 
     scheme: str
-    values: list
+    values: list         # the points' labels (str): the value, or the group's values a/b/c
     ok_rt: list          # s, the largest stable round trip (0: not one sample; None: no row)
     capped: list         # passed at the search's limit
     verdict: list        # the criterion at the scenario's own delays ("" passes)
@@ -49,15 +54,24 @@ def _param_group(spec: StudySpec) -> tuple[str, ...]:
     return groups[0]
 
 
+def labels(spec: StudySpec, group: Sequence[str]) -> tuple[list[tuple], list[str]]:
+    """The group's points (tuples of its axes' values, in order) and their labels: the first
+    axis' value where that names each point alone, else every axis' value, ``a/b/c``."""
+    points = list(zip(*(spec.axes[k] for k in group)))
+    if len({p[0] for p in points}) == len(points):
+        return points, [f"{p[0]:g}" for p in points]
+    return points, ["/".join(f"{v:g}" for v in p) for p in points]
+
+
 def curves(spec: StudySpec, result: StudyResult) -> tuple[str, list[Curve]]:
     """(the parameter's label, a curve per controller in the spec's order)."""
     group = _param_group(spec)
-    key = group[0]
     ch = BaseScenario(spec.scenario).resolve(spec.overrides)[1].values["channel"]
-    values = list(spec.axes[key])
+    points, values = labels(spec, group)
     out = []
     for scheme in spec.axes["controller"]:
-        rows = {values.index(r[key]): r for r in result.rows if r["controller"] == scheme}
+        rows = {points.index(tuple(r[k] for k in group)): r for r in result.rows
+                if r["controller"] == scheme}
         c = Curve(scheme, values, [], [], [], [], [], [], {}, ch["T1"] + ch["T2"])
         for i in range(len(values)):
             r = rows.get(i)
@@ -87,7 +101,7 @@ def _num(v, scale: float = 1.0, fmt: str = ".3g") -> str:
 
 def findings(label: str, c: Curve) -> str:
     """One sentence or three: what the parameter does to the scheme, with the numbers."""
-    why = "".join(f" At {v:g} the point {c.verdict[c.values.index(v)]}: {r}."
+    why = "".join(f" At {v} the point {c.verdict[c.values.index(v)]}: {r}."
                   for v, r in c.reasons.items())
     if why:
         done = [i for i, d in enumerate(c.digests) if d is not None]
@@ -119,16 +133,16 @@ def _findings(label: str, c: Curve) -> str:
         else:
             lo = min(oks, key=lambda t: t[1])
             hi = max(oks, key=lambda t: t[1])
-            parts.append(f"largest stable round trip {_ms(lo[1])} ms at {lo[0]:g} to "
-                         f"{'≥ ' if hi[2] else ''}{_ms(hi[1])} ms at {hi[0]:g}")
-    fails = [f"{v:g}: {f}" for v, f in zip(c.values, c.verdict) if f]
+            parts.append(f"largest stable round trip {_ms(lo[1])} ms at {lo[0]} to "
+                         f"{'≥ ' if hi[2] else ''}{_ms(hi[1])} ms at {hi[0]}")
+    fails = [f"{v}: {f}" for v, f in zip(c.values, c.verdict) if f]
     own = f"{c.own_rt * 1e3:.0f} ms"
     parts.append(f"at the {own} round trip " + ("passes at every value" if not fails else
                                                 "fails at " + "; ".join(fails)))
     gaps = [v for v, o, f in zip(c.values, c.ok_rt, c.verdict)
             if o is not None and not f and o < c.own_rt]
     if gaps:
-        parts.append(f"at {', '.join(f'{v:g}' for v in gaps)} it passes at {own} but the "
+        parts.append(f"at {', '.join(f'{v}' for v in gaps)} it passes at {own} but the "
                      f"bisection found a failure below (the passing round trips are not one "
                      f"interval from one sample up there, and the bisection's number is not "
                      f"the largest that passes)")
@@ -136,15 +150,23 @@ def _findings(label: str, c: Curve) -> str:
     if tr:
         lo = min(tr, key=lambda t: t[1])
         hi = max(tr, key=lambda t: t[1])
-        parts.append(f"free-motion tracking RMS {lo[1] * 1e3:.3g} mrad at {lo[0]:g}"
-                     + (f" to {hi[1] * 1e3:.3g} mrad at {hi[0]:g}" if hi[1] != lo[1]
+        parts.append(f"free-motion tracking RMS {lo[1] * 1e3:.3g} mrad at {lo[0]}"
+                     + (f" to {hi[1] * 1e3:.3g} mrad at {hi[0]}" if hi[1] != lo[1]
+                        else " at every value"))
+    sd = [(v, h[1]) for v, h in zip(c.values, c.hold) if h[1] is not None
+          and math.isfinite(h[1])]
+    if sd:
+        lo = min(sd, key=lambda t: t[1])
+        hi = max(sd, key=lambda t: t[1])
+        parts.append(f"held-force std {lo[1]:.2g} N·m at {lo[0]}"
+                     + (f" to {hi[1]:.2g} N·m at {hi[0]}" if hi[1] != lo[1]
                         else " at every value"))
     return f"- **{c.scheme}**: " + "; ".join(parts) + "."
 
 
 def table(label: str, cs: Sequence[Curve]) -> list[str]:
     vals = cs[0].values
-    lines = [f"| scheme \\ {label} | " + " | ".join(f"{v:g}" for v in vals) + " |",
+    lines = [f"| scheme \\ {label} | " + " | ".join(vals) + " |",
              "|---" * (len(vals) + 1) + "|"]
     for c in cs:
         cells = []
@@ -174,7 +196,7 @@ def plot(panels: Sequence[tuple[str, list[Curve]]], path: Path, limit: float) ->
             bottom.plot(x, [math.nan if t is None else t * 1e3 for t in c.tracking], "o-",
                         ms=3, label=c.scheme)
         for ax in (top, bottom):
-            ax.set_xticks(range(len(cs[0].values)), [f"{v:g}" for v in cs[0].values])
+            ax.set_xticks(range(len(cs[0].values)), list(cs[0].values))
             ax.grid(alpha=0.3)
         top.axhline(limit, color="0.6", ls=":", lw=1)
         top.set_ylabel("largest stable round trip (s)", fontsize=8)
@@ -197,7 +219,8 @@ def write(specs: Sequence[StudySpec], results: Sequence[StudyResult], figure: Pa
     runs = sum(int(r.get("max_round_trip_runs") or 0) + 1 for res in results
                for r in res.rows)
     lines = [
-        "# Sensitivity: observer gain, sample time, master-side model error, operator",
+        "# Sensitivity: observer gain, sample time, master-side model error, operator, "
+        "measurement noise and quantisation",
         "",
         "Generated by `python -m teleop_analysis.study.documents sensitivity` (`make "
         "studies`) from `studies/sensitivity_<parameter>.yaml`; the tables are "
@@ -214,9 +237,18 @@ def write(specs: Sequence[StudySpec], results: Sequence[StudyResult], figure: Pa
         f"trip that passes, by bisection up to {limit * 1e3:.0f} ms (≥: passed at the "
         f"limit). {runs} runs in all.",
         "",
-        "Velocity noise and quantisation, and an active operator (a hand that is a force "
-        "source of its own, not a spring-damper toward the path), need scenario parameters "
-        "the scenario does not have yet; they are not in this document.",
+        "Measurement (`<side>.sensing`, `teleop_plants.sensing`; docs/sampled_data.md): "
+        "each station's controller, observer and wire sample see its robot's state with "
+        "white Gaussian noise of std σ_x (rad), σ_v (rad/s) added, then rounded to the "
+        "nearest multiple of the quantum; in the quantisation study the velocity is the "
+        "backward difference of the quantised position (an encoder alone: a velocity "
+        "resolution q_x/dt). Both sides get the same σ or q, each its own noise stream (the "
+        "scenario's seed 0); the verdicts, tracking and forces are of the true states (the "
+        "telemetry). An active operator (`operator.active`, `teleop_plants.operator`): the "
+        "hand adds a force of its own, f_a = A sin(2π f t) with f = 8 Hz (a physiological "
+        "tremor), to its spring-damper; the criterion's contact-oscillation test (std f_e > "
+        "10 % of the held force) does not tell a force the hand injects from one the loop "
+        "makes, so a tremor that the loop transmits to the wall fails it.",
         "",
         "Criteria in force: " + describe(),
         "",
