@@ -53,6 +53,14 @@ slave:
   sliding: {k_g: 2.0, phi: 0.5}        # K_gs, φ_s (assumed; README, "Assumptions")
 
 operator: {k_h: 50.0, b_h: 5.0}        # hand spring-damper (assumed)
+# Optional sections, absent here (every key at its default: the paper's scenario; a section
+# may give some keys only; docs/sampled_data.md):
+#   master.sensing / slave.sensing: what each station measures of its robot: white Gaussian
+#     noise x_std (rad), v_std (rad/s), then quantisation x_quantum (rad), v_quantum (rad/s);
+#     velocity: measured | differenced (from the measured position); seed (integer).
+#     Defaults 0, 0, 0, 0, measured, 0: the true state.
+#   operator.active: the hand's own force push + amplitude sin(2π frequency (t − t_start))
+#     (N·m, N·m, Hz, s). Defaults 0, 0, 8, 0: a passive hand.
 wall: {x_w: 1.5, k_w: 1000.0, b_w: 1.0}   # hard wall at 1.5 rad (stiffness assumed)
 
 path:                # minimum-jerk rise and fall of x_d (assumed; meets the wall near 18 s)

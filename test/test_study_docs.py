@@ -120,6 +120,25 @@ def test_sensitivity_points_that_share_a_first_value_are_told_apart(tmp_path):
     assert "| scheme \\ operator.k_h = operator.active.amplitude | 50/0 | 50/1 |" in text
 
 
+def _curve(scheme, capped, verdict):
+    n = len(capped)
+    return sensitivity_doc.Curve(scheme, ["0", "0.1", "1"][:n], [1.0 if c else 0.0 for c in capped],
+                                 list(capped), list(verdict), [1e-3] * n, [(7.0, 0.1)] * n,
+                                 [str(i) for i in range(n)], {})
+
+
+def test_sensitivity_tolerance_and_a_failure_that_passes_at_the_limit():
+    cs = [_curve("a", [True, True, True], ["", "", ""]),
+          _curve("b", [True, True, False], ["", "", "contact oscillation"]),
+          _curve("c", [True, True, True], ["", "contact oscillation", ""]),
+          _curve("d", [False, True, True], ["", "", ""])]
+    assert sensitivity_doc.tolerance(cs) == (
+        "Every value from 0 up to this one passes at 100 ms and holds to the search's limit: "
+        "a every value, b 0.1, c 0, d none.")
+    text = sensitivity_doc.findings("q", cs[2])
+    assert "at 0.1 it fails at 100 ms but passes at the search's limit" in text
+
+
 def test_longest_points_are_handed_out_first():
     jobs = [_Pending(None, str(i), {}, cost) for i, cost in enumerate([5.0, 9.0, 5.0, 1.0])]
     prio = priorities(jobs)

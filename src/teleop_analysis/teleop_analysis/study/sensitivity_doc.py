@@ -31,6 +31,9 @@ PARAMETERS = {"observer": "observer gain L (/s), both sides",
                               "differenced"}
 
 
+PANELS_PER_ROW = 4     # parameters side by side in the figure
+
+
 @dataclass
 class Curve:
     """One scheme's results along the parameter (lists in the axis' order)."""
@@ -139,6 +142,12 @@ def _findings(label: str, c: Curve) -> str:
     own = f"{c.own_rt * 1e3:.0f} ms"
     parts.append(f"at the {own} round trip " + ("passes at every value" if not fails else
                                                 "fails at " + "; ".join(fails)))
+    odd = [v for v, cap, f in zip(c.values, c.capped, c.verdict) if cap and f]
+    if odd:
+        parts.append(f"at {', '.join(odd)} it fails at {own} but passes at the search's "
+                     f"limit (the passing round trips are not one interval there: "
+                     f"\"stable up to the limit\" is the bisection's, not the run's at "
+                     f"{own})")
     gaps = [v for v, o, f in zip(c.values, c.ok_rt, c.verdict)
             if o is not None and not f and o < c.own_rt]
     if gaps:
@@ -164,6 +173,24 @@ def _findings(label: str, c: Curve) -> str:
     return f"- **{c.scheme}**: " + "; ".join(parts) + "."
 
 
+def tolerance(cs: Sequence[Curve]) -> str:
+    """For an axis that starts at the ideal (every value 0: no noise, no quantum): per
+    scheme, the largest value up to which every value passes at the scenario's own round
+    trip and holds to the search's limit."""
+    own = f"{cs[0].own_rt * 1e3:.0f} ms"
+    parts = []
+    for c in cs:
+        good = None
+        for v, cap, f in zip(c.values, c.capped, c.verdict):
+            if not cap or f:
+                break
+            good = v
+        parts.append(f"{c.scheme} " + ("none" if good is None else
+                                       "every value" if good == c.values[-1] else good))
+    return (f"Every value from 0 up to this one passes at {own} and holds to the search's "
+            f"limit: " + ", ".join(parts) + ".")
+
+
 def table(label: str, cs: Sequence[Curve]) -> list[str]:
     vals = cs[0].values
     lines = [f"| scheme \\ {label} | " + " | ".join(vals) + " |",
@@ -185,10 +212,15 @@ def plot(panels: Sequence[tuple[str, list[Curve]]], path: Path, limit: float) ->
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-    fig, axes = plt.subplots(2, len(panels), figsize=(4.2 * len(panels), 6.4), dpi=90,
+    cols = min(PANELS_PER_ROW, len(panels))
+    rows = -(-len(panels) // cols)
+    fig, axes = plt.subplots(2 * rows, cols, figsize=(4.2 * cols, 6.4 * rows), dpi=90,
                              squeeze=False)
+    for k in range(len(panels), rows * cols):       # the last row's empty places
+        axes[2 * (k // cols), k % cols].set_visible(False)
+        axes[2 * (k // cols) + 1, k % cols].set_visible(False)
     for k, (label, cs) in enumerate(panels):
-        top, bottom = axes[0, k], axes[1, k]
+        top, bottom = axes[2 * (k // cols), k % cols], axes[2 * (k // cols) + 1, k % cols]
         for c in cs:
             x = list(range(len(c.values)))
             top.plot(x, [math.nan if o is None else o for o in c.ok_rt], "o-", ms=3,
@@ -243,8 +275,9 @@ def write(specs: Sequence[StudySpec], results: Sequence[StudyResult], figure: Pa
         "nearest multiple of the quantum; in the quantisation study the velocity is the "
         "backward difference of the quantised position (an encoder alone: a velocity "
         "resolution q_x/dt). Both sides get the same σ or q, each its own noise stream (the "
-        "scenario's seed 0); the verdicts, tracking and forces are of the true states (the "
-        "telemetry). An active operator (`operator.active`, `teleop_plants.operator`): the "
+        "scenario's seed 0: one realisation per point, so a verdict near its threshold may "
+        "turn with the seed); the verdicts, tracking and forces are of the true states (the "
+        "telemetry). A point of the operator study is labelled k_h/b_h/A. An active operator (`operator.active`, `teleop_plants.operator`): the "
         "hand adds a force of its own, f_a = A sin(2π f t) with f = 8 Hz (a physiological "
         "tremor), to its spring-damper; the criterion's contact-oscillation test (std f_e > "
         "10 % of the held force) does not tell a force the hand injects from one the loop "
@@ -255,9 +288,12 @@ def write(specs: Sequence[StudySpec], results: Sequence[StudyResult], figure: Pa
         f"![sensitivity]({figure.name})",
         "",
     ]
-    for (name, words), (label, cs) in zip(PARAMETERS.items(), panels):
+    for spec, (name, words), (label, cs) in zip(specs, PARAMETERS.items(), panels):
         lines += [f"## {words}", "", f"Axis `{label}`; `studies/sensitivity_{name}.yaml`.",
                   ""]
+        points, _ = labels(spec, _param_group(spec))
+        if all(v == 0 for v in points[0]):
+            lines += [tolerance(cs), ""]
         lines += [findings(label, c) for c in cs]
         lines += ["", "Per cell: largest stable round trip; verdict at 100 ms; tracking "
                   "RMS; held force:", ""]
