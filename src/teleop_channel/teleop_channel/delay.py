@@ -55,8 +55,15 @@ class Inbox:
             self.horizon = int(delivery.deliver_k)
 
     def extend(self, deliveries: Iterable[Delivery]) -> None:
-        for d in deliveries:
-            self.add(d)
+        # add() for each, its state in locals
+        pending, horizon = self._pending, self.horizon
+        try:
+            for d in deliveries:
+                pending.append(d)
+                if d.deliver_k > horizon:
+                    horizon = int(d.deliver_k)
+        finally:
+            self.horizon = horizon
 
     def ready(self, k: int) -> bool:
         """True when step k may be computed: everything delivered by k has arrived."""

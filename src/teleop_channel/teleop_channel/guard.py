@@ -207,6 +207,17 @@ class SampleGuard:
         self.last_reason = None
         return True
 
+    def admit_consecutive(self, ks: Sequence[float]) -> bool:
+        """Admit the samples of step indices ``ks`` at once if they are exactly the next
+        ones of a sequential guard (last + 1, last + 2, ...): what admitting them one by one
+        does when every one passes; False, and nothing counted, for anything else (the
+        caller then checks them one by one)."""
+        first = self._last + 1
+        # float and int indices compare exactly (NaN equals nothing)
+        if not (self.sequential and ks and ks == list(range(first, first + len(ks)))):
+            return False
+        return self.admit_run(first, len(ks))
+
     def admit(self, sample: Any) -> bool:
         reason = self.check(sample)
         self.last_reason = reason

@@ -143,7 +143,31 @@ class RelayCore:
     def send(self, samples) -> list:
         """Lock-step: the deliveries that may be released after ``samples`` (decoded
         rows) passed the guard and the delay line."""
+        fast = self._send_run(samples)
+        if fast is not None:
+            return fast
         return self._stamped(self._guarded(samples))
+
+    def _send_run(self, samples) -> list | None:
+        """:meth:`send` with every impairment off, for samples that are exactly the next
+        ones (every run's shape): the same deliveries and counters without the per-sample
+        checks; None, with nothing done, for anything else (then row by row)."""
+        if self.line.enabled or not samples:
+            return None
+        ks = [s.k for s in samples]
+        if not self.guard.admit_consecutive(ks):
+            return None
+        first, n = int(ks[0]), len(ks)
+        steps = self.line.send_run(first, n)
+        if steps is None:       # the guard and the line always agree on the order
+            raise RuntimeError(f"{self.name}: delay line out of step with the guard")
+        new = tuple.__new__       # Delivery(k + D, True, sample) without its constructor
+        rows = [new(layouts.Delivery, (k + steps, True, s))
+                for k, s in zip(range(first, first + n), samples)]
+        self.received += n
+        self.last_k = max(self.last_k, first + n - 1)
+        self.forwarded += n
+        return rows
 
     def _stamped(self, admitted) -> list:
         line = self.line

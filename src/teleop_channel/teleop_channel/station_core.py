@@ -224,19 +224,29 @@ class StationCore:
             return samples, telemetry
         limit = self.steps if cap is None else min(self.steps, self.k + cap)
         inbox, station, wd = self.inbox, self.station, self.watchdog
+        step, take, watched = station.step, inbox.take, self._watched_values
+        add_sample, add_tel = samples.append, telemetry.append
+        # _counted's lock-step case inlined: within this call only the inbox's stale count
+        # can change (the guard and the refusals change on admission), so a row keeps the
+        # fields' default while it and the refusals so far are 0 (else _counted fills them)
+        g = self.guard.counts
+        clean = self.rejected - g["stale"] - g["duplicate"] == 0 and \
+            g["stale"] + g["duplicate"] == 0
         k = self.k
-        while k < limit and inbox.ready(k):
-            remote = inbox.take(k)
+        # inbox.ready(k) is k <= inbox.horizon, which only deliveries move
+        while k < limit and k <= inbox.horizon:
+            remote = take(k)
             safe = False
             if wd is not None:
                 safe = wd.observe(k, remote.k)
                 self._log_link(safe)
-            sample, tel = station.step(k, remote, safe)
-            tel = self._counted(tel)
-            samples.append(sample)
-            telemetry.append(tel)
+            sample, tel = step(k, remote, safe)
+            if not clean or inbox.stale:
+                tel = self._counted(tel)
+            add_sample(sample)
+            add_tel(tel)
             k = self.k = k + 1
-            if self._diverged(tel):
+            if diverging(*watched(tel)) and self._diverged(tel):
                 break
         return samples, telemetry
 

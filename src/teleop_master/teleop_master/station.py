@@ -80,7 +80,8 @@ class MasterStation:
     def _desired(self, t: float) -> tuple[float, float]:
         """x_d(t), x_d'(t), memoised: a step evaluates the path at t three times, at
         t + dt/2 twice and at t + dt once (RK4's stages); a pure function, so the memo
-        (keyed by the exact float t, kept for the current step) changes no bit."""
+        (keyed by the exact float t, kept for the current step, and the path's value at
+        the next step's t when it equals this step's t + dt) changes no bit."""
         memo = self._path_memo
         found = memo.get(t)
         if found is None:
@@ -94,7 +95,8 @@ class MasterStation:
     def _operator(self, t: float, x: float, v: float) -> float:
         if self._hand is not None:
             return self._hand(t, x, v)
-        x_d, v_d = self._desired(t)
+        found = self._path_memo.get(t)      # _desired's memo, without its call
+        x_d, v_d = found if found is not None else self._desired(t)
         return operator_force_at(self.p.operator, x_d, v_d, t, x, v)
 
     def step(self, k: int, remote, safe: bool = False):
@@ -104,7 +106,13 @@ class MasterStation:
             raise ValueError(f"master stepped out of order: expected step {self.k}, got {k}")
         p = self.p
         t = k * p.dt
-        self._path_memo.clear()
+        memo = self._path_memo
+        # the path's value at t stays if the last step found it (as its t + dt); a target's
+        # changes with its commands
+        carry = memo.get(t) if self.target is None else None
+        memo.clear()
+        if carry is not None:
+            memo[t] = carry
         if self.target is not None:
             u = self._commands()
             if u is not None:

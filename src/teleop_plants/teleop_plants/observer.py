@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import NamedTuple
 
 MASTER_SIGN = 1.0   # f_h = m x'' + c x' - tau
 SLAVE_SIGN = -1.0   # f_e = -(m x'' + c x' - tau)
@@ -42,8 +43,7 @@ class ObserverParams:
     sign: float
 
 
-@dataclass(frozen=True)
-class ObserverState:
+class ObserverState(NamedTuple):
     """The filter state z (N·m) of eq. (7)."""
 
     z: float
@@ -64,4 +64,8 @@ def observer_update(p: ObserverParams, state: ObserverState, dt: float, v: float
     """z[k+1] from z[k], the sample's velocity v[k] and the torque tau[k] held over the period."""
     a = math.exp(-p.gain * dt)
     u = p.sign * (p.c_hat * v - tau - p.gain * p.m_hat * v)
-    return ObserverState(z=a * state.z + (1.0 - a) * u)
+    # ObserverState(z) without the named constructor's call (twice a step)
+    return _new(ObserverState, (a * state.z + (1.0 - a) * u,))
+
+
+_new = tuple.__new__

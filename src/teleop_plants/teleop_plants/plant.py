@@ -14,6 +14,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 from collections.abc import Callable
+from typing import NamedTuple
 
 # f_ext(t, x, v) -> N·m, acting on the plant with the sign of eq. (1)/(2) already applied
 ExternalForce = Callable[[float, float, float], float]
@@ -27,12 +28,14 @@ class PlantParams:
     c: float
 
 
-@dataclass(frozen=True)
-class PlantState:
+class PlantState(NamedTuple):
     """Position x (rad) and velocity v (rad/s)."""
 
     x: float = 0.0
     v: float = 0.0
+
+
+_new = tuple.__new__
 
 
 def plant_derivative(params: PlantParams, t: float, x: float, v: float, tau: float,
@@ -58,8 +61,9 @@ def rk4_step(params: PlantParams, state: PlantState, t: float, dt: float, tau: f
     k4x = v + dt * k3v
     k4v = (tau + f_ext(t + dt, x + dt * k3x, k4x) - c * k4x) / m
     s = dt / 6.0
-    return PlantState(x + s * (k1x + 2.0 * k2x + 2.0 * k3x + k4x),
-                      v + s * (k1v + 2.0 * k2v + 2.0 * k3v + k4v))
+    # PlantState(x', v') without the named constructor's call (twice a step)
+    return _new(PlantState, (x + s * (k1x + 2.0 * k2x + 2.0 * k3x + k4x),
+                             v + s * (k1v + 2.0 * k2v + 2.0 * k3v + k4v)))
 
 
 # a state or torque this large (rad, rad/s, N·m) is taken as divergence: the wall is at 1.5 rad
@@ -68,7 +72,11 @@ DIVERGENCE_LIMIT = 1e3
 
 def diverging(*values: float) -> bool:
     """True if any value is not finite or exceeds DIVERGENCE_LIMIT in magnitude."""
-    return any(not math.isfinite(v) or abs(v) > DIVERGENCE_LIMIT for v in values)
+    # |v| <= limit is False exactly for NaN, ±inf and |v| > limit (called twice a step)
+    for v in values:
+        if not math.fabs(v) <= DIVERGENCE_LIMIT:
+            return True
+    return False
 
 
 class SimulatedPlant:

@@ -26,6 +26,7 @@ into the run's preallocated trajectory (about 8 bytes per field a step); with
 from __future__ import annotations
 
 from collections import deque
+from itertools import chain
 from dataclasses import dataclass, field
 from collections.abc import Callable, Iterable
 
@@ -61,23 +62,27 @@ class _Chunks:
                  sinks: Iterable[Callable[[Trajectory], None]], joints: tuple[str, ...] = ()):
         self.sinks, self.controller, self.joints = list(sinks), controller, tuple(joints)
         mt, st = telemetry_layouts(controller, self.joints)
-        wm, ws = mt.width, st.width
+        wm, ws = self.wm, self.ws = mt.width, st.width
         self.master = np.empty((n, wm)) if keep else None
         self.slave = np.empty((n, ws)) if keep else None
         self.m_rows: list = []
         self.s_rows: list = []
         self.done = 0
 
-    def add(self, m_tel, s_tel) -> None:
-        self.m_rows.append(m_tel)
-        self.s_rows.append(s_tel)
-        if len(self.m_rows) >= CHUNK:
-            self.flush()
+    def take(self, m_rows: deque, s_rows: deque, n: int) -> None:
+        """The next ``n`` rows of each deque, in step order; every CHUNK rows a chunk."""
+        while n > 0:
+            room = min(n, CHUNK - len(self.m_rows))
+            self.m_rows.extend([m_rows.popleft() for _ in range(room)])
+            self.s_rows.extend([s_rows.popleft() for _ in range(room)])
+            n -= room
+            if len(self.m_rows) >= CHUNK:
+                self.flush()
 
     def flush(self) -> None:
         if not self.m_rows:
             return
-        m, s = np.array(self.m_rows, dtype=float), np.array(self.s_rows, dtype=float)
+        m, s = _array(self.m_rows, self.wm), _array(self.s_rows, self.ws)
         self.m_rows, self.s_rows = [], []
         a, b = self.done, self.done + len(m)
         if self.master is not None:
@@ -93,6 +98,13 @@ class _Chunks:
             return None
         return Trajectory.from_arrays(self.master[:self.done], self.slave[:self.done],
                                       self.controller, self.joints)
+
+
+def _array(rows: list, width: int) -> np.ndarray:
+    """np.array(rows, dtype=float) of rows of ``width`` values, at a fifth of its cost
+    (the same float64 conversion of each value)."""
+    return np.fromiter(chain.from_iterable(rows), dtype=float,
+                       count=len(rows) * width).reshape(len(rows), width)
 
 
 def run_reference(scenario: Scenario, steps: int | None = None,
@@ -150,11 +162,17 @@ def run_stations(master_station: Station, slave_station: Station, scenario: Scen
                   key=lambda c: c.k, default=None)
         end = n if hit is None else hit.k
         ready = min(len(rows["master"]), len(rows["slave"]), end - k)
-        for _ in range(ready):
-            chunks.add(rows["master"].popleft(), rows["slave"].popleft())
-            if progress is not None and k % 1000 == 0 and (hit is None or k < end - 1):
-                progress(k, n)
-            k += 1
+        # the rows of steps k .. k + ready - 1 to the chunks, progress(j, n) right after the
+        # row of each step j that is a multiple of 1000 (but the diverged run's last)
+        stop = k + ready
+        if progress is not None:
+            for j in range(-(-k // 1000) * 1000, stop, 1000):
+                if hit is None or j < end - 1:
+                    chunks.take(rows["master"], rows["slave"], j + 1 - k)
+                    progress(j, n)
+                    k = j + 1
+        chunks.take(rows["master"], rows["slave"], stop - k)
+        k = stop
     trajectory = chunks.trajectory()
     faults = {
         "master_to_slave": dict(to_slave.counts.as_dict(), rx_stale=slave.stale),
