@@ -4,7 +4,8 @@ Each run of :data:`RUNS` (every controller, the Table 2 cases, channel impairmen
 lock-step watchdog, the hand's excitation, a run that diverges, the 2-DOF arms) is run by
 this tree and by ``--base`` (a source tree, e.g. ``git archive 1670aae src | tar -x -C
 /tmp/base``) in child processes; each prints one SHA-256 over the kept trajectory's
-arrays (bytes), the divergence and the fault counters. Any difference is a failure (exit 1).
+arrays (bytes), the chunks a sink is handed, the progress calls, the divergence and the
+fault counters. Any difference is a failure (exit 1).
 
     .venv/bin/python bench/reference_identity.py --base /tmp/base [--only NAME ...]
 """
@@ -62,8 +63,17 @@ from teleop_scenario.config import load_scenario
 path, case, controller, duration, overrides = json.loads(sys.argv[1])
 sc = load_scenario(path, case=case, controller=controller, duration=duration,
                    overrides=overrides)
-res = run_reference(sc)
 h = hashlib.sha256()
+
+
+def sink(chunk):        # what every sink is handed: the chunks, in order, by field
+    h.update(f"chunk {len(chunk)}".encode())
+    for side in (chunk.master, chunk.slave):
+        for name, a in side.items():
+            h.update(name.encode()); h.update(np.ascontiguousarray(a, dtype=float).tobytes())
+
+
+res = run_reference(sc, sinks=[sink], progress=lambda k, n: h.update(f"at {k}/{n}".encode()))
 tr = res.trajectory
 for side in (tr.master, tr.slave):
     for name, a in side.items():
@@ -92,6 +102,8 @@ def digest(tree: Path | None, run: tuple) -> dict:
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--base", type=Path, required=True, help="the baseline source tree")
+    ap.add_argument("--new", type=Path, default=None,
+                    help="the tree to check (default: this one)")
     ap.add_argument("--only", nargs="*", default=None, help="run names (default: all)")
     ap.add_argument("--out", type=Path, default=None, help="write the digests here (JSON)")
     a = ap.parse_args(argv)
@@ -102,7 +114,7 @@ def main(argv=None) -> int:
         return 2
     table, bad = {}, 0
     for name in names:
-        new, base = digest(None, RUNS[name]), digest(a.base, RUNS[name])
+        new, base = digest(a.new, RUNS[name]), digest(a.base, RUNS[name])
         same = "error" not in new and new == base
         bad += not same
         table[name] = {"same": same, "new": new, "base": base}

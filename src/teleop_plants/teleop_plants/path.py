@@ -31,8 +31,11 @@ def _min_jerk(u: float) -> tuple[float, float]:
 
 def desired(params: PathParams, t: float) -> tuple[float, float]:
     """Desired position (rad) and velocity (rad/s) at time t (s)."""
-    s_up, ds_up = _min_jerk((t - params.t_rise) / params.rise_time)
-    s_dn, ds_dn = _min_jerk((t - params.t_fall) / params.fall_time)
+    # _min_jerk of each segment, its clamped ends without the call (twice a step or more)
+    u = (t - params.t_rise) / params.rise_time
+    s_up, ds_up = (0.0, 0.0) if u <= 0.0 else (1.0, 0.0) if u >= 1.0 else _min_jerk(u)
+    u = (t - params.t_fall) / params.fall_time
+    s_dn, ds_dn = (0.0, 0.0) if u <= 0.0 else (1.0, 0.0) if u >= 1.0 else _min_jerk(u)
     x = params.level * (s_up - s_dn)
     v = params.level * (ds_up / params.rise_time - ds_dn / params.fall_time)
     return x, v

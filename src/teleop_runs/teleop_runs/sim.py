@@ -41,6 +41,7 @@ from teleop_scenario.config import Scenario
 from teleop_runs.trajectory import Trajectory, telemetry_layouts
 
 CHUNK = 4096         # steps per chunk handed to the sinks
+BATCH = 64           # telemetry rows turned into array rows at a time (divides CHUNK)
 
 
 @dataclass
@@ -56,7 +57,10 @@ class RunResult:
 
 class _Chunks:
     """Telemetry rows gathered CHUNK steps at a time into arrays, for the sinks and the kept
-    trajectory (preallocated for the whole run)."""
+    trajectory (preallocated for the whole run).
+
+    The rows become array rows BATCH at a time, so their objects are freed soon after they
+    were made (a small working set: the stations' new rows reuse warm memory)."""
 
     def __init__(self, n: int, controller: str, keep: bool,
                  sinks: Iterable[Callable[[Trajectory], None]], joints: tuple[str, ...] = ()):
@@ -65,32 +69,54 @@ class _Chunks:
         wm, ws = self.wm, self.ws = mt.width, st.width
         self.master = np.empty((n, wm)) if keep else None
         self.slave = np.empty((n, ws)) if keep else None
-        self.m_rows: list = []
+        self.m_rows: list = []          # rows not yet in the chunk's arrays (< BATCH)
         self.s_rows: list = []
-        self.done = 0
+        self._m = self._s = None        # the chunk being filled: arrays of CHUNK rows
+        self.filled = 0                 # rows in it
+        self.done = 0                   # rows handed over
 
     def take(self, m_rows: deque, s_rows: deque, n: int) -> None:
         """The next ``n`` rows of each deque, in step order; every CHUNK rows a chunk."""
         while n > 0:
-            room = min(n, CHUNK - len(self.m_rows))
+            room = min(n, BATCH - len(self.m_rows))
             self.m_rows.extend([m_rows.popleft() for _ in range(room)])
             self.s_rows.extend([s_rows.popleft() for _ in range(room)])
             n -= room
-            if len(self.m_rows) >= CHUNK:
-                self.flush()
+            if len(self.m_rows) >= BATCH:
+                self._convert()
 
-    def flush(self) -> None:
-        if not self.m_rows:
+    def _convert(self) -> None:
+        """The gathered rows into the chunk's arrays; a full chunk to the sinks."""
+        rows = len(self.m_rows)
+        if not rows:
             return
-        m, s = _array(self.m_rows, self.wm), _array(self.s_rows, self.ws)
+        if self._m is None:
+            self._m, self._s = np.empty((CHUNK, self.wm)), np.empty((CHUNK, self.ws))
+        a, b = self.filled, self.filled + rows      # b <= CHUNK: BATCH divides CHUNK
+        self._m[a:b], self._s[a:b] = _array(self.m_rows, self.wm), _array(self.s_rows, self.ws)
         self.m_rows, self.s_rows = [], []
-        a, b = self.done, self.done + len(m)
+        self.filled = b
+        if b == CHUNK:
+            self._hand()
+
+    def _hand(self) -> None:
+        """The chunk's rows to the kept trajectory and, as a Trajectory, to the sinks."""
+        m, s = self._m[:self.filled], self._s[:self.filled]
+        self._m = self._s = None
+        a, b = self.done, self.done + self.filled
+        self.filled = 0
         if self.master is not None:
             self.master[a:b], self.slave[a:b] = m, s
         self.done = b
         chunk = Trajectory.from_arrays(m, s, self.controller, self.joints)
         for sink in self.sinks:
             sink(chunk)
+
+    def flush(self) -> None:
+        """Every row taken so far to the sinks (a last, shorter chunk)."""
+        self._convert()
+        if self.filled:
+            self._hand()
 
     def trajectory(self) -> Trajectory | None:
         self.flush()
