@@ -74,8 +74,12 @@ class Inbox:
         pending = self._pending
         while pending and pending[0].deliver_k <= k:
             d = pending.popleft()
-            if d.valid:
-                self.offer(d.sample)
+            if d.valid:         # offer(d.sample), without its call (every step)
+                if d.sample.k > self._held.k:
+                    self._held = d.sample
+                    self.accepted += 1
+                else:
+                    self.stale += 1
         return self._held
 
     def offer(self, sample: Sample) -> None:

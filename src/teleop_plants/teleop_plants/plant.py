@@ -11,7 +11,6 @@ Units: x in rad, v in rad/s, forces and torques in N·m, m in kg·m², c in N·m
 """
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from collections.abc import Callable
 from typing import NamedTuple
@@ -72,9 +71,10 @@ DIVERGENCE_LIMIT = 1e3
 
 def diverging(*values: float) -> bool:
     """True if any value is not finite or exceeds DIVERGENCE_LIMIT in magnitude."""
-    # |v| <= limit is False exactly for NaN, ±inf and |v| > limit (called twice a step)
+    # -limit <= v <= limit is False exactly for NaN, ±inf and |v| > limit (twice a step)
+    lim = DIVERGENCE_LIMIT
     for v in values:
-        if not math.fabs(v) <= DIVERGENCE_LIMIT:
+        if not -lim <= v <= lim:
             return True
     return False
 
