@@ -162,3 +162,120 @@ def test_admit_run_equals_admitting_row_by_row(delay, extra, k_now, last_deliver
         assert admitted == deliveries and _guard_state(fast) == _guard_state(slow)
     else:
         assert _guard_state(fast) == before
+
+
+# ---- the reference simulator's per-step shortcuts (each against its plain form) ----------
+def _plain_diverging(*values):
+    return any(not math.isfinite(v) or abs(v) > DIVERGENCE_LIMIT for v in values)
+
+
+@given(st.lists(floats, max_size=5))
+def test_diverging_is_the_isfinite_and_limit_test(values):
+    assert diverging(*values) == _plain_diverging(*values)
+
+
+def _plain_desired(p, t):
+    from teleop_plants.path import _min_jerk
+    s_up, ds_up = _min_jerk((t - p.t_rise) / p.rise_time)
+    s_dn, ds_dn = _min_jerk((t - p.t_fall) / p.fall_time)
+    return p.level * (s_up - s_dn), p.level * (ds_up / p.rise_time - ds_dn / p.fall_time)
+
+
+@given(st.one_of(st.floats(min_value=-5.0, max_value=60.0), floats))
+def test_desired_with_its_clamps_inline_is_the_min_jerk_of_each_segment(t):
+    from teleop_plants.path import PathParams, desired
+    p = PathParams()
+    got, want = desired(p, t), _plain_desired(p, t)
+    assert [math.copysign(1.0, g) for g in got] == [math.copysign(1.0, w) for w in want]
+    assert all(g == w or (math.isnan(g) and math.isnan(w)) for g, w in zip(got, want))
+
+
+@settings(max_examples=200)
+@given(st.integers(-1, 6), st.lists(st.one_of(st.integers(-2, 12), floats), max_size=6))
+def test_admit_consecutive_equals_admitting_one_by_one(last, ks):
+    from teleop_channel.guard import SampleGuard
+    rows = [LAY.master_sample.row(*([k] + [0.0] * 5)) for k in ks]
+    fast, slow = SampleGuard(sequential=True), SampleGuard(sequential=True)
+    fast._last = slow._last = last
+    before = (dict(fast.counts), fast.accepted, fast._last)
+    took = fast.admit_consecutive([float(k) for k in ks])
+    admitted = [slow.admit(r) for r in rows]
+    if took:
+        assert all(admitted) and (dict(fast.counts), fast.accepted, fast._last) == (
+            dict(slow.counts), slow.accepted, slow._last)
+    else:
+        assert (dict(fast.counts), fast.accepted, fast._last) == before
+        assert not (ks and all(admitted))      # refused only what one by one refuses
+
+
+def _relay_state(core):
+    return (core.stats(), core.last_k, core.line.counts.as_dict(), core.line._last_k,
+            dict(core.guard.counts), core.guard.accepted, core.guard._last)
+
+
+@settings(max_examples=100)
+@given(st.lists(st.lists(st.integers(0, 30), max_size=5), max_size=6))
+def test_relay_send_of_consecutive_samples_equals_row_by_row(batches):
+    """RelayCore.send takes a batch of the next samples at once (every impairment off):
+    the same deliveries, types and counters as the guard and the line row by row."""
+    from teleop_channel.relay_core import RelayCore
+    from teleop_scenario.config import load_scenario
+    sc = load_scenario(duration=0.1)
+    fast, slow = RelayCore(sc, 0, lockstep=True), RelayCore(sc, 0, lockstep=True)
+    k = 0
+    for i, batch in enumerate(batches):
+        # every other batch the next samples (the fast path), the rest as drawn
+        ks = list(range(k, k + len(batch))) if i % 2 == 0 else batch
+        rows = [fast.rest._replace(k=float(j)) for j in ks]
+        want = slow._stamped(slow._guarded(rows))
+        got = fast.send(rows)
+        assert got == want and [type(d) for d in got] == [type(d) for d in want]
+        assert [type(d.deliver_k) for d in got] == [type(d.deliver_k) for d in want]
+        assert _relay_state(fast) == _relay_state(slow)
+        k = int(slow.last_k) + 1
+
+
+@settings(max_examples=100)
+@given(st.lists(st.tuples(st.integers(0, 40), st.booleans(), st.integers(-1, 40)),
+                max_size=12), st.integers(0, 45))
+def test_inbox_take_equals_offering_each_due_sample(rows, k):
+    from teleop_channel.delay import Inbox
+    rows = sorted(rows)
+    rest = LAY.slave_sample.row(-1.0, 0.0, 0.0, 0.0, 0.0)
+    deliveries = [Delivery(d, v, rest._replace(k=float(sk))) for d, v, sk in rows]
+    fast, slow = Inbox(rest), Inbox(rest)
+    fast.extend(deliveries)
+    for d in deliveries:
+        slow.add(d)
+    held = slow.held
+    for d in deliveries:        # take(), written with offer()
+        if d.deliver_k <= k and d.valid:
+            slow.offer(d.sample)
+        held = slow.held
+    assert fast.take(k) is held
+    assert (fast.horizon, fast.accepted, fast.stale) == (slow.horizon, slow.accepted,
+                                                          slow.stale)
+
+
+def test_the_simulator_hands_sinks_chunks_of_chunk_rows_between_progress_calls():
+    """The rows go into arrays 64 at a time; the sinks still get CHUNK rows a chunk (the
+    last shorter), equal to the kept trajectory, each right after the row that fills it,
+    between the progress calls of the steps around it."""
+    import numpy as np
+    from teleop_runs.sim import CHUNK, run_reference
+    from teleop_scenario.config import load_scenario
+    sc = load_scenario(controller="impedance", duration=9.0)
+    events, chunks = [], []
+
+    def sink(chunk):
+        events.append(("chunk", len(chunk)))
+        chunks.append(chunk)
+    res = run_reference(sc, sinks=[sink], progress=lambda k, n: events.append(("at", k)))
+    assert [e for e in events if e[0] == "chunk"] == [("chunk", CHUNK), ("chunk", CHUNK),
+                                                      ("chunk", 9000 - 2 * CHUNK)]
+    assert events.index(("chunk", CHUNK)) == events.index(("at", 4000)) + 1
+    assert events[-1] == ("chunk", 9000 - 2 * CHUNK)
+    for side in ("master", "slave"):
+        for name, col in getattr(res.trajectory, side).items():
+            joined = np.concatenate([getattr(c, side)[name] for c in chunks])
+            assert joined.tobytes() == col.tobytes(), name
