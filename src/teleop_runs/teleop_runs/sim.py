@@ -41,7 +41,7 @@ from teleop_scenario.config import Scenario
 from teleop_runs.trajectory import Trajectory, telemetry_layouts
 
 CHUNK = 4096         # steps per chunk handed to the sinks
-BATCH = 64           # telemetry rows turned into array rows at a time (divides CHUNK)
+BATCH = 64           # telemetry rows turned into array rows at a time
 
 
 @dataclass
@@ -78,11 +78,13 @@ class _Chunks:
     def take(self, m_rows: deque, s_rows: deque, n: int) -> None:
         """The next ``n`` rows of each deque, in step order; every CHUNK rows a chunk."""
         while n > 0:
-            room = min(n, BATCH - len(self.m_rows))
+            gathered = len(self.m_rows)
+            room = min(n, BATCH - gathered, CHUNK - self.filled - gathered)
             self.m_rows.extend([m_rows.popleft() for _ in range(room)])
             self.s_rows.extend([s_rows.popleft() for _ in range(room)])
             n -= room
-            if len(self.m_rows) >= BATCH:
+            gathered += room
+            if gathered >= BATCH or self.filled + gathered >= CHUNK:
                 self._convert()
 
     def _convert(self) -> None:
@@ -92,7 +94,7 @@ class _Chunks:
             return
         if self._m is None:
             self._m, self._s = np.empty((CHUNK, self.wm)), np.empty((CHUNK, self.ws))
-        a, b = self.filled, self.filled + rows      # b <= CHUNK: BATCH divides CHUNK
+        a, b = self.filled, self.filled + rows      # b <= CHUNK (take)
         self._m[a:b], self._s[a:b] = _array(self.m_rows, self.wm), _array(self.s_rows, self.ws)
         self.m_rows, self.s_rows = [], []
         self.filled = b
