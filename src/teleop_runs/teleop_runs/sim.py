@@ -25,6 +25,7 @@ into the run's preallocated trajectory (about 8 bytes per field a step); with
 """
 from __future__ import annotations
 
+import struct
 from collections import deque
 from itertools import chain
 from dataclasses import dataclass, field
@@ -129,10 +130,18 @@ class _Chunks:
 
 
 def _array(rows: list, width: int) -> np.ndarray:
-    """np.array(rows, dtype=float) of rows of ``width`` values, at a fifth of its cost
-    (the same float64 conversion of each value)."""
-    return np.fromiter(chain.from_iterable(rows), dtype=float,
-                       count=len(rows) * width).reshape(len(rows), width)
+    """np.array(rows, dtype=float) of rows of ``width`` values (the same float64 of each
+    value; read-only), at a fraction of its cost: one native struct.pack of them all,
+    which refuses any other number of values."""
+    n = len(rows) * width
+    pack = _PACK.get(n)
+    if pack is None:
+        pack = _PACK[n] = struct.Struct(f"{n}d").pack
+    return np.frombuffer(pack(*chain.from_iterable(rows)), dtype=float).reshape(len(rows),
+                                                                               width)
+
+
+_PACK: dict = {}     # values per batch -> its packer
 
 
 def run_reference(scenario: Scenario, steps: int | None = None,
