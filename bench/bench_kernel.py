@@ -41,6 +41,16 @@ print(json.dumps({"cpu_s": cpu, "wall_s": wall, "steps": sc.steps}))
 """
 
 
+def _tree() -> str:
+    """This tree's commit, with "+changes" if its sources differ from it."""
+    git = ["git", "-C", str(ROOT)]
+    head = subprocess.run(git + ["rev-parse", "--short", "HEAD"], capture_output=True,
+                          text=True).stdout.strip()
+    dirty = subprocess.run(git + ["status", "--porcelain", "src"], capture_output=True,
+                           text=True).stdout.strip()
+    return head + ("+changes" if dirty else "")
+
+
 def one(tree: Path | None, run: tuple) -> dict:
     path, controller, duration = run
     arg = json.dumps([None if path is None else str(ROOT / path), controller, duration])
@@ -66,7 +76,8 @@ def main(argv=None) -> int:
         print(f"error: unknown run(s): {', '.join(unknown)}" if unknown
               else "error: --repeats must be >= 1", file=sys.stderr)
         return 2
-    result = {"machine": machine(), "base": str(a.base), "repeats": a.repeats, "runs": {}}
+    result = {"machine": machine(), "tree": _tree(), "base": str(a.base),
+              "repeats": a.repeats, "runs": {}}
     t_start = time.time()
     for name in names:
         path, controller, duration = RUNS[name]
@@ -82,6 +93,7 @@ def main(argv=None) -> int:
             "config": path or "config/paper.yaml", "controller": controller,
             "duration_s": run[2], "steps": steps,
             "base_cpu_s": b, "new_cpu_s": n, "ratio": b / n,
+            "ratio_of_minima": min(r["cpu_s"] for r in base) / min(r["cpu_s"] for r in new),
             "base_us_per_step": 1e6 * b / steps, "new_us_per_step": 1e6 * n / steps,
             "base_cpu_all_s": [r["cpu_s"] for r in base],
             "new_cpu_all_s": [r["cpu_s"] for r in new]}

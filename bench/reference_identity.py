@@ -122,7 +122,9 @@ def main(argv=None) -> int:
               f"diverged={new.get('diverged')} safe={new.get('safe_steps')}  "
               f"{new.get('sha256', new)}", flush=True)
     if a.out is not None:
-        a.out.write_text(json.dumps(table, indent=1) + "\n")
+        out = {"base": str(a.base), "new": str(a.new or ROOT), "runs": table,
+               "identical": len(names) - bad, "of": len(names)}
+        a.out.write_text(json.dumps(out, indent=1) + "\n")
     print(f"{len(names) - bad} of {len(names)} runs bit-identical")
     return 1 if bad else 0
 
