@@ -55,8 +55,15 @@ class Inbox:
             self.horizon = int(delivery.deliver_k)
 
     def extend(self, deliveries: Iterable[Delivery]) -> None:
-        for d in deliveries:
-            self.add(d)
+        # add() for each, its state in locals
+        pending, horizon = self._pending, self.horizon
+        try:
+            for d in deliveries:
+                pending.append(d)
+                if d.deliver_k > horizon:
+                    horizon = int(d.deliver_k)
+        finally:
+            self.horizon = horizon
 
     def ready(self, k: int) -> bool:
         """True when step k may be computed: everything delivered by k has arrived."""
@@ -67,8 +74,12 @@ class Inbox:
         pending = self._pending
         while pending and pending[0].deliver_k <= k:
             d = pending.popleft()
-            if d.valid:
-                self.offer(d.sample)
+            if d.valid:         # offer(d.sample), without its call (every step)
+                if d.sample.k > self._held.k:
+                    self._held = d.sample
+                    self.accepted += 1
+                else:
+                    self.stale += 1
         return self._held
 
     def offer(self, sample: Sample) -> None:

@@ -25,7 +25,9 @@ into the run's preallocated trajectory (about 8 bytes per field a step); with
 """
 from __future__ import annotations
 
+import struct
 from collections import deque
+from itertools import chain
 from dataclasses import dataclass, field
 from collections.abc import Callable, Iterable
 
@@ -40,6 +42,7 @@ from teleop_scenario.config import Scenario
 from teleop_runs.trajectory import Trajectory, telemetry_layouts
 
 CHUNK = 4096         # steps per chunk handed to the sinks
+BATCH = 64           # telemetry rows turned into array rows at a time
 
 
 @dataclass
@@ -55,31 +58,56 @@ class RunResult:
 
 class _Chunks:
     """Telemetry rows gathered CHUNK steps at a time into arrays, for the sinks and the kept
-    trajectory (preallocated for the whole run)."""
+    trajectory (preallocated for the whole run).
+
+    The rows become array rows BATCH at a time, so their objects are freed soon after they
+    were made (a small working set: the stations' new rows reuse warm memory)."""
 
     def __init__(self, n: int, controller: str, keep: bool,
                  sinks: Iterable[Callable[[Trajectory], None]], joints: tuple[str, ...] = ()):
         self.sinks, self.controller, self.joints = list(sinks), controller, tuple(joints)
         mt, st = telemetry_layouts(controller, self.joints)
-        wm, ws = mt.width, st.width
+        wm, ws = self.wm, self.ws = mt.width, st.width
         self.master = np.empty((n, wm)) if keep else None
         self.slave = np.empty((n, ws)) if keep else None
-        self.m_rows: list = []
+        self.m_rows: list = []          # rows not yet in the chunk's arrays (< BATCH)
         self.s_rows: list = []
-        self.done = 0
+        self._m = self._s = None        # the chunk being filled: arrays of CHUNK rows
+        self.filled = 0                 # rows in it
+        self.done = 0                   # rows handed over
 
-    def add(self, m_tel, s_tel) -> None:
-        self.m_rows.append(m_tel)
-        self.s_rows.append(s_tel)
-        if len(self.m_rows) >= CHUNK:
-            self.flush()
+    def take(self, m_rows: deque, s_rows: deque, n: int) -> None:
+        """The next ``n`` rows of each deque, in step order; every CHUNK rows a chunk."""
+        while n > 0:
+            gathered = len(self.m_rows)
+            room = min(n, BATCH - gathered, CHUNK - self.filled - gathered)
+            self.m_rows.extend([m_rows.popleft() for _ in range(room)])
+            self.s_rows.extend([s_rows.popleft() for _ in range(room)])
+            n -= room
+            gathered += room
+            if gathered >= BATCH or self.filled + gathered >= CHUNK:
+                self._convert()
 
-    def flush(self) -> None:
-        if not self.m_rows:
+    def _convert(self) -> None:
+        """The gathered rows into the chunk's arrays; a full chunk to the sinks."""
+        rows = len(self.m_rows)
+        if not rows:
             return
-        m, s = np.array(self.m_rows, dtype=float), np.array(self.s_rows, dtype=float)
+        if self._m is None:
+            self._m, self._s = np.empty((CHUNK, self.wm)), np.empty((CHUNK, self.ws))
+        a, b = self.filled, self.filled + rows      # b <= CHUNK (take)
+        self._m[a:b], self._s[a:b] = _array(self.m_rows, self.wm), _array(self.s_rows, self.ws)
         self.m_rows, self.s_rows = [], []
-        a, b = self.done, self.done + len(m)
+        self.filled = b
+        if b == CHUNK:
+            self._hand()
+
+    def _hand(self) -> None:
+        """The chunk's rows to the kept trajectory and, as a Trajectory, to the sinks."""
+        m, s = self._m[:self.filled], self._s[:self.filled]
+        self._m = self._s = None
+        a, b = self.done, self.done + self.filled
+        self.filled = 0
         if self.master is not None:
             self.master[a:b], self.slave[a:b] = m, s
         self.done = b
@@ -87,12 +115,33 @@ class _Chunks:
         for sink in self.sinks:
             sink(chunk)
 
+    def flush(self) -> None:
+        """Every row taken so far to the sinks (a last, shorter chunk)."""
+        self._convert()
+        if self.filled:
+            self._hand()
+
     def trajectory(self) -> Trajectory | None:
         self.flush()
         if self.master is None:
             return None
         return Trajectory.from_arrays(self.master[:self.done], self.slave[:self.done],
                                       self.controller, self.joints)
+
+
+def _array(rows: list, width: int) -> np.ndarray:
+    """np.array(rows, dtype=float) of rows of ``width`` values (the same float64 of each
+    value; read-only), at a fraction of its cost: one native struct.pack of them all,
+    which refuses any other number of values."""
+    n = len(rows) * width
+    pack = _PACK.get(n)
+    if pack is None:
+        pack = _PACK[n] = struct.Struct(f"{n}d").pack
+    return np.frombuffer(pack(*chain.from_iterable(rows)), dtype=float).reshape(len(rows),
+                                                                               width)
+
+
+_PACK: dict = {}     # values per batch -> its packer
 
 
 def run_reference(scenario: Scenario, steps: int | None = None,
@@ -150,11 +199,17 @@ def run_stations(master_station: Station, slave_station: Station, scenario: Scen
                   key=lambda c: c.k, default=None)
         end = n if hit is None else hit.k
         ready = min(len(rows["master"]), len(rows["slave"]), end - k)
-        for _ in range(ready):
-            chunks.add(rows["master"].popleft(), rows["slave"].popleft())
-            if progress is not None and k % 1000 == 0 and (hit is None or k < end - 1):
-                progress(k, n)
-            k += 1
+        # the rows of steps k .. k + ready - 1 to the chunks, progress(j, n) right after the
+        # row of each step j that is a multiple of 1000 (but the diverged run's last)
+        stop = k + ready
+        if progress is not None:
+            for j in range(-(-k // 1000) * 1000, stop, 1000):
+                if hit is None or j < end - 1:
+                    chunks.take(rows["master"], rows["slave"], j + 1 - k)
+                    progress(j, n)
+                    k = j + 1
+        chunks.take(rows["master"], rows["slave"], stop - k)
+        k = stop
     trajectory = chunks.trajectory()
     faults = {
         "master_to_slave": dict(to_slave.counts.as_dict(), rx_stale=slave.stale),
