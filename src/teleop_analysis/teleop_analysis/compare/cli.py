@@ -1,58 +1,88 @@
 """teleop-compare: the paper's controllers against wave variables, TDPA and PD with damping
 injection, in the same system; writes COMPARISON.md, its figures and csv files.
 
+Every scheme is evaluated with its fairly tuned gains (``--tuned``, studies/tuned_gains.yaml)
+where it has some, its textbook defaults' delay matrix beside them for reference. Every
+run and analysis point is computed on the reference simulator through the study engine
+(a local Dask cluster by default; ``--workers``, ``--scheduler``, ``--cluster slurm``,
+``--serial``), cached under its resolved scenario and the code version (``--cache``: a
+rerun computes only what is missing); then ``--spot-check N`` runs drawn from the matrix
+are launched through the real nodes (lock-step) and must equal their reference results bit
+for bit. ``--launch-all`` launches every run of the matrix through the nodes instead.
+
 Examples::
 
     teleop-compare                                  # the full study into docs/report/
     teleop-compare --controllers wave pd --delays 20 100 --no-cases --no-impaired
-    teleop-compare --no-bisect --out /tmp/cmp
+    teleop-compare --no-bisect --out /tmp/cmp --spot-check 0
+    teleop-compare --launch-all --reuse-bags --bags docs/report/bags
 
 Exit status: 0 when the study ran (diverging or failing controllers are results), 1 if a
-launch produced no readable bag, 2 on a bad argument or scenario (one line on stderr), 130
-on Ctrl-C.
+spot-checked launch differs from its reference result (nothing written), a run could not
+be computed or a launch produced no readable bag, 2 on a bad argument or scenario (one line
+on stderr), 130 on Ctrl-C.
 """
 from __future__ import annotations
 
-import contextlib
-import io
+import os
+import random
 import shlex
+import shutil
 import sys
 import time
 from pathlib import Path
 
 from teleop_control import registry
-from teleop_scenario.cli import ArgumentParser, Exit, add_scenario_arguments, command
-from teleop_scenario.config import ConfigError, default_config_path, load_scenario
+from teleop_scenario.cli import (ArgumentParser, BadInput, Exit, RunFailed,
+                                 add_scenario_arguments, command)
+from teleop_scenario.config import ConfigError
 
-from ..cases import reference_case
 from ..provenance import stamp_written
-from . import document, figures, tuned
-from .bode import measure_bode
-from .markdown import Study, write_markdown
-from .maxdelay import HARSH, grid_verdicts, max_delay, theory
-from .runs import RunSpec, build_scenario, launch_run
+from ..study import cli as study_cli
+from ..study.cluster import job_script, usable_cores
+from . import plan as planning
+from . import spotcheck, tuned
+from .compute import compute
+from .markdown import Study
+from .maxdelay import theory
+from .points import bode_from, maxdelay_from
+from .runs import from_reference, launch_run
+from .write import draw_figures
 
 PROG = "teleop-compare"
 CONTROLLERS = registry.names()     # every registered controller
 DELAYS_MS = (0.0, 20.0, 100.0, 200.0, 500.0, 1000.0)
+CACHE = Path("build") / "compare" / "cache"
+SPOT_CHECK = 2                     # runs launched through the nodes by default
 
 
 def build_parser() -> ArgumentParser:
     p = ArgumentParser(
         prog=PROG, description="Compare the paper's controllers with wave variables, the "
-        "time-domain passivity approach and PD with damping injection: a delay matrix "
-        "through the distributed system (lock-step launches), Table 2's cases, a jittery "
-        "lossy channel, the largest delay each survives (reference simulator), energy "
-        "balances and the transparency Bode; writes OUT/COMPARISON.md, OUT/comparison/.")
+        "time-domain passivity approach and PD with damping injection, each with its "
+        "fairly tuned gains: a delay matrix, Table 2's cases, a jittery lossy channel, the "
+        "largest delay each survives, energy balances and the transparency Bode, on the "
+        "reference simulator through the study engine, spot-checked through the nodes; "
+        "writes OUT/COMPARISON.md, OUT/comparison/.")
     p.add_argument("--out", default="docs/report", metavar="DIR",
                    help="output folder (default docs/report)")
+    p.add_argument("--cache", default=str(CACHE), metavar="DIR",
+                   help=f"the engine's result cache (default {CACHE})")
+    study_cli.add_executor_arguments(p)
+    study_cli.add_spot_check_arguments(p, default=None, what="runs of the matrix",
+                                       default_text=f"{SPOT_CHECK}; not with --launch-all")
+    p.add_argument("--launch-all", action="store_true",
+                   help="launch every run of the matrix through the nodes (lock-step), "
+                        "one after the other, instead of the engine (the analyses stay on "
+                        "the engine); the numbers are the same")
     p.add_argument("--bags", default="bags", metavar="DIR",
-                   help="where the runs' bags go (default bags/, git-ignored)")
+                   help="where the launches' bags go (default bags/, git-ignored)")
     p.add_argument("--keep-bags", action="store_true",
                    help="keep every bag (default: delete each after it has been measured)")
     p.add_argument("--reuse-bags", action="store_true",
-                   help="read a run's bag again instead of launching it when its BAG.run.json "
-                        "names the same resolved scenario and recording code (bags are kept)")
+                   help="--launch-all: read a run's bag again instead of launching it when "
+                        "its BAG.run.json names the same resolved scenario and recording "
+                        "code (bags are kept)")
     add_scenario_arguments(p, options=("config", "duration", "set"))   # of every run
     p.add_argument("--controllers", nargs="+", default=list(CONTROLLERS), metavar="NAME",
                    help=f"controllers to compare (default: {' '.join(CONTROLLERS)})")
@@ -72,11 +102,14 @@ def build_parser() -> ArgumentParser:
                    help="upper end of the bisection, round trip (default 2 s)")
     p.add_argument("--tuned", default=str(tuned.DEFAULT), metavar="FILE",
                    help="the fair tuning's gains (default studies/tuned_gains.yaml, written by "
-                        "`make studies`): the delay matrix runs again with them beside the "
-                        "defaults; a missing default file skips it")
-    p.add_argument("--no-tuned", action="store_true", help="skip the tuned-gains runs")
+                        "`make studies`): each scheme they name is evaluated with them, its "
+                        "defaults' delay matrix kept for reference; a missing default file "
+                        "evaluates the defaults")
+    p.add_argument("--no-tuned", action="store_true",
+                   help="evaluate every scheme with the file's gains")
     p.add_argument("--bode-delays", nargs="*", type=float, default=[100.0, 1000.0],
                    metavar="MS", help="round trips of the transparency Bode (default 100 1000)")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
     return p
 
 
@@ -84,37 +117,13 @@ def _say(msg: str) -> None:
     print(f"{PROG}: {msg}", file=sys.stderr, flush=True)
 
 
-def file_cases(args) -> tuple[str, tuple[str, ...]]:
-    """The scenario file's Table 2 cases: (the exact-model one, the others in file order)."""
-    cases = load_scenario(args.config, controller=args.controllers[0],
-                          overrides=args.overrides).values["cases"]
-    ref = reference_case(cases)
-    return ref, tuple(c for c in cases if c != ref)
-
-
-def tuned_gains(args) -> dict[str, tuned.Tuned]:
-    """The tuned gains to run (ConfigError on a bad --tuned file); {} if skipped."""
-    if args.no_tuned or (args.tuned == str(tuned.DEFAULT) and not tuned.DEFAULT.exists()):
-        return {}
-    return tuned.load(args.tuned, args.controllers)
-
-
-def _plan(args, ref: str, others: tuple[str, ...]) -> list[RunSpec]:
-    specs = [RunSpec(c, ref, d) for d in args.delays for c in args.controllers]
-    gains = tuned_gains(args)
-    specs += [RunSpec(c, ref, d, tuned=gains[c].items) for d in args.delays
-              for c in args.controllers if c in gains]
-    if not args.no_cases:
-        specs += [RunSpec(c, case, args.case_delay) for c in args.controllers
-                  for case in others]
-    if not args.no_impaired:
-        specs += [RunSpec(c, ref, args.impaired_delay, impaired=True)
-                  for c in args.controllers]
-    return specs
-
-
-def _validate(args, ref: str, others: tuple[str, ...]) -> tuple[list[RunSpec], dict]:
-    """Every run's scenario, loaded before anything runs (ConfigError: exit 2)."""
+def _check_args(args) -> None:
+    """BadInput / ConfigError (exit 2) on an argument no run could take."""
+    known = registry.names()
+    for c in args.controllers:
+        if c not in known:
+            raise ConfigError(f"--controllers {c!r}: unknown controller (known: "
+                              f"{', '.join(known)})")
     for name, values in (("--delays", args.delays), ("--bode-delays", args.bode_delays),
                          ("--case-delay", [args.case_delay]),
                          ("--impaired-delay", [args.impaired_delay]),
@@ -122,152 +131,180 @@ def _validate(args, ref: str, others: tuple[str, ...]) -> tuple[list[RunSpec], d
         for v in values:
             if not v >= 0.0 or v == float("inf"):
                 raise ConfigError(f"{name} {v!r}: must be a finite round trip >= 0 ms")
-    specs = _plan(args, ref, others)
-    scenarios = {}
-    for spec in specs + [RunSpec(c, ref, d) for c in args.controllers
-                         for d in args.bode_delays]:
-        if spec not in scenarios:
-            scenarios[spec] = build_scenario(spec, args.config, args.overrides, args.duration)
-    return specs, scenarios
+    if args.spot_check is None:
+        args.spot_check = 0 if args.launch_all else SPOT_CHECK
+    elif args.spot_check < 0:
+        raise BadInput(f"--spot-check {args.spot_check}: expected a number >= 0")
+    elif args.launch_all and args.spot_check:
+        raise BadInput("--spot-check: not with --launch-all (every run is launched)")
 
 
-def _run_matrix(args, specs, scenarios, st: Study) -> bool:
-    bags = Path(args.bags)
-    bags.mkdir(parents=True, exist_ok=True)
-    start, ok = time.monotonic(), True
-    for i, spec in enumerate(specs, 1):
-        sc, warning = scenarios[spec]
-        if warning and warning not in st.warnings:
-            st.warnings.append(warning)
-        _say(f"run {i}/{len(specs)}: {spec.name} ({sc.duration:g} s) ...")
-        r = launch_run(spec, sc, bags / f"compare_{spec.name}.mcap", args.keep_bags,
-                       reuse=args.reuse_bags)
-        r.warning = warning
-        if r.measures is None:
-            ok = False
-        verdict = r.note or (r.measures.failure if r.measures else "") or "ok"
-        _say(f"run {i}/{len(specs)}: {spec.name}: {verdict}, {r.wall_time:.1f} s wall "
-             f"({time.monotonic() - start:.0f} s elapsed)")
-        if spec.tuned:
-            st.tuned[(spec.controller, spec.round_trip_ms)] = r
-        elif spec.impaired:
-            st.impaired[spec.controller] = r
-        elif spec.case != st.reference:
-            st.cases[(spec.controller, spec.case)] = r
+def _where(args) -> str:
+    if args.serial:
+        return "in this process (--serial)"
+    if args.scheduler:
+        return f"on the Dask scheduler {args.scheduler}"
+    if args.cluster == "slurm":
+        return "on Dask workers in Slurm jobs"
+    return f"on a local Dask cluster of {args.workers or usable_cores()} worker processes"
+
+
+def _store_runs(plan, results, st: Study) -> bool:
+    """The runs into the study by role; False if one has no measures."""
+    ok = True
+    for p, r in zip(plan.runs, results):
+        if r.warning and r.warning not in st.warnings:
+            st.warnings.append(r.warning)
+        ok = ok and r.measures is not None
+        c, spec = p.controller, p.spec
+        if p.role == "sweep":
+            st.sweep[(c, spec.round_trip_ms)] = r
+        elif p.role == "defaults":
+            st.defaults[(c, spec.round_trip_ms)] = r
+        elif p.role == "case":
+            st.cases[(c, spec.case)] = r
         else:
-            st.sweep[(spec.controller, spec.round_trip_ms)] = r
-    st.timings["runs"] = time.monotonic() - start
+            st.impaired[c] = r
     return ok
 
 
-def _analyses(args, scenarios, st: Study) -> None:
-    def maker(c: str, extra: tuple[str, ...] = ()):
-        def make(t1, t2):
-            # pd's damping condition fails above its bound: the bisection measures what
-            # happens there, so its load-time warning is not repeated per point
-            with contextlib.redirect_stderr(io.StringIO()):
-                return load_scenario(args.config, controller=c, duration=args.duration,
-                                     overrides=[*args.overrides, *extra,
-                                                f"channel.T1={t1!r}", f"channel.T2={t2!r}",
-                                                "pd.damping_check=warn"])
-        return make
-    if not args.no_bisect:
-        start = time.monotonic()
-        for c in args.controllers:
-            st.maxd[c] = max_delay(maker(c), c, max_rt=args.max_delay, progress=_say)
-        st.timings["bisect"] = time.monotonic() - start
-    if not args.no_harsh:
-        start = time.monotonic()
-        grid = [d / 1e3 for d in st.delays] + [args.max_delay]
-        for c in args.controllers:
-            st.harsh[c] = grid_verdicts(maker(c, HARSH), list(dict.fromkeys(grid)), _say,
-                                        f"{c}, stiff hand and wall")
-        st.timings["harsh"] = time.monotonic() - start
-    if not args.no_bisect:
-        start = time.monotonic()
-        for c in args.controllers:
-            st.theory[c] = theory(st.base, c)
-        st.timings["theory"] = time.monotonic() - start
-    start = time.monotonic()
-    for d in args.bode_delays:
-        for c in args.controllers:
-            _say(f"transparency Bode: {c} at {d:g} ms")
-            st.bodes.append(measure_bode(scenarios[RunSpec(c, st.reference, d)][0]))
-    st.timings["bode"] = time.monotonic() - start
+def _store_analyses(plan, computed, offset: int, st: Study) -> bool:
+    """The analyses' points (``computed.results[offset:]``) into the study."""
+    ok = True
+    analyses = plan.bisection + plan.harsh + plan.bode
+    for p, r in zip(analyses, computed.results[offset:]):
+        if r.get("status") != "ok":
+            _say(f"{p.name}: not computed ({r.get('reason')})")
+            ok = False
+            continue
+        if p.kind == "bisection":
+            st.maxd[p.controller] = maxdelay_from(r["search"]["compare_bisection"])
+            st.theory[p.controller] = theory(p.scenario, p.controller)
+        elif p.kind == "harsh":
+            st.harsh.setdefault(p.controller, {})[p.round_trip] = r["failure"]
+        else:
+            st.bodes.append(bode_from(r["search"]["compare_bode"]))
+    return ok
 
 
-def _write(args, st: Study) -> None:
-    out = Path(args.out)
-    sub = out / "comparison"
-    sub.mkdir(parents=True, exist_ok=True)
-    x_w = st.base.wall.x_w
-    for d in st.delays:
-        res = [st.sweep[(c, d)] for c in st.controllers if (c, d) in st.sweep]
-        name = f"overlay_rt{d:g}ms.png"
-        figures.overlay(res, sub / name, f"paper scenario, {st.reference} case, round trip "
-                        f"{figures.rt_label(d)}", x_w)
-        st.figures[f"overlay_{d:g}"] = f"comparison/{name}"
-    if st.impaired:
-        figures.overlay(list(st.impaired.values()), sub / "overlay_impaired.png",
-                        f"round trip {st.impaired_rt:g} ms with jitter and loss", x_w)
-        st.figures["overlay_impaired"] = "comparison/overlay_impaired.png"
-    if len(st.delays) > 1:
-        figures.metrics_vs_delay(st.sweep, st.controllers, st.delays, sub / "metrics.png")
-        st.figures["metrics"] = "comparison/metrics.png"
-    panels = [(f"{st.reference}, round trip {figures.rt_label(d)}",
-               [st.sweep[(c, d)] for c in st.controllers if (c, d) in st.sweep])
-              for d in dict.fromkeys((st.case_rt, max(st.delays)))
-              if any((c, d) in st.sweep for c in st.controllers)]
-    if st.impaired:
-        panels.append((f"{st.impaired_rt:g} ms with jitter and loss",
-                       list(st.impaired.values())))
-    figures.energy(panels, sub / "energy.png")
-    st.figures["energy"] = "comparison/energy.png"
-    if st.bodes:
-        groups = [(f"round trip {d:g} ms", [b for b in st.bodes
-                                            if abs(b.round_trip * 1e3 - max(d, 2 * st.base.dt
-                                                                            * 1e3)) < 1e-6])
-                  for d in args.bode_delays]
-        figures.bode(groups, sub / "bode.png")
-        st.figures["bode"] = "comparison/bode.png"
-    results = (list(st.sweep.values()) + list(st.cases.values())
-               + list(st.impaired.values()) + list(st.tuned.values()))
-    document.write_runs_csv(sub / "runs.csv", results)
-    document.write_maxdelay_csv(sub / "max_delay.csv", st.maxd, st.theory)
-    document.write_bode_csv(sub / "bode.csv", st.bodes)
-    write_markdown(out / "COMPARISON.md", st)
+def _launch_all(args, plan, st: Study) -> list:
+    bags = Path(args.bags)
+    bags.mkdir(parents=True, exist_ok=True)
+    start, out = time.monotonic(), []
+    for i, p in enumerate(plan.runs, 1):
+        _say(f"run {i}/{len(plan.runs)}: {p.name} ({p.scenario.duration:g} s) ...")
+        r = launch_run(p.spec, p.scenario, bags / f"compare_{p.name}.mcap", args.keep_bags,
+                       reuse=args.reuse_bags, warning=p.warning)
+        verdict = r.note or (r.measures.failure if r.measures else "") or "ok"
+        _say(f"run {i}/{len(plan.runs)}: {p.name}: {verdict}, {r.wall_time:.1f} s wall "
+             f"({time.monotonic() - start:.0f} s elapsed)")
+        out.append(r)
+    st.timings["launches"] = time.monotonic() - start
+    return out
+
+
+def _spot_check_start(args, plan, st: Study) -> list:
+    """Draw and start the spot check's launches (they run while the figures are drawn)."""
+    if args.launch_all or not args.spot_check:
+        return []
+    computed = st.engine
+    seed = args.seed if args.seed is not None else random.SystemRandom().randrange(10**6)
+    drawn = spotcheck.draw(plan.runs, computed.results, args.spot_check, seed)
+    st.spot = {"seed": seed, "asked": args.spot_check, "runs": [plan.runs[i].name
+                                                                for i in drawn]}
+    if len(drawn) < args.spot_check:
+        _say(f"spot check: {len(drawn)} of the runs can be launched (computed, did not "
+             f"diverge), not {args.spot_check}")
+    bags = Path(args.bags)
+    bags.mkdir(parents=True, exist_ok=True)
+    _say(f"spot check (seed {seed}): launching {', '.join(st.spot['runs']) or 'nothing'}")
+    return [spotcheck.start(plan.config, plan.runs[i],
+                            computed.results[i]["search"]["compare_run"],
+                            bags / f"compare_spot_{plan.runs[i].name}.mcap") for i in drawn]
+
+
+def _spot_check_finish(args, launches, started: float, st: Study) -> None:
+    problems = []
+    for launch in launches:
+        found = spotcheck.finish(launch, keep_bag=args.keep_bags)
+        _say(f"spot check: {launch.point.name}: " + ("equal bit for bit" if not found
+                                                      else f"{len(found)} difference(s)"))
+        problems += found
+    if launches:
+        st.timings["spot check"] = time.monotonic() - started
+    if problems:
+        for line in problems:
+            _say(line)
+        raise RunFailed(f"the spot check found {len(problems)} difference(s) between the "
+                        "nodes and the reference results; nothing written")
 
 
 @command(PROG)
 def main(argv: list[str] | None = None) -> int:
+    t0 = time.monotonic()
     args = build_parser().parse_args(argv)
-    known = registry.names()
-    for c in args.controllers:
-        if c not in known:
-            raise ConfigError(f"--controllers {c!r}: unknown controller (known: "
-                              f"{', '.join(known)})")
-    ref, others = file_cases(args)
-    specs, scenarios = _validate(args, ref, others)  # ConfigError: one line, exit 2
-    base = build_scenario(RunSpec(args.controllers[0], ref, args.case_delay),
-                          args.config, args.overrides, args.duration)[0]
-    command = " ".join([PROG] + [shlex.quote(a) for a in (sys.argv[1:] if argv is None
-                                                            else argv)])
-    st = Study(command, list(args.controllers), list(args.delays), args.case_delay,
-               args.impaired_delay, base, reference=ref, other_cases=others,
-               gains=tuned_gains(args))
-    _say(f"{len(specs)} launches, then {'' if args.no_bisect else 'the bisection and '}"
-         f"the Bode runs; output {args.out}/COMPARISON.md")
+    _check_args(args)
+    if args.print_job_script:
+        print(job_script(study_cli.slurm_options_of(args, {})[0]))
+        return Exit.OK
+    plan = planning.make_plan(args)     # ConfigError: one line, exit 2, before any run
+    executor = study_cli.executor_of(args)
+    command_text = " ".join([PROG] + [shlex.quote(a) for a in (sys.argv[1:] if argv is None
+                                                                 else argv)])
+    st = Study(command_text, list(args.controllers), list(args.delays), args.case_delay,
+               args.impaired_delay, plan.base, reference=plan.reference,
+               other_cases=plan.others, gains=plan.gains, launched_all=args.launch_all,
+               load=os.getloadavg()[0], cores=usable_cores(), where=_where(args),
+               bode_delays=list(args.bode_delays))
     started = time.time()
+    _say(f"{len(plan.runs)} runs ({'launched' if args.launch_all else 'on the engine'}), "
+         f"{len(plan.bisection)} bisections, {len(plan.harsh)} grid points, "
+         f"{len(plan.bode)} Bodes; output {args.out}/COMPARISON.md")
     try:
-        ok = _run_matrix(args, specs, scenarios, st)
-        _analyses(args, scenarios, st)
+        ok = _run(args, plan, executor, st)
+        _checked_write(args, plan, st, t0)
     except KeyboardInterrupt:
         _say("interrupted; nothing written")
         return Exit.INTERRUPTED
-    _write(args, st)
-    stamp_written(args.out, started, [args.config or default_config_path()], command)
-    _say(f"wrote {Path(args.out) / 'COMPARISON.md'} ({sum(st.timings.values()):.0f} s)")
+    stamp_written(args.out, started, [plan.config], command_text)
+    _say(f"wrote {Path(args.out) / 'COMPARISON.md'} ({st.timings['total']:.0f} s)")
     return Exit.OK if ok else Exit.FAILED
+
+
+def _run(args, plan, executor, st: Study) -> bool:
+    """Every run and analysis point into ``st``; False if one could not be computed."""
+    launched = _launch_all(args, plan, st) if args.launch_all else None
+    points = plan.bisection + plan.harsh + plan.bode
+    if launched is None:
+        points = plan.runs + points
+    computed = compute(points, args.cache, executor, progress=not args.quiet)
+    st.engine = computed
+    st.timings["engine"] = computed.wall_s
+    offset = 0 if launched is not None else len(plan.runs)
+    runs = launched if launched is not None else [
+        from_reference(p.spec, p.scenario, r, p.warning)
+        for p, r in zip(plan.runs, computed.results)]
+    return _store_runs(plan, runs, st) & _store_analyses(plan, computed, offset, st)
+
+
+def _checked_write(args, plan, st: Study, t0: float) -> None:
+    """The spot check's launches started, the figures drawn meanwhile, then (the spot
+    check passed) everything written; else nothing (RunFailed, exit 1)."""
+    spot_started = time.monotonic()
+    launches = _spot_check_start(args, plan, st)
+    staged = None
+    try:
+        staged = draw_figures(args.out, st)
+        _spot_check_finish(args, launches, spot_started, st)
+    except BaseException:
+        for launch in launches:
+            if launch.proc is not None and launch.proc.poll() is None:
+                launch.proc.kill()
+                launch.proc.wait()
+        if staged is not None:
+            shutil.rmtree(staged.folder, ignore_errors=True)
+        raise
+    staged.commit(st, t0)
 
 
 if __name__ == "__main__":

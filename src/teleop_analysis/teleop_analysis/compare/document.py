@@ -55,12 +55,14 @@ def _ok(r) -> bool:
 
 # ---- csv -------------------------------------------------------------------------------------
 def write_runs_csv(path: Path, results: Sequence) -> None:
+    """One row per run: what it is, its status and note, every measure (the same file
+    whether the runs were launched or computed on the reference simulator: no wall time)."""
     rows = []
     for r in results:
         row = {"run": r.spec.name, "controller": r.spec.controller, "case": r.spec.case,
                "round_trip_ms_label": r.spec.round_trip_ms,
                "round_trip_s": r.round_trip, "impaired": r.spec.impaired,
-               "status": r.status, "wall_time_s": round(r.wall_time, 2), "note": r.note,
+               "status": r.status, "note": r.note,
                "condition_warning": bool(r.warning)}
         if r.measures is not None:
             row.update(r.measures.columns())

@@ -1,4 +1,4 @@
-"""The fairly tuned gains the comparison runs beside the textbook defaults (pure).
+"""The fairly tuned gains the comparison evaluates every scheme with (pure).
 
 The fair tuning (``make studies``, docs/studies/tuning.md) gives every scheme the same
 budget: the same number of evaluations of the same objective on a tuning scenario that is
@@ -88,9 +88,10 @@ def load(path: str | Path, controllers) -> dict[str, Tuned]:
 
 def section(gains: dict[str, Tuned], tuned_runs: dict, default_runs: dict, controllers,
             delays) -> list[str]:
-    """COMPARISON.md's section on the tuned gains: the procedure and budget (from the
-    tuning's files), the gains, the delay matrix with them beside the defaults, and which
-    scheme is best with tuned gains (each sentence computed from the runs)."""
+    """COMPARISON.md's section on the tuned gains the document is judged on: the procedure
+    and budget (from the tuning's files), the gains, the delay matrix with them beside the
+    textbook defaults, and which scheme is best with the defaults (each sentence computed
+    from the runs; ``default_runs``: every scheme's runs with the file's gains)."""
     if not gains:
         return []
     ctl = [c for c in controllers if c in gains]
@@ -99,14 +100,15 @@ def section(gains: dict[str, Tuned], tuned_runs: dict, default_runs: dict, contr
     sets = {gains[c].tuning_set for c in ctl}
     where = ("; ".join(", ".join(s) for s in sets if s) or "not found")
     L = ["## Tuned gains (the fair tuning)", "",
-         "Every scheme also runs the delay matrix with the gains the fair tuning chose "
+         "Every scheme named here is evaluated with the gains the fair tuning chose "
          "(`make studies`, [docs/studies/tuning.md](../studies/tuning.md); "
          "`studies/tuned_gains.yaml`): the same objective for every scheme (the free-motion "
          "tracking RMS among the runs that pass the max-delay criterion), the same budget "
          f"of evaluations (rows of each scheme's tuning table: {budget}), on a tuning "
          "scenario that is not this one (its overrides of config/paper.yaml: "
-         f"{where}). The summary above and every other table use the textbook defaults, "
-         "kept for reference.", "",
+         f"{where}). The summary, the plain words and every section use these gains; the "
+         "textbook defaults' delay matrix is kept for reference (below, and *Delay matrix "
+         "with the textbook defaults*).", "",
          "| controller | tuned gains |", "|---|---|"]
     L += [f"| {c} | {', '.join(f'`{i}`' for i in gains[c].items)} |" for c in ctl]
     L += ["", "| run | tracking RMS, default → tuned (mrad) | hold force, default → tuned "
@@ -122,8 +124,7 @@ def section(gains: dict[str, Tuned], tuned_runs: dict, default_runs: dict, contr
                 cells.append(f"{doc.fmt(va)} → {doc.fmt(vb)}")
             cells.append(f"{doc._verdict(a)} → {doc._verdict(b)}")
             L.append(f"| {c} @ {rt_label(d)} | " + " | ".join(cells) + " |")
-    L += ["", "With the tuned gains (each sentence computed from the table):", ""]
-    L += doc.best_lines(tuned_runs, ctl, delays)[:2]
+    L += ["", "Tuned against default gains (each sentence computed from the table):", ""]
     for c in ctl:
         better = [d for d in delays if doc._ok(tuned_runs.get((c, d)))
                   and doc._value(tuned_runs.get((c, d)), "tracking_rms")
@@ -134,4 +135,6 @@ def section(gains: dict[str, Tuned], tuned_runs: dict, default_runs: dict, contr
                  f"{len(better)} of {len(delays)} round trips"
                  + (f"; they fail the criterion where the defaults pass at "
                     f"{', '.join(rt_label(d) for d in lost)}" if lost else "") + ".")
+    L += ["", "With every scheme's textbook defaults instead (for reference):", ""]
+    L += doc.best_lines(default_runs, list(controllers), delays)[:2]
     return L + [""]

@@ -39,7 +39,8 @@ ANALYSIS_MODULES = ("teleop_analysis.compare.maxdelay", "teleop_analysis.compare
                     "teleop_analysis.llewellyn_poles",
                     "teleop_analysis.study.evaluate", "teleop_analysis.study.cache",
                     "teleop_analysis.study.impedance", "teleop_analysis.compare.bode",
-                    "teleop_analysis.h1", "teleop_analysis.report.transparency")
+                    "teleop_analysis.h1", "teleop_analysis.report.transparency",
+                    "teleop_analysis.compare.points")
 LIBRARIES = ("numpy", "mujoco")
 
 

@@ -15,6 +15,7 @@ import dataclasses
 import sys
 from pathlib import Path
 from typing import Any
+from collections.abc import Mapping
 
 from teleop_scenario.cli import (ArgumentParser, BadInput, Exit, RunFailed,
                                  add_scenario_arguments, command, one_line)
@@ -37,13 +38,10 @@ def _slurm_item(text: str) -> tuple[str, Any]:
         raise argparse.ArgumentTypeError(f"{text!r}: expected KEY=VALUE") from None
 
 
-def build_parser() -> ArgumentParser:
-    p = ArgumentParser(prog=PROG, description=__doc__.split("\n\n")[1].replace("\n", " "))
-    p.add_argument("spec", metavar="SPEC", help="the study spec (YAML; before any --set)")
-    add_scenario_arguments(p, options=("set",))     # after the spec's own set items
-    p.add_argument("--out", metavar="DIR", help="where the table goes "
-                   "(default: <spec name>.study/ in the current folder)")
-    p.add_argument("--cache", metavar="DIR", help="the result cache (default: OUT/cache)")
+def add_executor_arguments(p: ArgumentParser) -> None:
+    """Where the points run: ``--scheduler`` | ``--cluster`` | ``--serial``, ``--workers``,
+    ``--jobs``, ``--slurm-option``, ``--print-job-script``, ``--connect-timeout``
+    (:func:`executor_of` reads them); teleop-study and teleop-compare share them."""
     where = p.add_mutually_exclusive_group()
     where.add_argument("--scheduler", metavar="tcp://HOST:PORT",
                        help="run on this existing Dask scheduler")
@@ -62,26 +60,45 @@ def build_parser() -> ArgumentParser:
                    help="print the Slurm job script and exit (nothing is submitted)")
     p.add_argument("--connect-timeout", type=float, default=10.0, metavar="S",
                    help="seconds to reach the scheduler (default 10)")
-    p.add_argument("--spot-check", type=int, default=0, metavar="N",
-                   help="launch N randomly drawn points on the ROS nodes (teleop-launch "
-                        "--mode lockstep) and fail (exit 1) unless each equals the study's "
-                        "result bit for bit")
+
+
+def add_spot_check_arguments(p: ArgumentParser, default: int | None = 0,
+                             what: str = "points", default_text: str | None = None) -> None:
+    """``--spot-check N`` and ``--seed`` (the draw)."""
+    p.add_argument("--spot-check", type=int, default=default, metavar="N",
+                   help=f"launch N randomly drawn {what} on the ROS nodes (teleop-launch "
+                        f"--mode lockstep) and fail (exit 1) unless each equals its "
+                        f"reference result bit for bit (default "
+                        f"{default if default_text is None else default_text})")
     p.add_argument("--seed", type=int, help="the spot check's draw (default: random)")
+
+
+def build_parser() -> ArgumentParser:
+    p = ArgumentParser(prog=PROG, description=__doc__.split("\n\n")[1].replace("\n", " "))
+    p.add_argument("spec", metavar="SPEC", help="the study spec (YAML; before any --set)")
+    add_scenario_arguments(p, options=("set",))     # after the spec's own set items
+    p.add_argument("--out", metavar="DIR", help="where the table goes "
+                   "(default: <spec name>.study/ in the current folder)")
+    p.add_argument("--cache", metavar="DIR", help="the result cache (default: OUT/cache)")
+    add_executor_arguments(p)
+    add_spot_check_arguments(p)
     p.add_argument("--max-steps", type=int, default=MAX_STEPS, metavar="N",
                    help=f"refuse a point of more than N steps (default {MAX_STEPS:,})")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     return p
 
 
-def _slurm_options(args, spec) -> tuple[dict[str, Any], int]:
+def slurm_options_of(args, spec_slurm: Mapping[str, Any]) -> tuple[dict[str, Any], int]:
+    """(SLURMCluster options, jobs): the defaults, ``spec_slurm``, then the command line."""
     cli = dict(args.slurm)
     if args.jobs is not None:
         cli["jobs"] = args.jobs
-    return cluster.slurm_options(spec.slurm, cli)
+    return cluster.slurm_options(spec_slurm, cli)
 
 
-def _executor(args, spec):
-    """The executor the options select; a cluster starts only if a point is to run."""
+def executor_of(args, spec_slurm: Mapping[str, Any] | None = None):
+    """The executor the options of :func:`add_executor_arguments` select (BadInput on a
+    bad one); a cluster starts only if a point is to run."""
     if args.serial:
         return cluster.Serial()
     if args.scheduler:
@@ -89,7 +106,7 @@ def _executor(args, spec):
             raise BadInput(f"--scheduler {args.scheduler!r}: expected tcp://HOST:PORT")
         return cluster.DaskExecutor(args.scheduler, args.connect_timeout)
     if args.cluster == "slurm":
-        options, jobs = _slurm_options(args, spec)
+        options, jobs = slurm_options_of(args, spec_slurm or {})
         return cluster.DaskExecutor(lambda: cluster.slurm_cluster(options, jobs),
                                     args.connect_timeout)
     if args.workers is not None and args.workers < 1:
@@ -104,13 +121,13 @@ def main(argv: list[str] | None = None) -> int:
     spec = load_spec(args.spec)
     spec = dataclasses.replace(spec, overrides=spec.overrides + tuple(args.overrides))
     if args.print_job_script:
-        print(cluster.job_script(_slurm_options(args, spec)[0]))
+        print(cluster.job_script(slurm_options_of(args, spec.slurm)[0]))
         return Exit.OK
     out = Path(args.out) if args.out else Path.cwd() / f"{Path(args.spec).stem}.study"
     cache = Path(args.cache) if args.cache else out / "cache"
     if args.spot_check < 0:
         raise BadInput(f"--spot-check {args.spot_check}: expected a number >= 0")
-    result = run_study(spec, cache=cache, executor=_executor(args, spec),
+    result = run_study(spec, cache=cache, executor=executor_of(args, spec.slurm),
                        progress=not args.quiet,
                        max_steps=args.max_steps,
                        on_start=lambda n: print(f"{PROG}: {n} points to compute",

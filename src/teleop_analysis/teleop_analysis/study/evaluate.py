@@ -17,7 +17,10 @@ if it gets another scenario than the driver did.
   damping condition for pd, passivity for wave and tdpa: inf) and which analysis it is;
 - ``max_wall_stiffness``, ``free_space_impedance``, ``wall_impedance``: the Z-width
   searches of :mod:`.impedance` (the stiffest wall held by bisection on log k_w; the
-  transparency Bode in free space and against the wall).
+  transparency Bode in free space and against the wall);
+- ``compare_run``, ``compare_bisection``, ``compare_bode``: the comparison's run, max-delay
+  bisection and transparency Bode (:mod:`teleop_analysis.compare.points`; teleop-compare's
+  points, not offered to a spec).
 
 Any exception becomes ``status: failed`` with its reason; the result always carries where
 and how long it ran (host, pid, wall and CPU seconds) and the worker's code version.
@@ -39,6 +42,7 @@ from teleop_scenario.kinds import ONE_DOF, kind
 from teleop_runs.kinds import compute_metrics
 from teleop_runs.sim import run_reference
 
+from teleop_analysis.compare import points as compare_points
 from teleop_analysis.compare.maxdelay import max_delay, theory
 from teleop_analysis.compare.measures import failure_mode
 
@@ -117,7 +121,8 @@ SEARCH_FUNCTIONS = {"max_round_trip": search_max_round_trip,
                     "theory_round_trip": search_theory_round_trip,
                     "max_wall_stiffness": search_max_wall_stiffness,
                     "free_space_impedance": search_free_space_impedance,
-                    "wall_impedance": search_wall_impedance}
+                    "wall_impedance": search_wall_impedance,
+                    **compare_points.SEARCHES}
 
 
 def _compute(task: Mapping[str, Any]) -> dict[str, Any]:

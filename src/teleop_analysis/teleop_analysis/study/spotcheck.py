@@ -49,6 +49,13 @@ def _same(a: float | None, b: float | None) -> bool:
     return (math.isnan(a) and math.isnan(b)) or a == b
 
 
+def launch_command(config: Path, overrides: Sequence[str], bag: Path) -> list[str]:
+    """The lock-step launch of the scenario file with ``overrides`` into ``bag``."""
+    return [sys.executable, "-m", "teleop_bringup.launch.cli", "--quiet", "--mode",
+            "lockstep", "--no-view", "--config", str(config), "--bag", str(bag),
+            *(["--set", *overrides] if overrides else [])]
+
+
 def check_point(config: Path, point: Point, row: Mapping[str, Any],
                 metrics: Sequence[str], timeout: float = LAUNCH_TIMEOUT) -> list[str]:
     """The differences between the lock-step launch of ``point`` and its ``row`` (empty:
@@ -59,10 +66,8 @@ def check_point(config: Path, point: Point, row: Mapping[str, Any],
     env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
     with tempfile.TemporaryDirectory(prefix="teleop-study-spot-") as tmp:
         bag = Path(tmp) / "run.mcap"
-        cmd = [sys.executable, "-m", "teleop_bringup.launch.cli", "--quiet", "--mode",
-               "lockstep", "--no-view", "--config", str(config), "--bag", str(bag),
-               "--set", *point.overrides]
-        proc = subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=timeout)
+        proc = subprocess.run(launch_command(config, point.overrides, bag), env=env,
+                              capture_output=True, text=True, timeout=timeout)
         if proc.returncode != 0:
             tail = one_line(proc.stderr.strip().splitlines()[-1] if proc.stderr.strip()
                             else "")
