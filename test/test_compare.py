@@ -3,6 +3,8 @@ small study end to end (two launches on a compressed path)."""
 from __future__ import annotations
 
 import csv
+import json
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -68,6 +70,8 @@ def test_bisection_finds_the_boundary(limit):
     (["--delays", "-5"], "--delays -5.0: must be a finite round trip >= 0 ms"),
     (["--set", "wave.b=0"], "wave.b = 0: must be > 0"),
     (["--set", "scale.kp=2", "--controllers", "tdpa"], "scale.kp = 2.0: the tdpa controller"),
+    (["--launch-all", "--spot-check", "1"], "--spot-check: not with --launch-all"),
+    (["--spot-check", "-1"], "--spot-check -1: expected a number >= 0"),
 ])
 def test_bad_arguments_exit_2_with_one_line(argv, message, capsys, tmp_path):
     assert cli.main([*argv, "--out", str(tmp_path)]) == 2
@@ -76,28 +80,99 @@ def test_bad_arguments_exit_2_with_one_line(argv, message, capsys, tmp_path):
     assert not (tmp_path / "COMPARISON.md").exists()
 
 
-@pytest.mark.slow
-def test_small_study_end_to_end(tmp_path, capsys):
-    out = tmp_path / "report"
+SMALL = ["--controllers", "pd", "wave", "--delays", "20", "--no-cases", "--no-impaired",
+         "--no-harsh", "--max-delay", "0.1", "--bode-delays", "20", "--quiet", *COMPRESSED]
+
+
+def _compare(tmp_path, name: str, *argv: str) -> tuple[int, Path]:
+    out = tmp_path / name
     status = cli.main(["--out", str(out), "--bags", str(tmp_path / "bags"),
-                       "--controllers", "pd", "wave", "--delays", "20", "--no-cases",
-                       "--no-impaired", "--no-harsh", "--max-delay", "0.1",
-                       "--bode-delays", "20", *COMPRESSED])
+                       "--cache", str(tmp_path / "cache"), *SMALL, *argv])
+    return status, out
+
+
+@pytest.mark.slow
+def test_the_engine_and_the_launches_give_the_same_comparison(tmp_path, capsys):
+    """A small comparison on the reference simulator through the engine (one run
+    spot-checked through the nodes) and with every run launched: the same runs.csv,
+    max_delay.csv and bode.csv byte for byte, the same tables in COMPARISON.md; each
+    scheme is judged on its tuned gains, the defaults kept for reference."""
+    status, engine = _compare(tmp_path, "engine", "--serial", "--spot-check", "1",
+                              "--seed", "3")
     assert status == 0
-    doc = (out / "COMPARISON.md").read_text()
-    for text in ("## Summary", "| pd |", "| wave |", "survives up to", "In plain words",
-                 "comparison/overlay_rt20ms.png", "Transparency Bode"):
-        assert text in doc, text
-    assert "## Tuned gains (the fair tuning)" in doc and "`pd.k_m=80.0`" in doc
-    with open(out / "comparison" / "runs.csv") as fh:
+    err = capsys.readouterr().err
+    assert "equal bit for bit" in err
+    status, launched = _compare(tmp_path, "launched", "--launch-all")
+    assert status == 0
+    for name in ("runs.csv", "max_delay.csv", "bode.csv"):
+        assert (engine / "comparison" / name).read_bytes() == \
+            (launched / "comparison" / name).read_bytes(), name
+    with open(engine / "comparison" / "runs.csv") as fh:
         rows = list(csv.DictReader(fh))
-    assert [r["controller"] for r in rows] == ["pd", "wave", "pd", "wave"]
-    assert [r["run"].endswith("_tuned") for r in rows] == [False, False, True, True]
+    assert [(r["controller"], r["run"].endswith("_tuned")) for r in rows] == [
+        ("pd", True), ("wave", True), ("pd", False), ("wave", False)]
     assert all(r["failure"] == "" and r["status"] == "0" for r in rows)
-    assert float(rows[0]["energy_min"]) >= -1e-6
-    for name in ("overlay_rt20ms.png", "energy.png", "bode.png", "max_delay.csv", "bode.csv"):
-        assert (out / "comparison" / name).stat().st_size > 0, name
+    assert "wall_time_s" not in rows[0]
+    docs = [(d / "COMPARISON.md").read_text() for d in (engine, launched)]
+    tables = [[ln for ln in doc.splitlines() if ln.startswith("| ")] for doc in docs]
+    assert tables[0] == tables[1]
+    doc = docs[0]
+    for text in ("## Summary", "| pd | tuned |", "| wave | tuned |", "survives up to",
+                 "## Tuned gains (the fair tuning)", "`pd.k_m=80.0`",
+                 "## Delay matrix with the textbook defaults (reference)",
+                 "comparison/overlay_rt20ms.png", "Transparency Bode", "**Spot check.** 1 ",
+                 "points computed"):
+        assert text in doc, text
+    assert "lock-step launches of the distributed system" in docs[1]
+    for name in ("overlay_rt20ms.png", "energy.png", "bode.png"):
+        assert (engine / "comparison" / name).stat().st_size > 0, name
     assert not list((tmp_path / "bags").glob("*.mcap")), "bags are deleted unless kept"
+    assert not list(engine.glob(".comparison-*")), "the staging folder is removed"
+
+
+@pytest.mark.slow
+def test_spot_check_fails_on_a_corrupted_cached_reference(tmp_path, capsys):
+    """A cached reference result whose measure was changed: the spot check's launch names
+    the run and the field, the command exits 1 and writes nothing."""
+    status, _ = _compare(tmp_path, "first", "--serial", "--spot-check", "0")
+    assert status == 0
+    changed = 0
+    for f in (tmp_path / "cache").glob("??/*.json"):
+        data = json.loads(f.read_text())
+        run = (data.get("search") or {}).get("compare_run")
+        if run is not None:
+            run["measures"]["tracking_rms"] *= 1.0 + 1e-12
+            f.write_text(json.dumps(data))
+            changed += 1
+    assert changed == 4
+    capsys.readouterr()
+    status, out = _compare(tmp_path, "second", "--serial", "--spot-check", "1")
+    err = capsys.readouterr().err
+    assert status == 1
+    assert "tracking_rms" in err and "from the launch" in err and "_rt20ms" in err, err
+    assert "nothing written" in err
+    assert not (out / "COMPARISON.md").exists()
+    assert not list(out.glob(".comparison-*"))
+
+
+def test_a_rerun_computes_only_what_is_missing(tmp_path):
+    """The engine's points are cached by scenario and code: a second compute reads every
+    one, and a new point is the only one computed."""
+    from teleop_analysis.compare import compute, plan
+    from teleop_analysis.study.cache import canonical_json
+    argv = [*SMALL, "--duration", "3", "--bode-delays"]
+    args = cli.build_parser().parse_args(argv)
+    first = plan.make_plan(args)
+    done = compute.compute(first.points, tmp_path, progress=False)
+    assert (done.computed, done.cached, done.failed) == (len(first.points), 0, 0)
+    again = compute.compute(first.points, tmp_path, progress=False)
+    assert (again.computed, again.cached) == (0, len(first.points))
+    same = [canonical_json(a) == canonical_json(b) for a, b in zip(again.results,
+                                                                   done.results)]
+    assert all(same)         # (as text: NaN is not equal to itself)
+    more = plan.make_plan(cli.build_parser().parse_args([*argv, "--delays", "20", "40"]))
+    third = compute.compute(more.points, tmp_path, progress=False)
+    assert third.computed == 4 and third.cached == len(more.points) - 4
 
 
 def test_the_cases_are_the_scenario_files(tmp_path):
@@ -111,11 +186,13 @@ def test_the_cases_are_the_scenario_files(tmp_path):
     cfg.write_text(renamed)
     args = cli.build_parser().parse_args(["--config", str(cfg), "--controllers", "pd",
                                           "--delays", "20", "--no-impaired", "--no-tuned"])
-    ref, others = cli.file_cases(args)
+    from teleop_analysis.compare import plan as planning
+    ref, others = planning.file_cases(args)
     assert (ref, others) == ("exact", ("heavy", "light"))
-    plan = cli._plan(args, ref, others)
-    assert [(s.case, s.round_trip_ms) for s in plan] == [("exact", 20.0), ("heavy", 100.0),
-                                                          ("light", 100.0)]
+    plan = planning.make_plan(args)
+    assert [(p.spec.case, p.spec.round_trip_ms) for p in plan.runs] == [
+        ("exact", 20.0), ("heavy", 100.0), ("light", 100.0)]
+    assert all('case="' in " ".join(p.items) for p in plan.runs)
 
 
 def test_tdpa_force_match_is_stated_beside_its_passivity_controllers():
@@ -160,12 +237,22 @@ def test_tuned_gains_are_read_with_their_budget_and_refused_when_malformed(tmp_p
         bad.write_text(text)
         with pytest.raises(cli.ConfigError, match="--tuned"):
             tuned.load(bad, ["pd"])
-    args = cli.build_parser().parse_args(["--controllers", "pd", "--delays", "20", "100",
-                                          "--no-cases", "--no-impaired",
-                                          "--tuned", str(root / "studies" / "tuned_gains.yaml")])
-    plan = cli._plan(args, "nominal", ())
-    assert [(s.round_trip_ms, bool(s.tuned)) for s in plan] == [
-        (20.0, False), (100.0, False), (20.0, True), (100.0, True)]
-    assert plan[2].name == "nominal_pd_rt20ms_tuned" and plan[2].tuned == gains["pd"].items
-    sc, _ = cli.build_scenario(plan[2], None, [], None)
-    assert sc.values["pd"]["k_m"] == 80.0
+    from teleop_analysis.compare import plan as planning
+    args = cli.build_parser().parse_args(["--controllers", "pd", "impedance", "--delays",
+                                          "20", "100", "--no-cases", "--no-impaired",
+                                          "--tuned", str(bad.parent / "one.yaml")])
+    (bad.parent / "one.yaml").write_text("pd: [pd.k_m=80.0]\n")
+    plan = planning.make_plan(args)
+    # pd is judged on its tuned gains everywhere, its defaults' matrix kept; impedance has
+    # no tuned gains: its file gains are its evaluation, not repeated
+    assert [(p.controller, p.spec.round_trip_ms, p.role, bool(p.spec.tuned))
+            for p in plan.runs] == [
+        ("pd", 20.0, "sweep", True), ("impedance", 20.0, "sweep", False),
+        ("pd", 100.0, "sweep", True), ("impedance", 100.0, "sweep", False),
+        ("pd", 20.0, "defaults", False), ("pd", 100.0, "defaults", False)]
+    assert plan.runs[0].name == "nominal_pd_rt20ms_tuned"
+    assert plan.runs[0].scenario.values["pd"]["k_m"] == 80.0
+    assert plan.runs[4].scenario.values["pd"]["k_m"] == 20.0
+    for p in plan.bisection + plan.harsh + plan.bode:
+        assert (p.scenario.values["pd"]["k_m"] == 80.0) == (p.controller == "pd")
+    assert {p.kind for p in plan.points} == {"run", "bisection", "harsh", "bode"}
