@@ -8,7 +8,8 @@
 #   make test-realtime  real-time runs that depend on the host's scheduling (not in make test)
 #   make demo    the paper scenario on the ROS 2 nodes, recorded into bags/
 #   make report  figures/tables from the recorded runs
-#   make compare the comparison with wave variables, TDPA and PD (docs/report/COMPARISON.md)
+#   make compare the comparison with wave variables, TDPA and PD, tuned gains, on the study
+#                engine with a spot check through the nodes (docs/report/COMPARISON.md)
 #   make docs    every generated document again (report, comparison, NJOINT.md), recorded
 #   make studies the shipped studies (studies/*.yaml) and their documents (docs/studies/)
 #   make bench   benchmarks
@@ -84,22 +85,27 @@ demo: venv
 report: venv
 	$(VENV)/bin/teleop-report --reuse-bags
 
-# 45 lock-step launches plus the delay matrix again with the tuned gains of
-# studies/tuned_gains.yaml (the one-sample-delay runs take most of the time), then the
-# bisection, a grid and the Bode runs on the reference simulator; a run whose bag under
-# docs/report/bags/ is up to date is read again (docs/report/COMPARISON.md, Wall time)
+# Every scheme with its fairly tuned gains (studies/tuned_gains.yaml; the textbook defaults'
+# delay matrix for reference): the delay matrix, Table 2's cases, jitter + loss, the
+# bisection, the stiff-hand grid and the Bode, every run and analysis point on the
+# reference simulator through the study engine (a local Dask cluster, one worker per core),
+# cached under build/compare/cache/ (a rerun computes only what changed); then two runs
+# drawn at random launched through the nodes (lock-step) must equal their reference results
+# bit for bit (docs/report/COMPARISON.md, Wall time). `teleop-compare --launch-all` launches
+# every run instead, one after the other (the same numbers).
 compare: venv
-	$(VENV)/bin/teleop-compare --reuse-bags --bags docs/report/bags
+	$(VENV)/bin/teleop-compare
 
 # Every generated document (REPORT.md, COMPARISON.md, NJOINT.md and their CSVs) in one
 # command, a progress line per run; each records its scenario and code hashes and its
-# command in docs/report/provenance.json (test/test_provenance.py checks them). A run whose bag
-# under docs/report/bags/ was recorded from the same resolved scenario by the same recording
-# code is read again instead of launched (teleop_analysis.recorded).
+# command in docs/report/provenance.json (test/test_provenance.py checks them). A report
+# run whose bag under docs/report/bags/ was recorded from the same resolved scenario by the
+# same recording code is read again instead of launched (teleop_analysis.recorded); the
+# comparison is `make compare`'s (its engine cache in build/compare/cache/).
 # teleop-report writes NJOINT.md and its CSVs from the same 2-DOF runs as REPORT.md's section.
 docs: venv
 	$(VENV)/bin/teleop-report --reuse-bags
-	$(VENV)/bin/teleop-compare --reuse-bags --bags docs/report/bags
+	$(VENV)/bin/teleop-compare
 
 # The shipped studies' documents (docs/studies/*.md, their figures, tables and provenance
 # record): every spec's points on a local Dask cluster, cached under build/studies/ (a rerun

@@ -266,7 +266,8 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         _say("interrupted; nothing written")
         return Exit.INTERRUPTED
-    stamp_written(args.out, started, [plan.config], command_text)
+    inputs = [plan.config] + ([Path(args.tuned)] if plan.gains else [])
+    stamp_written(args.out, started, inputs, command_text)   # the tuned gains are an input
     _say(f"wrote {Path(args.out) / 'COMPARISON.md'} ({st.timings['total']:.0f} s)")
     return Exit.OK if ok else Exit.FAILED
 
