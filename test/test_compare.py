@@ -211,6 +211,9 @@ def test_tdpa_force_match_is_stated_beside_its_passivity_controllers():
     text = lines[0]
     assert "constant delay: f_h/f_e 0.517" in text and "jitter + loss: f_h/f_e 1" in text
     assert "48 %" in text and "-3.04 N·m" in text and "not shown" in text
+    same = document.tdpa_lines({("tdpa", 200.0): run(1.0, 0.0, 0.0, 0.0)},
+                               {"tdpa": run(0.995, 0.0, 0.0, 0.0)}, 200.0)
+    assert "is the same under both channels" in same[0] and "accounts for" not in same[0]
     nan = float("nan")
     assert document.tdpa_lines({("tdpa", 200.0): run(0.5, nan, nan, nan)},
                                {"tdpa": run(1.0, nan, nan, nan)}, 200.0) == []

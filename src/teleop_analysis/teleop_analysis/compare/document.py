@@ -21,6 +21,10 @@ LOWER_IS_BETTER = (("tracking_rms", "free-motion tracking", 1e3, "mrad", 1e-5),
                    ("abs_drift", "position drift at rest", 1e3, "mrad", 1e-5))
 
 
+# f_h / f_e under the two channels differs when by more than this (TDPA's sentence)
+FORCE_MATCH_CHANGE = 0.01
+
+
 def fmt(v, digits: int = 3) -> str:
     if v is None:
         return "—"
@@ -243,6 +247,11 @@ def tdpa_lines(sweep: Mapping, impaired: Mapping, impaired_rt: float) -> list[st
              f"samples; the master PC's term α v_m averages {fmt(m.pc_force_held_m)} N·m "
              f"against the received slave force's {fmt(m.pc_received_held_m)} N·m"
              for k, m in pair]
+    (_, a), (_, b) = pair
+    if not abs(a.force_ratio - b.force_ratio) > FORCE_MATCH_CHANGE:
+        return [f"- TDPA's static force match is the same under both channels at "
+                f"{impaired_rt:g} ms (held contact, within {FORCE_MATCH_CHANGE:g} of f_h/f_e): "
+                + "; ".join(parts) + "."]
     return [f"- TDPA's static force match changes with the channel at {impaired_rt:g} ms "
             "(held contact): " + "; ".join(parts) + ". The displayed force is the received "
             "force plus the master PC's term, so that term accounts for the difference in "

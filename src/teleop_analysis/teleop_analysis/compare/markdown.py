@@ -56,12 +56,12 @@ class Study:
         return "tuned" if c in self.gains else "defaults"
 
     def gains_label(self) -> str:
-        """A figure title's note on the gains."""
+        """A title's note on the gains (", tuned gains"; "" if none is tuned)."""
         tuned_ = [c for c in self.controllers if c in self.gains]
         if not tuned_:
             return ""
-        return (" (tuned gains)" if len(tuned_) == len(self.controllers)
-                else f" (tuned gains: {', '.join(tuned_)})")
+        return (", tuned gains" if len(tuned_) == len(self.controllers)
+                else f", tuned gains of {', '.join(tuned_)}")
 
     def gains_words(self) -> str:
         tuned_ = [c for c in self.controllers if c in self.gains]
