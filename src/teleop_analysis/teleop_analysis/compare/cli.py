@@ -203,8 +203,8 @@ def _launch_all(args, plan, st: Study) -> list:
     return out
 
 
-def _spot_check_start(args, plan, st: Study) -> list:
-    """Draw and start the spot check's launches (they run while the figures are drawn)."""
+def _spot_check_draw(args, plan, st: Study) -> list:
+    """The spot check's runs: (point, its reference result, bag) each."""
     if args.launch_all or not args.spot_check:
         return []
     computed = st.engine
@@ -217,20 +217,35 @@ def _spot_check_start(args, plan, st: Study) -> list:
              f"diverge), not {args.spot_check}")
     bags = Path(args.bags)
     bags.mkdir(parents=True, exist_ok=True)
-    _say(f"spot check (seed {seed}): launching {', '.join(st.spot['runs']) or 'nothing'}")
-    return [spotcheck.start(plan.config, plan.runs[i],
-                            computed.results[i]["search"]["compare_run"],
-                            bags / f"compare_spot_{plan.runs[i].name}.mcap") for i in drawn]
+    _say(f"spot check (seed {seed}): {', '.join(st.spot['runs']) or 'nothing'}")
+    return [(plan.runs[i], computed.results[i]["search"]["compare_run"],
+             bags / f"compare_spot_{plan.runs[i].name}.mcap") for i in drawn]
 
 
-def _spot_check_finish(args, launches, started: float, st: Study) -> None:
-    problems = []
-    for launch in launches:
-        found = spotcheck.finish(launch, keep_bag=args.keep_bags)
-        _say(f"spot check: {launch.point.name}: " + ("equal bit for bit" if not found
-                                                      else f"{len(found)} difference(s)"))
-        problems += found
-    if launches:
+def _spot_check(args, plan, st: Study, draw) -> None:
+    """The drawn runs launched one after the other (a lock-step launch slows down
+    severalfold beside other work), the figures drawn during the first; RunFailed (exit 1)
+    on any difference, nothing written."""
+    started = time.monotonic()
+    todo = _spot_check_draw(args, plan, st)
+    launch, problems = None, []
+    try:
+        for k, job in enumerate(todo):
+            launch = spotcheck.start(plan.config, *job)
+            if k == 0:
+                draw()
+            found = spotcheck.finish(launch, keep_bag=args.keep_bags)
+            launch = None
+            _say(f"spot check: {job[0].name}: " + ("equal bit for bit" if not found
+                                                  else f"{len(found)} difference(s)"))
+            problems += found
+        if not todo:
+            draw()
+    finally:
+        if launch is not None and launch.proc is not None and launch.proc.poll() is None:
+            launch.proc.kill()
+            launch.proc.wait()
+    if todo:
         st.timings["spot check"] = time.monotonic() - started
     if problems:
         for line in problems:
@@ -289,23 +304,19 @@ def _run(args, plan, executor, st: Study) -> bool:
 
 
 def _checked_write(args, plan, st: Study, t0: float) -> None:
-    """The spot check's launches started, the figures drawn meanwhile, then (the spot
-    check passed) everything written; else nothing (RunFailed, exit 1)."""
-    spot_started = time.monotonic()
-    launches = _spot_check_start(args, plan, st)
-    staged = None
+    """The figures drawn during the spot check, then (the spot check passed) everything
+    written; else nothing (RunFailed, exit 1)."""
+    staged = []
+
+    def draw() -> None:
+        staged.append(draw_figures(args.out, st))
     try:
-        staged = draw_figures(args.out, st)
-        _spot_check_finish(args, launches, spot_started, st)
+        _spot_check(args, plan, st, draw)
     except BaseException:
-        for launch in launches:
-            if launch.proc is not None and launch.proc.poll() is None:
-                launch.proc.kill()
-                launch.proc.wait()
-        if staged is not None:
-            shutil.rmtree(staged.folder, ignore_errors=True)
+        for s in staged:
+            shutil.rmtree(s.folder, ignore_errors=True)
         raise
-    staged.commit(st, t0)
+    staged[0].commit(st, t0)
 
 
 if __name__ == "__main__":

@@ -66,8 +66,9 @@ def _wall_line(st) -> str:
         parts.append(f"the engine {t.get('engine', 0):.0f} s ({e.computed} points computed, "
                      f"{e.cached} from the cache; CPU of the points when computed: {cpu})")
     if "spot check" in t:
-        parts.append(f"the spot check's launches {t['spot check']:.0f} s (the figures, "
-                     f"{t.get('figures', 0):.0f} s, drawn meanwhile)")
+        parts.append(f"the spot check's launches {t['spot check']:.0f} s, one after the "
+                     f"other (the figures, {t.get('figures', 0):.0f} s, drawn during the "
+                     "first)")
     else:
         parts.append(f"the figures {t.get('figures', 0):.0f} s")
     return (f"- **Wall time** of this run on a {st.cores}-core machine (1-minute load "
