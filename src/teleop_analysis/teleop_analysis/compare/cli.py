@@ -176,6 +176,8 @@ def _store_analyses(plan, computed, offset: int, st: Study) -> bool:
         if r.get("status") != "ok":
             _say(f"{p.name}: not computed ({r.get('reason')})")
             ok = False
+            if p.kind == "harsh":          # a cell of its table all the same
+                st.harsh.setdefault(p.controller, {})[p.round_trip] = "not computed"
             continue
         if p.kind == "bisection":
             st.maxd[p.controller] = maxdelay_from(r["search"]["compare_bisection"])
