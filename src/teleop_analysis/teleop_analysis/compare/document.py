@@ -21,6 +21,10 @@ LOWER_IS_BETTER = (("tracking_rms", "free-motion tracking", 1e3, "mrad", 1e-5),
                    ("abs_drift", "position drift at rest", 1e3, "mrad", 1e-5))
 
 
+# f_h / f_e under the two channels differs when by more than this (TDPA's sentence)
+FORCE_MATCH_CHANGE = 0.01
+
+
 def fmt(v, digits: int = 3) -> str:
     if v is None:
         return "—"
@@ -55,12 +59,14 @@ def _ok(r) -> bool:
 
 # ---- csv -------------------------------------------------------------------------------------
 def write_runs_csv(path: Path, results: Sequence) -> None:
+    """One row per run: what it is, its status and note, every measure (the same file
+    whether the runs were launched or computed on the reference simulator: no wall time)."""
     rows = []
     for r in results:
         row = {"run": r.spec.name, "controller": r.spec.controller, "case": r.spec.case,
                "round_trip_ms_label": r.spec.round_trip_ms,
                "round_trip_s": r.round_trip, "impaired": r.spec.impaired,
-               "status": r.status, "wall_time_s": round(r.wall_time, 2), "note": r.note,
+               "status": r.status, "note": r.note,
                "condition_warning": bool(r.warning)}
         if r.measures is not None:
             row.update(r.measures.columns())
@@ -241,6 +247,11 @@ def tdpa_lines(sweep: Mapping, impaired: Mapping, impaired_rt: float) -> list[st
              f"samples; the master PC's term α v_m averages {fmt(m.pc_force_held_m)} N·m "
              f"against the received slave force's {fmt(m.pc_received_held_m)} N·m"
              for k, m in pair]
+    (_, a), (_, b) = pair
+    if not abs(a.force_ratio - b.force_ratio) > FORCE_MATCH_CHANGE:
+        return [f"- TDPA's static force match is the same under both channels at "
+                f"{impaired_rt:g} ms (held contact, within {FORCE_MATCH_CHANGE:g} of f_h/f_e): "
+                + "; ".join(parts) + "."]
     return [f"- TDPA's static force match changes with the channel at {impaired_rt:g} ms "
             "(held contact): " + "; ".join(parts) + ". The displayed force is the received "
             "force plus the master PC's term, so that term accounts for the difference in "
