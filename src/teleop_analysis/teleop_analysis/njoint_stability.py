@@ -167,6 +167,55 @@ def per_joint_llewellyn(scenario, form: str, q_star=None, points: int = 2000,
     return out
 
 
+def theory(scenario, controller: str):
+    """What the analysis certifies on an arm scenario for ``controller``, at its own
+    parameters (its delays aside): a :class:`teleop_analysis.compare.maxdelay.Theory`
+    (``bound_rt`` the round trip in s, inf: any; None: no analysis applies, and
+    ``source`` says why).
+
+    * impedance, smc: Llewellyn per joint (derived form, the smallest joint's largest
+      round trip) where the linearised loop decouples at q* (:func:`coupling`); otherwise
+      no bound (the two-port criterion does not apply to the coupled loop);
+    * pd: per joint 4 B_m,i B_s,i >= K_m,i K_s,i T² with K_s = κ K_m (docs/derivation.md
+      §14.5: of the loop linearised about rest): the smallest joint's 2 sqrt(B_m B_s /
+      (K_m K_s)); no bound where the springs are not proportional;
+    * wave, tdpa: passive per joint at any (constant, for wave) delay with the arms'
+      gravity compensated exactly (§14.1-14.3: the model's m_scale 1 on both sides);
+      no bound otherwise."""
+    from teleop_control import pd
+    from .compare.maxdelay import Theory
+    values = dict(scenario.values, controller=controller)
+    if controller in ("impedance", "smc"):
+        c = coupling(scenario)
+        if not c.decoupled:
+            return Theory(controller, None, "none (Llewellyn per joint needs the linearised "
+                          "loop to decouple per joint at the held push, and it does not): "
+                          + c.reason)
+        sc = type(scenario)(values)
+        rows = per_joint_llewellyn(sc, "derived", max_delay=True)
+        return Theory(controller, min(r["max_round_trip_delay"] for r in rows),
+                      "Llewellyn per joint (derived form, linearised at the held push)")
+    if controller == "pd":
+        if not pd.springs_proportional(values):
+            return Theory(controller, None, "none (the damping condition needs k_s = κ k_m "
+                          "with one κ for every joint)")
+        g = values["pd"]
+        bound = min(math.inf if km * ks == 0.0 else 2.0 * math.sqrt(bm * bs / (km * ks))
+                    for bm, bs, km, ks in zip(g["b_m"], g["b_s"], g["k_m"], g["k_s"]))
+        return Theory(controller, bound, "damping condition per joint 4 b_m b_s >= k_m k_s "
+                      "T² (linearised about rest, sufficient)")
+    if controller in ("wave", "tdpa"):
+        scales = [scenario.values[side]["nominal"]["m_scale"] for side in ("master", "slave")]
+        if any(s != 1.0 for s in scales):
+            return Theory(controller, None, "none (passivity per joint needs the gravity "
+                          "compensated exactly: the model's m_scale is not 1)")
+        return Theory(controller, math.inf,
+                      "wave channel passive per joint at any constant delay"
+                      if controller == "wave" else "passivity enforced per joint by the "
+                      "observers and controllers at any delay, constant or not")
+    return Theory(controller, None, "no analysis")
+
+
 # ---- the time-domain max-delay bisection ----------------------------------------------------
 REST_WINDOW = 3.0      # s at the end of the run: the arms must have come to rest there
 REST_SPEED = 0.05      # rad/s: the largest joint speed "at rest"
@@ -182,27 +231,32 @@ def delayed_scenario(scenario, delay_steps: int):
     return scenario_from_values(values)
 
 
-def judge_stable(metrics, cols, scenario) -> tuple[bool, str]:
-    """(stable, why) of an arm run, in the words of teleop_runs.criteria and on the windows
-    of teleop_runs.phases (the 1-DOF documents' definitions): not diverged, *sustained
-    contact* in the held-contact window, no *contact oscillation* there, and every joint of
-    both arms slower than REST_SPEED over the last REST_WINDOW s."""
+def verdict(metrics, cols, scenario) -> tuple[str, str]:
+    """(mode, why) of an arm run, in the words of teleop_runs.criteria and on the windows
+    of teleop_runs.phases (the 1-DOF documents' definitions). ``mode`` is "" when the run
+    passes: not diverged, *sustained contact* in the held-contact window, no *contact
+    oscillation* there, and every joint of both arms slower than REST_SPEED over the last
+    REST_WINDOW s; otherwise the first of "diverged", "no contact", "contact lost",
+    "contact oscillation", "not at rest" that fails (the 1-DOF criterion's words,
+    teleop_analysis.compare.measures.failure_mode, and the arm's rest). ``why`` says it
+    with its numbers."""
     from teleop_plants.joint_layouts import joint_field
     from teleop_runs.criteria import CRITERIA
     m = metrics
     if m.diverged:
-        return False, "diverged"
+        return "diverged", "diverged"
     if not m.contact:
-        return False, "no contact"
+        return "no contact", "no contact"
     if not m.sustained_contact:
         share = m.hold_contact_fraction
-        return False, ("no held-contact window" if share != share else
-                       f"no sustained contact in the held window ({share:.1%} < "
-                       f"{CRITERIA.contact_kept:.0%} of it in contact)")
+        if share != share:
+            return "no contact", "no held-contact window"
+        return "contact lost", (f"no sustained contact in the held window ({share:.1%} < "
+                                f"{CRITERIA.contact_kept:.0%} of it in contact)")
     note = f", held force {m.hold_force_mean:.3g} ± {m.hold_force_std:.3g} N"
     if m.contact_oscillation:
-        return False, (f"contact oscillation in the held window (std > "
-                       f"{CRITERIA.oscillation_cv:.0%} of the mean){note}")
+        return "contact oscillation", (f"contact oscillation in the held window (std > "
+                                       f"{CRITERIA.oscillation_cv:.0%} of the mean){note}")
     t = cols["t"]
     rest = t >= t[-1] - REST_WINDOW
     speed = 0.0
@@ -210,21 +264,39 @@ def judge_stable(metrics, cols, scenario) -> tuple[bool, str]:
         speed = max(speed, float(np.max(np.abs(cols[joint_field("v_m", j)][rest]))),
                     float(np.max(np.abs(cols[joint_field("v_s", j)][rest]))))
     if speed > REST_SPEED:
-        return False, f"not at rest at the end (joint speed {speed:.3g} rad/s){note}"
-    return True, f"bounded, sustained contact, at rest at the end{note}"
+        return "not at rest", f"not at rest at the end (joint speed {speed:.3g} rad/s){note}"
+    return "", f"bounded, sustained contact, at rest at the end{note}"
+
+
+def judge_stable(metrics, cols, scenario) -> tuple[bool, str]:
+    """(stable, why) of an arm run: :func:`verdict` passes."""
+    mode, why = verdict(metrics, cols, scenario)
+    return mode == "", why
+
+
+def run_verdict(scenario) -> tuple[str, str]:
+    """(mode, why) of :func:`verdict` on the reference simulator's run of ``scenario``
+    (teleop_runs.sim.run_reference, its own delays)."""
+    from teleop_runs.kinds import compute_metrics
+    from teleop_runs.sim import run_reference
+    result = run_reference(scenario)
+    if result.diverged:
+        return "diverged", f"diverged at t = {result.diverged_at:.3f} s"
+    cols = result.trajectory.table()
+    return verdict(compute_metrics(cols, scenario), cols, scenario)
+
+
+def run_failure(scenario) -> str:
+    """The failure mode of :func:`run_verdict` ("" passes): the arm's criterion in the
+    form the round-trip bisection (teleop_analysis.compare.maxdelay.max_delay) takes."""
+    return run_verdict(scenario)[0]
 
 
 def bounded_run(scenario, delay_steps: int) -> tuple[bool, str]:
     """Run the scenario with T1 = T2 = delay_steps · dt on the reference simulator:
-    (stable, why) by :func:`judge_stable`."""
-    from teleop_runs.kinds import compute_metrics
-    from teleop_runs.sim import run_reference
-    sc = delayed_scenario(scenario, delay_steps)
-    result = run_reference(sc)
-    if result.diverged:
-        return False, f"diverged at t = {result.diverged_at:.3f} s"
-    cols = result.trajectory.table()
-    return judge_stable(compute_metrics(cols, sc), cols, sc)
+    (stable, why) by :func:`verdict`."""
+    mode, why = run_verdict(delayed_scenario(scenario, delay_steps))
+    return mode == "", why
 
 
 @dataclass

@@ -46,13 +46,22 @@ def _bisect(passes: Callable[[int], bool], n_max: int, resolution: int
     return lo, hi
 
 
+def _reference_failure(scenario) -> str:
+    run = run_reference(scenario)
+    return failure_mode(run.trajectory.table(), scenario, run.diverged)
+
+
 def max_delay(make_scenario: Callable[[float, float], object], controller: str, *,
               max_rt: float = 2.0, resolution_rt: float = 0.01,
               progress: Callable[[str], None] | None = None,
-              dt: float | None = None) -> MaxDelay:
+              dt: float | None = None,
+              failure: Callable[[object], str] | None = None) -> MaxDelay:
     """Bisect the round trip for ``controller``; ``make_scenario(T1, T2)`` builds the run.
     The delays are whole samples of ``dt`` (s; default: the sample time of the scenario at
-    one sample each way, probed at T1 = T2 = 1 ms)."""
+    one sample each way, probed at T1 = T2 = 1 ms). ``failure(scenario)`` runs and judges
+    one scenario: "" passes, "diverged" is a divergence, any other text another failure
+    (default: the reference run judged by ``measures.failure_mode``; the arms' is
+    ``teleop_analysis.njoint_stability.run_failure``)."""
     if dt is None:
         dt = make_scenario(0.001, 0.001).dt
     n_max = max(1, int(round(max_rt / (2 * dt))))
@@ -62,8 +71,7 @@ def max_delay(make_scenario: Callable[[float, float], object], controller: str, 
     def fate(n: int) -> str:
         if n not in cache:
             sc = make_scenario(n * dt, n * dt)
-            run = run_reference(sc)
-            cache[n] = failure_mode(run.trajectory.table(), sc, run.diverged)
+            cache[n] = (failure or _reference_failure)(sc)
             if progress is not None:
                 progress(f"{controller}: round trip {2 * n * dt * 1e3:g} ms: "
                          f"{cache[n] or 'ok'}")

@@ -36,7 +36,7 @@ RUN_PACKAGES = ("teleop_plants", "teleop_control", "teleop_scenario", "teleop_ch
                 "teleop_master", "teleop_slave", "teleop_runs")
 ANALYSIS_MODULES = ("teleop_analysis.compare.maxdelay", "teleop_analysis.compare.measures",
                     "teleop_analysis.hybrid", "teleop_analysis.llewellyn",
-                    "teleop_analysis.llewellyn_poles",
+                    "teleop_analysis.llewellyn_poles", "teleop_analysis.njoint_stability",
                     "teleop_analysis.study.evaluate", "teleop_analysis.study.cache",
                     "teleop_analysis.study.impedance", "teleop_analysis.compare.bode",
                     "teleop_analysis.h1", "teleop_analysis.report.transparency")

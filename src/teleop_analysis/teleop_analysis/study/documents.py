@@ -7,7 +7,8 @@ the analysis code's hash, the command).
 The points are computed on one local Dask cluster shared by every spec (``--workers N``;
 ``--serial``: in this process) and cached under ``build/studies/<spec>/`` (``--cache``), so
 a rerun after an interruption, or after a change to one document's writer, computes only
-what is missing. Each document's writer is in its own module (:mod:`.maps_doc`,
+what is missing. Each document's writer is in its own module (:mod:`.maps_doc` and
+:mod:`.maps_arm_doc`, the 1-DOF and the arms' stability maps,
 :mod:`.sensitivity_doc`, :mod:`.tuning_doc`, which also writes ``studies/tuned_gains.yaml``,
 :mod:`.zwidth_doc`, :mod:`.discrimination_doc`):
 a function of the specs and their results that returns the Markdown and draws the figure.
@@ -25,7 +26,8 @@ from teleop_scenario.cli import ArgumentParser, BadInput, Exit, command
 
 from teleop_analysis import provenance
 
-from . import cluster, discrimination_doc, maps_doc, sensitivity_doc, tuning_doc, zwidth_doc
+from . import (cluster, discrimination_doc, maps_arm_doc, maps_doc, sensitivity_doc,
+               tuning_doc, zwidth_doc)
 from .engine import StudyResult, run_study
 from .spec import StudySpec, load_spec
 
@@ -44,8 +46,9 @@ class Document:
 
 
 DOCUMENTS = {
-    "stability_maps": Document(tuple(f"stability_map_{s}.yaml" for s in maps_doc.SCHEMES),
-                               maps_doc.write),
+    "stability_maps": Document(tuple(f"stability_map_{s}.yaml" for s in maps_doc.SCHEMES)
+                               + tuple(f"stability_map_arm_{s}.yaml" for s in maps_doc.SCHEMES),
+                               maps_arm_doc.write),
     "sensitivity": Document(tuple(f"sensitivity_{s}.yaml" for s in sensitivity_doc.PARAMETERS),
                             sensitivity_doc.write),
     "tuning": Document(tuple(f"tuning_{s}.yaml" for s in maps_doc.SCHEMES),

@@ -8,13 +8,18 @@ the metrics) and ``searches``. The worker resolves ``data`` again and refuses to
 if it gets another scenario than the driver did.
 
 - the run: every scalar field of the scenario kind's Metrics, ``diverged``, ``diverged_at``,
-  ``failure`` (the max-delay criterion, ``teleop_analysis.compare.measures.failure_mode``;
-  "" when it passes; 1-DOF scenarios only) and the trajectory's digest;
+  ``failure`` (the max-delay criterion: ``teleop_analysis.compare.measures.failure_mode``
+  on 1-DOF scenarios, ``teleop_analysis.njoint_stability.verdict``'s mode on arms; ""
+  when it passes) and the trajectory's digest;
 - ``max_round_trip``: ``teleop_analysis.compare.maxdelay.max_delay`` (the comparison's
-  bisection on T1 = T2, its failure criterion), the point's own delays replaced;
-- ``theory_round_trip``: ``teleop_analysis.compare.maxdelay.theory``, the largest round trip
-  the analysis certifies at the point's parameters (Llewellyn for the linear laws, the
-  damping condition for pd, passivity for wave and tdpa: inf) and which analysis it is;
+  bisection on T1 = T2), the point's own delays replaced, judged by the same criterion as
+  ``failure`` (on arms ``njoint_stability.run_failure``: also at rest at the end);
+- ``theory_round_trip``: the largest round trip the analysis certifies at the point's
+  parameters and which analysis it is: ``teleop_analysis.compare.maxdelay.theory`` on
+  1-DOF scenarios (Llewellyn for the linear laws, the damping condition for pd,
+  passivity for wave and tdpa: inf), ``teleop_analysis.njoint_stability.theory`` on arms
+  (None where no analysis applies to the arm, e.g. Llewellyn on a loop that does not
+  decouple per joint);
 - ``max_wall_stiffness``, ``free_space_impedance``, ``wall_impedance``: the Z-width
   searches of :mod:`.impedance` (the stiffest wall held by bisection on log k_w; the
   transparency Bode in free space and against the wall).
@@ -34,11 +39,12 @@ from collections.abc import Mapping
 
 from teleop_scenario.cli import one_line
 from teleop_scenario.config import apply_override, scenario_from_values
-from teleop_scenario.kinds import ONE_DOF, kind
+from teleop_scenario.kinds import ARM, ONE_DOF, kind, model_kind
 
 from teleop_runs.kinds import compute_metrics
 from teleop_runs.sim import run_reference
 
+from teleop_analysis import njoint_stability
 from teleop_analysis.compare.maxdelay import max_delay, theory
 from teleop_analysis.compare.measures import failure_mode
 
@@ -68,14 +74,18 @@ def run_point(scenario) -> dict[str, Any]:
             "compute_s": compute_s,
             "diverged_at": run.diverged_at,
             "failure": (failure_mode(table, scenario, run.diverged)
-                        if kind(scenario) == ONE_DOF else ""),
+                        if kind(scenario) == ONE_DOF else
+                        "diverged" if run.diverged else
+                        njoint_stability.verdict(metrics, table, scenario)[0]),
             "trajectory_sha256": trajectory_digest(run.trajectory)}
 
 
 def search_max_round_trip(data: Mapping[str, Any], controller: str,
                           params: Mapping[str, float]) -> dict[str, Any]:
-    """The largest round trip that passes the comparison's criterion, by its bisection."""
+    """The largest round trip that passes the criterion of the point's robot kind (the
+    comparison's on 1-DOF scenarios, the arms' on arms), by the comparison's bisection."""
     dt = float(data["dt"])
+    arm = model_kind(data) == ARM
 
     def make_scenario(t1: float, t2: float):
         d = copy.deepcopy(dict(data))
@@ -83,7 +93,8 @@ def search_max_round_trip(data: Mapping[str, Any], controller: str,
         apply_override(d, "channel.T2", t2)
         return scenario_from_values(d)
     r = max_delay(make_scenario, controller, max_rt=params["max"],
-                  resolution_rt=params["resolution"], dt=dt)
+                  resolution_rt=params["resolution"], dt=dt,
+                  failure=njoint_stability.run_failure if arm else None)
     return {name: getattr(r, name) for name in MAX_DELAY_FIELDS}
 
 
@@ -91,7 +102,8 @@ def search_theory_round_trip(data: Mapping[str, Any], controller: str,
                              params: Mapping[str, float]) -> dict[str, Any]:
     """What the analysis certifies: the largest round trip (s; inf: any; None: no
     analysis) and its source, on the point's parameters (its own delays aside)."""
-    t = theory(scenario_from_values(copy.deepcopy(dict(data))), controller)
+    scenario = scenario_from_values(copy.deepcopy(dict(data)))
+    t = (njoint_stability.theory if kind(scenario) == ARM else theory)(scenario, controller)
     return {"bound_rt": t.bound_rt, "source": t.source}
 
 

@@ -10,6 +10,7 @@ shows; :func:`plot` draws the maps; :func:`write` is the document.
 from __future__ import annotations
 
 import math
+from collections import Counter
 from dataclasses import dataclass
 from pathlib import Path
 from collections.abc import Sequence
@@ -56,6 +57,13 @@ class MapGrid:
 
 def _label(group: Sequence[str]) -> str:
     return " = ".join(group)
+
+
+def tick(value) -> str:
+    """An axis value as text: a number, or an arm's per-joint list as ``a/b``."""
+    if isinstance(value, (list, tuple)):
+        return "/".join(f"{v:g}" for v in value)
+    return f"{value:g}"
 
 
 def _value(v) -> float:
@@ -106,7 +114,7 @@ def _ms(v: float) -> str:
 
 
 def _at(m: MapGrid, i: int, j: int) -> str:
-    return f"{m.x_label} = {m.x[j]:g}, {m.y_label} = {m.y[i]:g}"
+    return f"{m.x_label} = {tick(m.x[j])}, {m.y_label} = {tick(m.y[i])}"
 
 
 def findings(m: MapGrid) -> list[str]:
@@ -142,13 +150,17 @@ def findings(m: MapGrid) -> list[str]:
     lost = failing & (m.bounded > m.ok)
     if lost.any():
         always = bool((lost == failing).all() and (m.bounded_capped[failing] == 1).all())
+        counts = Counter(str(f) for f in m.fail_mode[lost])
+        modes = ", ".join(f"{mode}: {n}" for mode, n in sorted(counts.items()))
         out.append(f"At {int(lost.sum())} of the {int(failing.sum())} failing pairs the first "
-                   f"failure is the contact (lost or oscillating), not divergence"
+                   f"failure is not divergence ({modes})"
                    + (": every run stays bounded up to the limit." if always else "."))
     elif failing.any():
         out.append("Where a pair fails, it fails by diverging.")
     finite = done & np.isfinite(m.theory)
-    if np.isinf(m.theory[done]).all():
+    if done.any() and np.isnan(m.theory[done]).all():
+        out.append(f"No analysis bounds the round trip here: {m.source}.")
+    elif np.isinf(m.theory[done]).all():
         out.append(f"The analysis ({m.source}) certifies any delay at every pair; the runs "
                    f"stay bounded up to the limit at {int(np.nansum(m.bounded_capped))} of "
                    f"{n} and pass the whole criterion at {at_cap}.")
@@ -178,7 +190,7 @@ def findings(m: MapGrid) -> list[str]:
 def table(m: MapGrid) -> list[str]:
     """The map as a Markdown table: per cell the largest stable round trip (ms; ≥: at the
     limit), bounded to, and the certified bound in brackets."""
-    head = f"| {m.y_label} \\ {m.x_label} | " + " | ".join(f"{v:g}" for v in m.x) + " |"
+    head = f"| {m.y_label} \\ {m.x_label} | " + " | ".join(tick(v) for v in m.x) + " |"
     lines = [head, "|---" * (len(m.x) + 1) + "|"]
     for i, yv in enumerate(m.y):
         cells = []
@@ -189,7 +201,7 @@ def table(m: MapGrid) -> list[str]:
             ge = "≥ " if m.capped[i, j] else ""
             b = "" if m.bounded[i, j] == m.ok[i, j] else f", bounded {_ms(m.bounded[i, j])}"
             cells.append(f"{ge}{_ms(m.ok[i, j])}{b} [{_ms(m.theory[i, j])}]")
-        lines.append(f"| {yv:g} | " + " | ".join(cells) + " |")
+        lines.append(f"| {tick(yv)} | " + " | ".join(cells) + " |")
     return lines
 
 
@@ -214,8 +226,8 @@ def plot(maps: Sequence[MapGrid], path: Path) -> None:
                 ax.text(j, i, f"{ge}{_ms(m.ok[i, j])}\n[{_ms(m.theory[i, j])}]",
                         ha="center", va="center", fontsize=7,
                         color="white" if not m.ok[i, j] > 0.6 * vmax else "black")
-        ax.set_xticks(range(len(m.x)), [f"{v:g}" for v in m.x])
-        ax.set_yticks(range(len(m.y)), [f"{v:g}" for v in m.y])
+        ax.set_xticks(range(len(m.x)), [tick(v) for v in m.x])
+        ax.set_yticks(range(len(m.y)), [tick(v) for v in m.y])
         ax.set_xlabel(m.x_label, fontsize=8)
         ax.set_ylabel(m.y_label, fontsize=8)
         ax.set_title(f"{m.scheme}", fontsize=9)

@@ -64,7 +64,11 @@ def make_row(spec: StudySpec, point: Point, result: Mapping[str, Any] | None, *,
 
 
 def _column(values: list):
+    """One column; a column with a list or mapping in it (an arm's per-joint gains) as
+    JSON text, which CSV can hold, as are mixed types."""
     import pyarrow as pa
+    if any(isinstance(v, (list, dict)) for v in values):
+        return pa.array([None if v is None else json.dumps(v) for v in values])
     try:
         return pa.array(values)
     except (pa.ArrowInvalid, pa.ArrowTypeError):   # mixed types (an axis of 1 and "a")

@@ -1,0 +1,21 @@
+# A stability map on the 2-DOF arms (docs/studies/stability_maps.md, its arms section; `make
+# studies`): the largest round trip that passes the arms' criterion
+# (teleop_analysis.njoint_stability.verdict: bounded, contact sustained in the held window and
+# not oscillating, both arms at rest over the last 3 s), by bisection on T1 = T2 up to 1 s (20 ms
+# resolution), over a 4 x 4 grid of the scheme's two main gains, beside what the arms' analysis
+# certifies (teleop_analysis.njoint_stability.theory). Each value is one gain per joint
+# (shoulder, elbow): planar2.yaml's own gains scaled by the factors of the 1-DOF map's grid
+# (studies/stability_map_wave.yaml) on paper.yaml's. A 16 s scenario: planar2's path
+# compressed (reach 0.5-2.5 s, contact 3-5 s, hold to 9 s, release and return to 12.5 s).
+#   teleop-study studies/stability_map_arm_wave.yaml
+scenario: ../config/planar2.yaml
+set: [controller=wave, duration=16, "path.times=[0.0, 0.5, 2.5, 3.0, 5.0, 9.0, 11.0, 12.5]"]
+axes:
+  # N·m·s/rad, the wave impedance: [2, 1] x (0.1, 0.4, 1, 4)
+  wave.b: [[0.2, 0.1], [0.8, 0.4], [2.0, 1.0], [8.0, 4.0]]
+  # Hz, the wave low-pass on every joint (0: off; the 1-DOF map's values)
+  wave.filter_hz: [[0.0, 0.0], [2.0, 2.0], [10.0, 10.0], [50.0, 50.0]]
+metrics: [tracking_rms, hold_force_mean, hold_force_std]
+search:
+  max_round_trip: {max: 1.0, resolution: 0.02}
+  theory_round_trip:
