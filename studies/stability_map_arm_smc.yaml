@@ -5,11 +5,14 @@
 # resolution), over a 4 x 4 grid of the scheme's two main gains, beside what the arms' analysis
 # certifies (teleop_analysis.njoint_stability.theory). Each value is one gain per joint
 # (shoulder, elbow): planar2.yaml's own gains scaled by the factors of the 1-DOF map's grid
-# (studies/stability_map_smc.yaml) on paper.yaml's. A 16 s scenario: planar2's path
-# compressed (reach 0.5-2.5 s, contact 3-5 s, hold to 9 s, release and return to 12.5 s).
+# (studies/stability_map_smc.yaml) on paper.yaml's. A 20 s scenario: planar2's path
+# compressed (reach 0.5-2.5 s, contact 3-5 s, hold to 9 s, release and return to 12.5 s), then
+# 7.5 s to come to rest: the criterion looks at the last 3 s, and 0.5 s after the return the
+# arms of wave and pd are still moving at round trips they hold in contact (wave at 0.3 s:
+# 0.096 rad/s; pd at 0.6 s: 0.063 rad/s; both at rest after 4.5 s).
 #   teleop-study studies/stability_map_arm_smc.yaml
 scenario: ../config/planar2.yaml
-set: [controller=smc, duration=16, "path.times=[0.0, 0.5, 2.5, 3.0, 5.0, 9.0, 11.0, 12.5]"]
+set: [controller=smc, duration=20, "path.times=[0.0, 0.5, 2.5, 3.0, 5.0, 9.0, 11.0, 12.5]"]
 axes:
   # N·m, the slave's switching gain K_g: [0.5, 0.1] x (0.25, 1, 4, 16)
   slave.sliding.k_g: [[0.125, 0.025], [0.5, 0.1], [2.0, 0.4], [8.0, 1.6]]

@@ -145,3 +145,21 @@ def test_the_shipped_document_has_an_arm_map_per_arm_scheme():
     specs = documents.DOCUMENTS["stability_maps"].specs
     for scheme in maps_arm_doc.arm_schemes():
         assert f"stability_map_arm_{scheme}.yaml" in specs
+
+
+def test_findings_count_a_divergence_as_a_divergence():
+    """A pair whose first failure is a divergence is not counted among the failures that
+    are not, and a divergence below a run bounded at the limit is named (a 1 x 3 map)."""
+    def row(*v):
+        return np.array([v], dtype=float)
+    m = maps_doc.MapGrid(
+        "pd", "k", "b", [1.0, 2.0, 3.0], [1.0], ok=row(0.002, 0.3, 1.0),
+        capped=row(0, 0, 1), bounded=row(1.0, 1.0, 1.0), bounded_capped=row(1, 1, 1),
+        fail_mode=np.array([["diverged", "not at rest", ""]], dtype=object),
+        theory=row(0.1, 0.1, 0.1), source="damping condition", limit=1.0)
+    text = " ".join(maps_doc.findings(m))
+    assert ("At 1 of the 2 failing pairs the first failure is not divergence "
+            "(not at rest: 1).") in text
+    assert "every run stays bounded" not in text
+    assert "**At 1 pairs the first failure is a divergence, yet the run at the limit" in text
+    assert "(e.g. k = 1, b = 1: passes to 2 ms" in text

@@ -150,6 +150,24 @@ def comparison_table(rows: Sequence[tuple[str, Summary | None, Summary]]) -> lis
     return lines
 
 
+def overview(maps: Sequence[MapGrid], sums: Sequence[Summary],
+             ones: dict[str, Summary]) -> str:
+    """What the table shows across the schemes, in sentences with its numbers."""
+    pairs = [(m.scheme, s, ones[m.scheme]) for m, s in zip(maps, sums) if m.scheme in ones]
+    shorter = [k for k, a, o in pairs if a.median_ok < o.median_ok]
+    longer = [k for k, a, o in pairs if a.median_ok > o.median_ok]
+    failing = sum(sum(s.modes.values()) for s in sums)
+    rest = sum(s.modes.get("not at rest", 0) for s in sums)
+    out = []
+    if pairs:
+        out.append(f"The arms' median largest stable round trip is below the 1-DOF map's for "
+                   f"{', '.join(shorter) or 'no scheme'} and above it for "
+                   f"{', '.join(longer) or 'no scheme'}.")
+    out.append(f"Of the {failing} arm pairs that fail below the limit, {rest} fail first by "
+               f"the arms' own condition (not at rest at the end).")
+    return " ".join(out)
+
+
 def section(specs: Sequence[StudySpec], results: Sequence[StudyResult],
             one_dof: dict[str, tuple[StudySpec, MapGrid]], figure: Path) -> list[str]:
     """The arms' section (Markdown lines); draws ``figure``."""
@@ -157,6 +175,7 @@ def section(specs: Sequence[StudySpec], results: Sequence[StudyResult],
     maps_doc.plot(maps, figure)
     sums = [summary(s, m) for s, m in zip(specs, maps)]
     ones = {k: summary(s, m) for k, (s, m) in one_dof.items()}
+    none = [m.scheme for m, s in zip(maps, sums) if s.no_analysis == s.pairs]
     runs = sum(int(r.get("max_round_trip_runs") or 0) for res in results for r in res.rows)
     base = BaseScenario(specs[0].scenario).resolve(specs[0].overrides)[1].values
     limit = max(m.limit for m in maps)
@@ -181,11 +200,11 @@ def section(specs: Sequence[StudySpec], results: Sequence[StudyResult],
         f"{runs} runs in all.",
         "",
         "The analysis on the arms (`teleop_analysis.njoint_stability.theory`): Llewellyn "
-        "applies per joint only where the linearised loop decouples at the held push, and "
-        "on these arms M(q*) is not diagonal, so **no bound is drawn for impedance and "
-        "smc** (the cells' brackets read —); pd's damping condition per joint "
-        "(docs/derivation.md §14.5, of the loop linearised about rest); passivity per "
-        "joint for wave and tdpa (any delay: ∞).",
+        "per joint for impedance and smc where the linearised loop decouples at the held "
+        "push; pd's damping condition per joint (docs/derivation.md §14.5, of the loop "
+        "linearised about rest); passivity per joint for wave and tdpa (any delay: ∞). "
+        f"**No analysis bounds the round trip on the arms for: {', '.join(none) or 'none'}** "
+        "(the cells' brackets read —; each section says why).",
         "",
         f"![stability maps on the arms]({figure.name})",
         "",
@@ -197,7 +216,7 @@ def section(specs: Sequence[StudySpec], results: Sequence[StudyResult],
         "",
     ]
     lines += comparison_table([(m.scheme, ones.get(m.scheme), s)
-                               for m, s in zip(maps, sums)]) + [""]
+                               for m, s in zip(maps, sums)]) + ["", overview(maps, sums, ones), ""]
     for m, s in zip(maps, sums):
         lines += [f"### arms: {m.scheme}", "", " ".join(maps_doc.findings(m)), "",
                   compare(m.scheme, ones.get(m.scheme), s), "",

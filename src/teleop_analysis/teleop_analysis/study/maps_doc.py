@@ -147,9 +147,10 @@ def findings(m: MapGrid) -> list[str]:
                        f"interval from one sample up, and the number shown is not the "
                        f"largest that passes.")
     failing = done & (m.capped == 0)
-    lost = failing & (m.bounded > m.ok)
+    diverged = failing & (m.fail_mode == "diverged")
+    lost = failing & ~diverged
     if lost.any():
-        always = bool((lost == failing).all() and (m.bounded_capped[failing] == 1).all())
+        always = bool(not diverged.any() and (m.bounded_capped[failing] == 1).all())
         counts = Counter(str(f) for f in m.fail_mode[lost])
         modes = ", ".join(f"{mode}: {n}" for mode, n in sorted(counts.items()))
         out.append(f"At {int(lost.sum())} of the {int(failing.sum())} failing pairs the first "
@@ -157,6 +158,14 @@ def findings(m: MapGrid) -> list[str]:
                    + (": every run stays bounded up to the limit." if always else "."))
     elif failing.any():
         out.append("Where a pair fails, it fails by diverging.")
+    odd = diverged & (m.bounded_capped == 1)
+    if odd.any():
+        i, j = np.argwhere(odd)[0]
+        out.append(f"**At {int(odd.sum())} pairs the first failure is a divergence, yet the "
+                   f"run at the limit stays bounded** (e.g. {_at(m, i, j)}: passes to "
+                   f"{_ms(m.ok[i, j])} ms, diverges within the bisection's resolution "
+                   f'above it): there the bounded round trips are not one interval, and '
+                   f'"bounded" reads the limit.')
     finite = done & np.isfinite(m.theory)
     if done.any() and np.isnan(m.theory[done]).all():
         out.append(f"No analysis bounds the round trip here: {m.source}.")
