@@ -163,3 +163,11 @@ def test_findings_count_a_divergence_as_a_divergence():
     assert "every run stays bounded" not in text
     assert "**At 1 pairs the first failure is a divergence, yet the run at the limit" in text
     assert "(e.g. k = 1, b = 1: passes to 2 ms" in text
+
+    m.theory = row(math.inf, math.inf, math.inf)
+    m.bounded, m.bounded_capped = row(0.0, 1.0, 1.0), row(0, 1, 1)
+    m.ok = row(0.0, 0.3, 1.0)
+    text = " ".join(maps_doc.findings(m))
+    assert "certifies any delay at every pair; the runs stay bounded up to the limit at 2 of 3" in text
+    assert ("**At 1 pairs a run diverges although the analysis certifies any delay** "
+            "(e.g. k = 1, b = 1: bounded to 0 ms)") in text

@@ -161,11 +161,20 @@ def findings(m: MapGrid) -> list[str]:
     odd = diverged & (m.bounded_capped == 1)
     if odd.any():
         i, j = np.argwhere(odd)[0]
+        where = ("diverges at one sample each way" if m.ok[i, j] == 0 else
+                 f"passes to {_ms(m.ok[i, j])} ms, diverges within the bisection's "
+                 f"resolution above it")
         out.append(f"**At {int(odd.sum())} pairs the first failure is a divergence, yet the "
-                   f"run at the limit stays bounded** (e.g. {_at(m, i, j)}: passes to "
-                   f"{_ms(m.ok[i, j])} ms, diverges within the bisection's resolution "
-                   f'above it): there the bounded round trips are not one interval, and '
-                   f'"bounded" reads the limit.')
+                   f"run at the limit stays bounded** (e.g. {_at(m, i, j)}: {where}): there "
+                   f'the bounded round trips are not one interval, and "bounded" reads the '
+                   f"limit.")
+    return out + _theory_findings(m, done, at_cap)
+
+
+def _theory_findings(m: MapGrid, done: np.ndarray, at_cap: int) -> list[str]:
+    """What the map shows against the analysis's bound, in sentences."""
+    n = m.ok.size
+    out: list[str] = []
     finite = done & np.isfinite(m.theory)
     if done.any() and np.isnan(m.theory[done]).all():
         out.append(f"No analysis bounds the round trip here: {m.source}.")
@@ -173,6 +182,12 @@ def findings(m: MapGrid) -> list[str]:
         out.append(f"The analysis ({m.source}) certifies any delay at every pair; the runs "
                    f"stay bounded up to the limit at {int(np.nansum(m.bounded_capped))} of "
                    f"{n} and pass the whole criterion at {at_cap}.")
+        unbounded = done & (m.bounded_capped == 0)
+        if unbounded.any():
+            i, j = np.argwhere(unbounded)[0]
+            out.append(f"**At {int(unbounded.sum())} pairs a run diverges although the "
+                       f"analysis certifies any delay** (e.g. {_at(m, i, j)}: bounded to "
+                       f"{_ms(m.bounded[i, j])} ms).")
     elif finite.any():
         certified = finite & (m.theory > 0)
         top = f" (up to {_ms(np.nanmax(m.theory[finite]))} ms)" if certified.any() else ""
