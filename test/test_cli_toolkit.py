@@ -15,7 +15,8 @@ from pathlib import Path
 import pytest
 
 from teleop_scenario import cli
-from teleop_scenario.config import ConfigError, controller_names, load_scenario, parse_set
+from teleop_scenario.config import ConfigError, load_scenario, parse_set
+from teleop_scenario.schema import controller_names
 
 SRC = Path(__file__).resolve().parents[1] / "src"
 

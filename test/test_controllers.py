@@ -13,7 +13,8 @@ from teleop_bringup.launch.inprocess import run_inprocess
 from teleop_runs.sim import run_reference
 from teleop_runs.trajectory import max_column_difference
 from teleop_control import registry
-from teleop_scenario.config import SCHEMA, load_scenario
+from teleop_scenario.config import load_scenario
+from teleop_scenario.schema import SCHEMA
 
 PY = sys.executable
 

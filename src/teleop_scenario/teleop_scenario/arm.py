@@ -94,7 +94,7 @@ SHARED = ("dt", "duration", "controller", "case", "scale", "channel", "watchdog"
 
 def arm_schema(n: int, base: Mapping[str, Any]) -> dict[str, Any]:
     """The schema of an n-joint arm scenario (module doc); ``base`` is the 1-DOF schema
-    (teleop_scenario.config.SCHEMA), whose shared sections are taken as they are."""
+    (teleop_scenario.schema.SCHEMA), whose shared sections are taken as they are."""
     def side() -> dict[str, Any]:
         return {
             "arm": {k: per_joint(c, n) for k, c in (

@@ -57,8 +57,8 @@ from pathlib import Path
 from typing import Any
 from collections.abc import Callable, Iterable
 
-from .config import (MAX_STEPS, ConfigError, Scenario, controller_names, load_scenario,
-                     parse_set)
+from .config import MAX_STEPS, ConfigError, Scenario, load_scenario, parse_set
+from .schema import controller_names
 
 
 class Exit(IntEnum):
@@ -281,7 +281,7 @@ def add_scenario_arguments(parser: argparse.ArgumentParser, *,
         parser.add_argument("--case", help=f"Table 2 case {run}: nominal, over or under "
                                            "(default: the file's `case`)")
     if "controller" in options:
-        # the registry's names (teleop_control.registry, through config.controller_names)
+        # the registry's names (teleop_control.registry, through schema.controller_names)
         parser.add_argument("--controller", choices=controller_names(),
                             help=f"controller {run} (default: the file's)")
     if "duration" in options:

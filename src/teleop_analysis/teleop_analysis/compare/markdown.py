@@ -169,7 +169,9 @@ def _harsh_table(st: Study) -> str:
     return "\n".join(lines)
 
 
-def write_markdown(path: Path, st: Study) -> None:
+def _head_lines(st: Study) -> list[str]:
+    """The title, the summary and its plain words, the tuning, the controllers and how
+    the runs were made."""
     ctl = st.controllers
     L = ["# Comparison with the delay-robust schemes: wave variables, TDPA, PD with damping "
          "injection", "",
@@ -196,6 +198,14 @@ def write_markdown(path: Path, st: Study) -> None:
     if st.warnings:
         L += ["Load-time warnings (pd's damping condition, `pd.damping_check: warn`):", ""]
         L += [f"- {w}" for w in st.warnings] + [""]
+    return L
+
+
+def _run_lines(st: Study) -> list[str]:
+    """The runs' tables: the delay matrix (and the defaults'), Table 2's cases, jitter and
+    loss, the energy balance."""
+    ctl = st.controllers
+    L: list[str] = []
     L += [f"## Delay matrix ({st.reference} case{st.gains_label()})", ""]
     rows = [(f"{c} @ {rt_label(d)}", st.sweep.get((c, d))) for c in ctl for d in st.delays]
     L += [doc.metrics_table(rows), ""]
@@ -230,6 +240,13 @@ def write_markdown(path: Path, st: Study) -> None:
     L += [doc.energy_table(rows), ""]
     if "energy" in st.figures:
         L += [f"![network energy]({st.figures['energy']})", ""]
+    return L
+
+
+def _analysis_lines(st: Study) -> list[str]:
+    """The bisection, the stiff-hand grid, the Bode and the overlays."""
+    ctl = st.controllers
+    L: list[str] = []
     if st.maxd:
         L += ["## Largest round-trip delay survived", "",
               doc.maxdelay_table(ctl, st.maxd, st.theory, _sweep_consistency(st)), ""]
@@ -258,6 +275,11 @@ def write_markdown(path: Path, st: Study) -> None:
     if "overlay_impaired" in st.figures:
         L += [f"### {st.impaired_rt:g} ms with jitter and loss", "",
               f"![overlay, impaired]({st.figures['overlay_impaired']})", ""]
+    return L
+
+
+def write_markdown(path: Path, st: Study) -> None:
+    L = _head_lines(st) + _run_lines(st) + _analysis_lines(st)
     L += definitions()
     L += ["Files: `comparison/runs.csv` (every run, every metric), `comparison/max_delay.csv` "
           "(every bisection point), `comparison/bode.csv`.", ""]
