@@ -5,9 +5,9 @@ the code version and what it computes, as a study's points are) and an executor 
 process), every point a task of :func:`teleop_analysis.study.evaluate.evaluate`.
 
 The comparison's points are not a grid of axes: runs, bisections, grid points and Bodes
-each compute something else, so they are handed to one executor together (longest first,
-:func:`teleop_analysis.study.engine.priorities`) rather than through
-:func:`~teleop_analysis.study.engine.run_study`'s spec. A point already in the cache is
+each compute something else, so they are handed to one executor together
+(:func:`teleop_analysis.study.engine.map_stored`: longest first, checked, cached) rather
+than through :func:`~teleop_analysis.study.engine.run_study`'s spec. A point already in the cache is
 read, not computed; a point that fails is not cached (a rerun tries it again).
 """
 from __future__ import annotations
@@ -21,11 +21,8 @@ from pathlib import Path
 from typing import Any
 from collections.abc import Sequence
 
-from teleop_scenario.cli import RunFailed, describe_os_error, one_line
-
 from ..study.cache import ResultCache, code_version, point_key
-from ..study.cluster import Serial
-from ..study.engine import priorities
+from ..study.engine import map_stored
 from ..study.evaluate import evaluate
 
 
@@ -78,38 +75,16 @@ def compute(points: Sequence, cache: str | Path, executor: Any = None,
         bar = tqdm(total=len(points), initial=out.cached, unit="point", desc="compare",
                    file=sys.stderr, disable=not progress, dynamic_ncols=True)
         try:
-            with executor if executor is not None else Serial() as ex:
-                for j, result in ex.map_unordered(evaluate_quietly,
-                                                  [p.task for p in pending],
-                                                  priorities(pending)):
-                    out.results[pending[j].index] = _checked(result, code, store,
-                                                             pending[j], out)
-                    bar.update(1)
+            for j, result in map_stored(evaluate_quietly, pending, code, store, executor):
+                out.results[pending[j].index] = result
+                if result["status"] == "ok":
+                    out.computed += 1
+                else:
+                    out.failed += 1
+                bar.update(1)
         finally:
             bar.close()
     for p, r in zip(points, out.results):
         out.cpu_s[p.kind] = out.cpu_s.get(p.kind, 0.0) + float(r.get("cpu_s") or 0.0)
     out.wall_s = time.perf_counter() - start
     return out
-
-
-def _checked(result: Any, code: str, store: ResultCache, job: _Pending,
-             out: Computed) -> dict[str, Any]:
-    if isinstance(result, BaseException):         # a worker died, a result was lost
-        result = {"status": "failed",
-                  "reason": f"{type(result).__name__}: {one_line(result)}"}
-    elif result.get("code_version") != code:
-        result = dict(result, status="failed", reason=(
-            f"computed by code version {result.get('code_version')}, this driver's is "
-            f"{code}: install the same code on every worker"))
-    if result["status"] != "ok":
-        out.failed += 1
-        return result
-    try:
-        store.put(job.key, result)
-    except OSError as err:
-        raise RunFailed(f"cannot store a point in the cache ({describe_os_error(err)}); "
-                        f"the {out.computed} points stored before are kept in "
-                        f"{store.root}: rerun to resume") from None
-    out.computed += 1
-    return result

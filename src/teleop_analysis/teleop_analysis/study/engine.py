@@ -22,7 +22,7 @@ import sys
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
-from collections.abc import Callable
+from collections.abc import Callable, Iterator, Sequence
 
 from teleop_scenario.cli import RunFailed, describe_os_error, one_line
 from teleop_scenario.config import MAX_STEPS, ConfigError
@@ -118,13 +118,40 @@ def _progress(total: int, initial: int, enabled: bool):
                 disable=not enabled, dynamic_ncols=True)
 
 
-def _store(cache: ResultCache, job: _Pending, result: dict, stored: int) -> None:
-    try:
-        cache.put(job.key, result)
-    except OSError as err:
-        raise RunFailed(f"cannot store point {job.point.index} in the cache "
-                        f"({describe_os_error(err)}); the {stored} points stored before are "
-                        f"kept in {cache.root}: rerun to resume") from None
+def checked(result: Any, code: str) -> dict[str, Any]:
+    """A point's result as the driver keeps it: an exception that stands for it (a worker
+    died, a result was lost) and a result of another code version become ``status:
+    failed`` with the reason."""
+    if isinstance(result, BaseException):
+        return {"status": "failed", "reason": f"{type(result).__name__}: {one_line(result)}"}
+    if result.get("code_version") != code:
+        return dict(result, status="failed", reason=(
+            f"computed by code version {result.get('code_version')}, this driver's is "
+            f"{code}: install the same code on every worker"))
+    return result
+
+
+def map_stored(fn: Callable, jobs: Sequence, code: str, store: ResultCache,
+               executor: Any = None) -> Iterator[tuple[int, dict[str, Any]]]:
+    """``fn`` of each job's ``task`` on ``executor`` (default :class:`~.cluster.Serial`),
+    longest first (the jobs' ``cost``, :func:`priorities`); yields ``(position in jobs,
+    result)`` as they finish, each result :func:`checked` and, when it is ok, stored under
+    the job's ``key`` before it is yielded. A cache that cannot be written raises
+    :class:`RunFailed`, every result stored before kept."""
+    stored = 0
+    with executor if executor is not None else Serial() as ex:
+        for i, result in ex.map_unordered(fn, [j.task for j in jobs], priorities(jobs)):
+            result = checked(result, code)
+            if result["status"] == "ok":
+                try:
+                    store.put(jobs[i].key, result)
+                except OSError as err:
+                    raise RunFailed(f"cannot store a point in the cache "
+                                    f"({describe_os_error(err)}); the {stored} points "
+                                    f"stored before are kept in {store.root}: rerun to "
+                                    f"resume") from None
+                stored += 1
+            yield i, result
 
 
 def run_study(spec: StudySpec, *, cache: str | Path, executor: Any = None,
@@ -145,25 +172,15 @@ def run_study(spec: StudySpec, *, cache: str | Path, executor: Any = None,
     if pending:
         bar = _progress(len(res.points), len(res.points) - len(pending), progress)
         try:
-            with executor if executor is not None else Serial() as ex:
-                for i, result in ex.map_unordered(evaluate, [p.task for p in pending],
-                                                  priorities(pending)):
-                    job = pending[i]
-                    if isinstance(result, BaseException):
-                        result = {"status": "failed", "reason": f"{type(result).__name__}: "
-                                  f"{one_line(result)}", "scenario_hash":
-                                  job.task["scenario_hash"]}
-                    elif result.get("code_version") != code:
-                        result = dict(result, status="failed", reason=(
-                            f"computed by code version {result.get('code_version')}, this "
-                            f"driver's is {code}: install the same code on every worker"))
-                    if result["status"] == "ok":
-                        _store(store, job, result, res.computed)
-                        res.computed += 1
-                    else:
-                        res.failed += 1
-                    rows[job.point.index] = make_row(spec, job.point, result)
-                    bar.update(1)
+            for i, result in map_stored(evaluate, pending, code, store, executor):
+                job = pending[i]
+                result.setdefault("scenario_hash", job.task["scenario_hash"])
+                if result["status"] == "ok":
+                    res.computed += 1
+                else:
+                    res.failed += 1
+                rows[job.point.index] = make_row(spec, job.point, result)
+                bar.update(1)
         finally:
             bar.close()
     res.rows = [rows[p.index] for p in res.points]
