@@ -157,20 +157,20 @@ def _findings(label: str, c: Curve) -> str:
                      f"the largest that passes)")
     tr = [(v, t) for v, t in zip(c.values, c.tracking) if t is not None and math.isfinite(t)]
     if tr:
-        lo = min(tr, key=lambda t: t[1])
-        hi = max(tr, key=lambda t: t[1])
-        parts.append(f"free-motion tracking RMS {lo[1] * 1e3:.3g} mrad at {lo[0]}"
-                     + (f" to {hi[1] * 1e3:.3g} mrad at {hi[0]}" if hi[1] != lo[1]
-                        else " at every value"))
+        parts.append(_span("free-motion tracking RMS", tr, lambda t: f"{t * 1e3:.3g} mrad"))
     sd = [(v, h[1]) for v, h in zip(c.values, c.hold) if h[1] is not None
           and math.isfinite(h[1])]
     if sd:
-        lo = min(sd, key=lambda t: t[1])
-        hi = max(sd, key=lambda t: t[1])
-        parts.append(f"held-force std {lo[1]:.2g} N·m at {lo[0]}"
-                     + (f" to {hi[1]:.2g} N·m at {hi[0]}" if hi[1] != lo[1]
-                        else " at every value"))
+        parts.append(_span("held-force std", sd, lambda f: f"{f:.2g} N·m"))
     return f"- **{c.scheme}**: " + "; ".join(parts) + "."
+
+
+def _span(label: str, pairs: list, text) -> str:
+    """``label`` from its smallest to its largest value over (axis value, value) pairs."""
+    lo = min(pairs, key=lambda t: t[1])
+    hi = max(pairs, key=lambda t: t[1])
+    return (f"{label} {text(lo[1])} at {lo[0]}"
+            + (f" to {text(hi[1])} at {hi[0]}" if hi[1] != lo[1] else " at every value"))
 
 
 def tolerance(cs: Sequence[Curve]) -> str:
