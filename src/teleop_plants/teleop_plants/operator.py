@@ -20,6 +20,7 @@ f_a is a voluntary push plus a tremor:
 """
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 
@@ -104,10 +105,6 @@ def multisine(quantity: str, rms: float, omega_min: float, omega_max: float, lin
     return Excitation(quantity, amp, base, harmonics, t_start, periods)
 
 
-# operator.active: the hand's own force (ActiveForce); all zero (the default): passive.
-ACTIVE_DEFAULTS = {"push": 0.0, "amplitude": 0.0, "frequency": 8.0, "t_start": 0.0}
-
-
 @dataclass(frozen=True)
 class ActiveForce:
     """f_a(t) = push + amplitude sin(2π frequency (t − t_start)) for t ≥ t_start, else 0.
@@ -135,6 +132,10 @@ class ActiveForce:
         if tau < 0.0:
             return 0.0
         return self.push + self.amplitude * math.sin(2.0 * math.pi * self.frequency * tau)
+
+
+# operator.active: the hand's own force; all zero (the default): passive.
+ACTIVE_DEFAULTS = dataclasses.asdict(ActiveForce())
 
 
 def active_force(push: float, amplitude: float, frequency: float,

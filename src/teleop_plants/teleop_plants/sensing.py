@@ -29,6 +29,7 @@ Units: x in rad, v in rad/s, σ_x, q_x in rad, σ_v, q_v in rad/s.
 """
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 import math
 import random
@@ -49,8 +50,6 @@ SENSING_SCHEMA = {
     "velocity": one_of(*VELOCITY_SOURCES),
     "seed": integer_at_least(0),   # with the side's name: the noise stream
 }
-SENSING_DEFAULTS: dict[str, Any] = {"x_std": 0.0, "v_std": 0.0, "x_quantum": 0.0,
-                                    "v_quantum": 0.0, "velocity": "measured", "seed": 0}
 
 
 @dataclass(frozen=True)
@@ -69,6 +68,9 @@ class SensingParams:
         """True when the measured state is the true one (no sensor is built)."""
         return (self.x_std == 0.0 and self.v_std == 0.0 and self.x_quantum == 0.0
                 and self.v_quantum == 0.0 and self.velocity == "measured")
+
+
+SENSING_DEFAULTS: dict[str, Any] = dataclasses.asdict(SensingParams())
 
 
 def check_sensing(values: Mapping[str, Any], key: str) -> None:
