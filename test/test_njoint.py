@@ -12,6 +12,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from teleop_analysis.njoint import verdict
 from teleop_runs.bag.reader import read_trajectory
 from teleop_bringup.launch.inprocess import run_inprocess
 from teleop_runs.kinds import compute_metrics
@@ -134,7 +135,7 @@ def test_estimated_contact_torque_tracks_mujoco_ground_truth():
           f"held force {m.hold_force_mean:.3f} ± {m.hold_force_std:.4f} N, tip-force RMS "
           f"error onset {m.f_e_error_onset:.3f} N, held {m.f_e_error_held:.4f} N")
     assert m.f_e_rms_error_contact < 0.1 * scale
-    assert m.hold_force_mean > 1.0 and m.f_e_error_onset < 0.11 * m.hold_force_mean
+    assert m.hold_force_mean > 1.0 and m.f_e_error_onset < verdict.FORCE_LIMIT * m.hold_force_mean
     assert m.f_e_error_held < 0.02 * m.hold_force_mean
 
 

@@ -15,6 +15,7 @@ from teleop_scenario.config import load_scenario
 from teleop_runs.sim import run_reference
 
 from teleop_analysis.compare.measures import failure_mode
+from teleop_analysis.h1 import COHERENCE_MIN
 from teleop_analysis.report.transparency import AGREEMENT, analytic_for
 from teleop_analysis.study import discrimination_doc, impedance, zwidth_doc
 from teleop_analysis.study.engine import StudyResult, run_study
@@ -92,7 +93,9 @@ def test_free_space_impedance_is_h11_and_differs_from_the_wall(tmp_path):
         assert abs(row[f"{fs}abs_{hz:g}hz"] - h11) <= AGREEMENT * h11, hz
     assert row[fs + "h11_abs_low"] == pytest.approx(
         abs(analytic_for(sc, "free_space", np.array([2 * math.pi * 0.25]))[0]))
-    assert row[fs + "abs_min"] <= row[fs + "abs_low"]
+    coherent = [row[f"{fs}abs_{hz:g}hz"] for hz in impedance.TONES_HZ
+                if row[f"{fs}coh_{hz:g}hz"] >= COHERENCE_MIN]
+    assert row[fs + "abs_min"] == min(coherent)
     assert row[wz + "abs_0.25hz"] > 5 * row[fs + "abs_0.25hz"]
     assert row[wz + "ze_abs_low"] == pytest.approx(abs(1.0 + 1000.0 / (2j * math.pi * 0.25)))
 
