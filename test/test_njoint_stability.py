@@ -107,7 +107,8 @@ def test_time_domain_judge_uses_the_held_window_and_the_criteria():
 
     def judge(f):
         cols = synthetic_arm_run(sc, f)
-        return ns.judge_stable(compute_metrics(cols, sc), cols, sc)
+        mode, why = ns.verdict(compute_metrics(cols, sc), cols, sc)
+        return mode == "", why
 
     def bounce(t):
         return np.where((t >= 10.2) & (t < 10.25), 0.0, follows_path(t))

@@ -268,12 +268,6 @@ def verdict(metrics, cols, scenario) -> tuple[str, str]:
     return "", f"bounded, sustained contact, at rest at the end{note}"
 
 
-def judge_stable(metrics, cols, scenario) -> tuple[bool, str]:
-    """(stable, why) of an arm run: :func:`verdict` passes."""
-    mode, why = verdict(metrics, cols, scenario)
-    return mode == "", why
-
-
 def run_verdict(scenario) -> tuple[str, str]:
     """(mode, why) of :func:`verdict` on the reference simulator's run of ``scenario``
     (teleop_runs.sim.run_reference, its own delays)."""

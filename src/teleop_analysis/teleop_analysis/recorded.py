@@ -29,14 +29,16 @@ from functools import lru_cache
 from pathlib import Path
 from collections.abc import Callable
 
+from .study.cache import scenario_hash
+
 RECORDING_PACKAGES = ("teleop_plants", "teleop_bag", "teleop_control", "teleop_scenario",
                      "teleop_channel", "teleop_master", "teleop_slave", "teleop_bringup")
 
 
 def scenario_key(scenario) -> str:
-    """SHA-256 (hex) of a resolved scenario's values (canonical JSON)."""
-    text = json.dumps(scenario.values, sort_keys=True, default=repr, separators=(",", ":"))
-    return hashlib.sha256(text.encode()).hexdigest()
+    """SHA-256 (hex) of a resolved scenario's values
+    (:func:`teleop_analysis.study.cache.scenario_hash`)."""
+    return scenario_hash(scenario.values)
 
 
 @lru_cache(maxsize=1)

@@ -90,22 +90,6 @@ def max_delay(make_scenario: Callable[[float, float], object], controller: str, 
 HARSH = ("operator.k_h=500", "operator.b_h=0.5", "wall.k_w=10000", "wall.b_w=0")
 
 
-def grid_verdicts(make_scenario: Callable[[float, float], object], round_trips,
-                  progress: Callable[[str], None] | None = None, label: str = ""
-                  ) -> dict[float, str]:
-    """The failure criterion at each round trip (s; T1 = T2, at least one sample each)."""
-    out = {}
-    for rt in round_trips:
-        probe = make_scenario(0.001, 0.001)
-        half = max(probe.dt, rt / 2)
-        sc = make_scenario(half, half)
-        run = run_reference(sc)
-        out[rt] = failure_mode(run.trajectory.table(), sc, run.diverged)
-        if progress is not None:
-            progress(f"{label}: round trip {2 * half * 1e3:g} ms: {out[rt] or 'ok'}")
-    return out
-
-
 @dataclass
 class Theory:
     controller: str

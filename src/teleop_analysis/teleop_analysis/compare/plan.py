@@ -25,14 +25,12 @@ from teleop_scenario.config import default_config_path, load_scenario
 
 from ..cases import reference_case
 from ..study.cache import scenario_hash
+from ..study.engine import SEARCH_RUNS
 from ..study.points import BaseScenario, value_text
 from . import bode, tuned
 from .maxdelay import HARSH
 from .runs import IMPAIRED, RunSpec
 
-# what a bisection costs, about, in runs (only the order in which points are handed out
-# depends on it: the longest first)
-BISECTION_RUNS = 10
 ROLES = ("sweep", "case", "impaired", "defaults")
 
 
@@ -102,7 +100,7 @@ class Point:
         sc = self.scenario
         if self.kind == "bode":
             return bode.plan(sc).t_end / sc.dt
-        return sc.steps * (BISECTION_RUNS if self.kind == "bisection" else 1)
+        return sc.steps * (SEARCH_RUNS["max_round_trip"] if self.kind == "bisection" else 1)
 
 
 @dataclass
