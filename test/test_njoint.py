@@ -171,4 +171,5 @@ def test_realtime_run_of_the_arms(tmp_path):
     assert report, run.stdout
     assert (int(report[1]), int(report[2])) == (late, 6000)
     assert ("did not hold the real-time schedule" in run.stderr) == (late / 6000 > LATE_WARN)
-    assert "tip force" in run.stdout
+    # 3 s end before the arm reaches the wall: the metrics line says so
+    assert "tracking RMS (free motion)" in run.stdout and "| no contact |" in run.stdout

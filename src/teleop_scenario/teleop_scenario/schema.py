@@ -79,7 +79,7 @@ ACTIVE_SCHEMA = {
 }
 
 # Optional sections of a 1-DOF scenario: a file that leaves one (or some of its keys) out
-# gets these defaults (with_defaults), which leave every run as it was without them.
+# gets these defaults (:func:`.config.with_optional_sections`), which leave every run as it was without them.
 OPTIONAL_SECTIONS: dict[str, Mapping[str, Any]] = {
     "master.sensing": SENSING_DEFAULTS,
     "slave.sensing": SENSING_DEFAULTS,

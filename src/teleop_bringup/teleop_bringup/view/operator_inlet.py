@@ -22,7 +22,8 @@ import threading
 from collections.abc import Callable
 
 from teleop_channel.topics import OPERATOR_TOPIC
-from teleop_channel.twist_wire import TWIST, TwistDecodeError, decode_twist, encode_twist
+from teleop_channel.twist_wire import (TWIST, TWIST_FIELDS, TwistDecodeError, decode_twist,
+                                      encode_twist)
 
 __all__ = ["ENCODINGS", "OPERATOR_TOPIC", "REFUSALS", "TWIST", "OperatorInlet", "OperatorRelay"]
 ENCODINGS = ("cdr", "json")
@@ -47,7 +48,6 @@ class OperatorInlet:
         self.sink, self.release, self.notify = sink, release, notify
         self._lock = threading.Lock()
         self._accepted: dict[tuple[int, int], str] = {}     # (client, channel) -> encoding
-        self._refused: set[tuple[int, int]] = set()
         self.refusals = {r: 0 for r in REFUSALS}
         self.messages = 0               # Twists accepted
         self.channels = 0               # client channels accepted
@@ -69,8 +69,6 @@ class OperatorInlet:
                 self._accepted[key] = channel.encoding
                 self.channels += 1
             return
-        with self._lock:
-            self._refused.add(key)
         self._refuse(reason, f"refused client channel {channel.topic!r} ({channel.schema_name}, "
                              f"{channel.encoding}): only {OPERATOR_TOPIC} {TWIST} in "
                              f"{' or '.join(ENCODINGS)} is accepted")
@@ -78,7 +76,6 @@ class OperatorInlet:
     def on_client_unadvertise(self, client, client_channel_id: int) -> None:
         key = (client.id, client_channel_id)
         with self._lock:
-            self._refused.discard(key)
             gone = self._accepted.pop(key, None) is not None
         if gone:
             self.release()
@@ -154,7 +151,7 @@ class OperatorRelay:
     def _release(self) -> None:
         with self._lock:
             self.released += 1
-        self._send(encode_twist((0.0,) * 6))
+        self._send(encode_twist((0.0,) * len(TWIST_FIELDS)))
 
     def summary(self) -> dict:
         """The inlet's counts, and what went out (``sent``, the holds among them)."""

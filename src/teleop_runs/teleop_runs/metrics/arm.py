@@ -56,6 +56,7 @@ from teleop_scenario import arm as arm_scenario
 from teleop_runs.blocks import BlockQueue
 from teleop_runs.criteria import CRITERIA, HeldContactWords
 from teleop_runs.phases import Hold, PathTimes, Windows, contact_spans, phase_windows
+from teleop_runs.metrics.residuals import delayed
 from teleop_runs.window_stream import Delay, SumSq, WindowStream, rms
 
 NAN = float("nan")
@@ -78,13 +79,6 @@ COLUMNS = {
 def joint_matrix(cols: Mapping[str, np.ndarray], name: str, joints) -> np.ndarray:
     """The per-joint columns of ``name`` as one (steps × n) array."""
     return np.stack([np.asarray(cols[joint_field(name, j)]) for j in joints], axis=1)
-
-
-def _shift(x: np.ndarray, d: int) -> np.ndarray:
-    out = np.full(x.shape, np.nan)
-    if d < len(x):
-        out[d:] = x[:len(x) - d]
-    return out
 
 
 @dataclass(frozen=True)
@@ -157,11 +151,6 @@ def hand_forces(cols: Mapping[str, np.ndarray], scenario) -> np.ndarray:
     joints = arm_scenario.joints(scenario)
     return task_forces(arm_scenario.arm_params(scenario, "master"),
                        joint_matrix(cols, "x_m", joints), joint_matrix(cols, "f_h", joints))
-
-
-def in_contact(cols: Mapping[str, np.ndarray], scenario) -> np.ndarray:
-    """Samples at which the slave touches the wall: the normal tip force above zero."""
-    return tip_forces(cols, scenario)[0][:, 0] > 0.0
 
 
 def _held(t: np.ndarray, f_n: np.ndarray, err2: np.ndarray, hand: np.ndarray,
@@ -253,10 +242,10 @@ def whole_run_arm_metrics(cols: Mapping[str, np.ndarray], scenario,
         seg = (t >= w.first_contact) & (t < w.hold_end)
         err2 = np.sum(np.square(f_true - f_est), axis=1)
         h = _held(t[seg], f_n[seg], err2[seg], hand_forces(cols, scenario)[seg, 0],
-                  scenario.kf * _shift(f_n, scenario.d2)[seg], w.hold, w.first_contact)
+                  scenario.kf * delayed(f_n, scenario.d2)[seg], w.hold, w.first_contact)
     return _metrics(
-        w, h, tracking_rms=rms((q_s - kp * _shift(q_m, d1))[free]),
-        task_tracking_rms=rms((p_s - _shift(p_m, d1))[free]),
+        w, h, tracking_rms=rms((q_s - kp * delayed(q_m, d1))[free]),
+        task_tracking_rms=rms((p_s - delayed(p_m, d1))[free]),
         peak_penetration=float(max(0.0, np.max(p_s[:, 0] + wall.radius - wall.x_w)))
         if len(t) else 0.0,
         f_e_rms_error=rms(tau_e - tau_e_hat),
