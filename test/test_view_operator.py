@@ -103,7 +103,7 @@ def driven(config: str | None, commands, steps: int):
     ``commands(k)`` the rate command at step k (or None); its telemetry rows."""
     from teleop_channel.station_core import StationCore
     from teleop_master.arm_station import make_master_station
-    from teleop_master.master_node import browser_target
+    from teleop_master.hand_target import browser_target
     from teleop_scenario.config import load_scenario
     sc = load_scenario(CONFIG / config) if config else load_scenario()
     station = make_master_station(sc)

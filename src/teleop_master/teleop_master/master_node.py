@@ -16,8 +16,8 @@ from teleop_scenario.cli import command
 from teleop_scenario.config import ConfigError
 
 from .arm_station import make_master_station
-from .operator_input import ARM_AXES, AXES, SOURCES, OperatorInput
-from .station import MasterStation
+from .hand_target import browser_target
+from .operator_input import SOURCES, OperatorInput
 
 DEFAULT_TOPICS = MASTER_TOPICS
 
@@ -55,22 +55,6 @@ class MasterNode(StationNode):
                                "refused": target.refused, "clipped_steps": target.clipped,
                                "state": target.state.value, "target": list(target.position)}
         return out
-
-
-# an arm's task-space target: rate and range (m/s, m); the range keeps the target within
-# the planar arm's reach (0.55 m for config/planar2.yaml's links) and lets it go behind the
-# wall (x_w = 0.42 m) as the scripted path does
-ARM_LIMITS = dict(rate_limit=0.1, low=(0.1, 0.0), high=(0.46, 0.3))
-
-
-def browser_target(station, dt: float):
-    """(OperatorTarget, the Twist's field per axis) of ``station``'s hand: the 1-DOF
-    joint from x_m's start (rad), or an arm's task-space target from its path's start (m)."""
-    from teleop_plants.operator_target import OperatorTarget, TargetLimits
-    if isinstance(station, MasterStation):
-        return OperatorTarget((station.state.x,), dt), AXES
-    x0, y0, _, _ = station.path.target(0.0)
-    return OperatorTarget((x0, y0), dt, TargetLimits(**ARM_LIMITS)), ARM_AXES
 
 
 @command("teleop-master")

@@ -6,10 +6,10 @@ instead of the scripted path. The rate commands come as ``geometry_msgs/msg/Twis
 ``teleop_channel.topics.OPERATOR_TOPIC`` (the live view's server publishes what a Foxglove
 client sends, teleop_bringup.view.operator_inlet): a private subscription, taken by the
 real-time loop at the start of each step (:meth:`OperatorInput.take`), of which only the
-newest is used. The 1-DOF hand's joint takes :data:`AXES` of the Twist (the Teleop panel's
-up and down buttons: ``linear.x``, rad/s); an arm's task-space target :data:`ARM_AXES` (x
-from up and down, y from left and right: the panel's default ``linear.x`` and
-``angular.z``, m/s).
+newest is used. The 1-DOF hand's joint takes :data:`~teleop_master.hand_target.AXES` of
+the Twist (the Teleop panel's up and down buttons: ``linear.x``, rad/s); an arm's
+task-space target :data:`~teleop_master.hand_target.ARM_AXES` (x from up and down, y from
+left and right: the panel's default ``linear.x`` and ``angular.z``, m/s).
 """
 from __future__ import annotations
 
@@ -17,9 +17,9 @@ from teleop_channel.rclpy_private import private_subscription, take_all
 from teleop_channel.topics import OPERATOR_TOPIC
 from teleop_channel.twist_wire import TWIST_FIELDS, TwistDecodeError, decode_twist
 
+from .hand_target import AXES
+
 SOURCES = ("scripted", "foxglove")
-AXES = ("linear.x",)                # the Twist's field per axis: the 1-DOF hand's joint
-ARM_AXES = ("linear.x", "angular.z")    # an arm's target: x and y in its plane
 DEPTH = 100
 
 
@@ -31,7 +31,7 @@ class OperatorInput:
     node : rclpy.node.Node
         The master station's node.
     axes : tuple of str
-        The Twist's field of each axis of the target (:data:`AXES`, :data:`ARM_AXES`).
+        The Twist's field of each axis of the target (``hand_target.AXES``, ``hand_target.ARM_AXES``).
     """
 
     def __init__(self, node, axes: tuple[str, ...] = AXES):
