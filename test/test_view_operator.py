@@ -76,13 +76,14 @@ def test_target_holds_when_the_client_stops():
     assert tg.position[0] == pytest.approx(0.3 - 0.005, abs=1e-12)
 
 
-def test_target_holds_when_the_client_leaves():
+def test_target_stops_at_once_on_the_zero_twist_of_a_leaving_client():
     tg = OperatorTarget((0.0,), DT, LIM)
     k = drive(tg, (0.5,), 100)
-    tg.release()
+    k = drive(tg, (0.0,), 1, k0=k)                 # what the server sends when a client leaves
     drive(tg, None, 10, k0=k, every=None)
-    assert tg.state is TargetState.HOLDING
     assert tg.position[0] == pytest.approx(0.05, abs=1e-12) and tg.velocity == (0.0,)
+    drive(tg, None, 600, k0=k + 10, every=None)      # past hold_after: stale, holding
+    assert tg.state is TargetState.HOLDING and tg.position[0] == pytest.approx(0.05, abs=1e-12)
 
 
 @pytest.mark.parametrize("u", [(math.nan,), (math.inf,), (0.1, 0.2)])

@@ -19,8 +19,9 @@ States (:class:`TargetState`):
 * ``DRIVING``: the newest command is at most ``hold_after`` s old (step time); the target
   moves at its rate.
 * ``HOLDING``: the command went stale (the client stopped publishing for more than
-  ``hold_after`` s) or the client left (:meth:`OperatorTarget.release`); rate 0, the target
-  stays where it is until a new command comes.
+  ``hold_after`` s); rate 0, the target stays where it is until a new command comes. A
+  client that leaves stops the target at once by a last, zero command (the live view's
+  server sends it, teleop_bringup.view.operator_inlet).
 """
 from __future__ import annotations
 
@@ -114,11 +115,6 @@ class OperatorTarget:
         self.commands += 1
         self.state = TargetState.DRIVING
         return True
-
-    def release(self) -> None:
-        """The client left: hold now (the next command drives again)."""
-        if self.state is TargetState.DRIVING:
-            self.state = TargetState.HOLDING
 
     def step(self, t: float) -> tuple[tuple[float, ...], tuple[float, ...]]:
         """Step k at time ``t`` = t_k (s): (x_k, v_k), and the target advances to x_{k+1}."""
