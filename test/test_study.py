@@ -12,17 +12,20 @@ import sys
 import time
 from pathlib import Path
 
+import numpy as np
 import pytest
+import xxhash
 import yaml
 
 from teleop_scenario.cli import BadInput, RunFailed
 
 from teleop_analysis.study import cli
-from teleop_analysis.study.cache import ResultCache
+from teleop_analysis.study.cache import ResultCache, trajectory_digest
 from teleop_analysis.study.cluster import DaskExecutor, local_cluster
 from teleop_analysis.study.engine import run_study
 from teleop_analysis.study.points import combine
 from teleop_analysis.study.spec import load_spec, spec_from_mapping
+from teleop_runs.trajectory import Trajectory
 
 REPO = Path(__file__).resolve().parents[1]
 CONFIG = REPO / "config" / "paper.yaml"
@@ -112,12 +115,30 @@ def test_serial_table_and_cache(serial):
     rows = first.table.to_pylist()
     assert [r["status"] for r in rows] == ["ok"] * 4 and first.computed == 4
     assert all(r["hold_force_mean"] > 0 for r in rows), rows
-    assert len({r["trajectory_sha256"] for r in rows}) == 4
+    assert len({r["trajectory_digest"] for r in rows}) == 4
     # the same points in a second study: all from the cache, the same numbers
     again = run_study(small_spec(), cache=cache)
     assert (again.computed, again.cached) == (0, 4)
     assert results(again.table) == results(first.table)
     assert all(r["cached"] for r in again.table.to_pylist())
+
+
+def test_trajectory_digest_is_xxh3_of_names_and_rows():
+    rng = np.random.default_rng(1)
+    m, s = rng.normal(size=(7, 20)), rng.normal(size=(7, 21))
+    views = Trajectory.from_arrays(m, s, "smc")             # columns: views of m and s
+    copies = Trajectory({k: v.copy() for k, v in views.master.items()},
+                        {k: v.copy() for k, v in views.slave.items()}, "smc")
+    h = xxhash.xxh3_128()
+    for side, table, cols in (("master", m, views.master), ("slave", s, views.slave)):
+        h.update(f"{side}:{','.join(cols)}\0".encode())
+        h.update(table.tobytes())
+    assert trajectory_digest(views) == trajectory_digest(copies) == h.hexdigest()
+    flipped = s.copy()
+    flipped.view(np.uint64)[3, 5] ^= 1                      # one bit of one sample
+    assert trajectory_digest(Trajectory.from_arrays(m, flipped, "smc")) != h.hexdigest()
+    longer = np.vstack([m, m[:1]])                           # one master row more: cut off
+    assert trajectory_digest(Trajectory.from_arrays(longer, s, "smc")) == h.hexdigest()
 
 
 def test_refused_combination_is_a_row(tmp_path):
@@ -156,7 +177,7 @@ def test_max_round_trip_search_is_the_comparisons_bisection(tmp_path):
                               "axes": {"controller": ["pd"]}, "metrics": [],
                               "search": {"max_round_trip": {"max": 0.2, "resolution": 0.04}}})
     row = run_study(spec, cache=tmp_path).table.to_pylist()[0]
-    assert row["status"] == "ok" and row["trajectory_sha256"] is None   # no plain run
+    assert row["status"] == "ok" and row["trajectory_digest"] is None   # no plain run
     expected = max_delay(lambda t1, t2: load_scenario(
         CONFIG, controller="pd", overrides=SHORT + [f"channel.T1={t1!r}", f"channel.T2={t2!r}"]),
         "pd", max_rt=0.2, resolution_rt=0.04)
@@ -240,7 +261,7 @@ def test_spot_check_fails_on_a_corrupted_cached_result(tmp_path, capsys):
     assert cli.main([str(spec), "--serial", "--quiet", "--out", str(out)]) == 0
     entry = next((out / "cache").glob("??/*.json"))
     data = json.loads(entry.read_text())
-    data["trajectory_sha256"] = "0" * 64
+    data["trajectory_digest"] = "0" * 32
     entry.write_text(json.dumps(data))
     capsys.readouterr()
     assert cli.main([str(spec), "--serial", "--quiet", "--out", str(out),

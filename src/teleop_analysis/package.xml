@@ -9,7 +9,8 @@
 
   <!-- python3-mcap: no rosdep key; installed from PyPI by the top-level pyproject.toml -->
   <!-- python3-mcap-ros2-support: no rosdep key; installed from PyPI by the top-level pyproject.toml -->
-  <!-- teleop_analysis.study (teleop-study): dask, distributed, dask-jobqueue, pyarrow, tqdm;
+  <!-- teleop_analysis.study (teleop-study): dask, distributed, dask-jobqueue, pyarrow, tqdm,
+       xxhash;
        installed from PyPI by the top-level pyproject.toml -->
 
   <exec_depend>teleop_bag</exec_depend>

@@ -50,7 +50,7 @@ def _spot_line(st) -> str:
             "did not diverge, launched again through the nodes (`teleop-launch --mode "
             "lockstep --config FILE --set ...` with the run's items): "
             + ", ".join(f"`{n}`" for n in s["runs"]) + ". Each bag's trajectory has the "
-            "reference run's SHA-256 (every field of both sides) and gives the same "
+            "reference run's digest (XXH3-128 of every field of both sides) and gives the same "
             "measures to the last bit; a difference would have failed the command (exit 1, "
             "nothing written).")
 

@@ -9,7 +9,7 @@ ResultCache` keeps it. The searches defined here (registered in
 - ``compare_run``: one reference run (:func:`teleop_runs.sim.run_reference`, bit-exact
   against the lock-step launch) and what the comparison reports of it: the measures
   (:func:`.measures.measure` on the trajectory table), the figures' downsampled columns
-  (:func:`overlay`), ``diverged_at`` (s) and the trajectory's SHA-256
+  (:func:`overlay`), ``diverged_at`` (s) and the trajectory's digest
   (:func:`teleop_analysis.study.cache.trajectory_digest`, what the spot check compares);
 - ``compare_bisection``: :func:`.maxdelay.max_delay` with its every point;
 - ``compare_bode``: :func:`.bode.measure_bode`, every array as lists (complex as re, im).
@@ -86,7 +86,7 @@ def search_compare_run(data: Mapping[str, Any], controller: str,
     return {"measures": plain(dataclasses.asdict(m)),
             "overlay": {k: v.tolist() for k, v in overlay(cols, scenario).items()},
             "diverged_at": plain(run.diverged_at),
-            "trajectory_sha256": trajectory_digest(run.trajectory)}
+            "trajectory_digest": trajectory_digest(run.trajectory)}
 
 
 def search_compare_bisection(data: Mapping[str, Any], controller: str,

@@ -3,7 +3,7 @@ nodes (``teleop-launch --mode lockstep``, the scenario file and the run's ``--se
 and compared with the reference simulator's result the document is written from.
 
 A drawn run (one whose reference run did not diverge: a diverged lock-step launch exits
-1) must give a bag whose trajectory has the reference's SHA-256 (every field of both sides,
+1) must give a bag whose trajectory has the reference's digest (every field of both sides,
 :func:`teleop_analysis.study.cache.trajectory_digest`) and the same measures
 (:func:`.measures.measure`), every field to the last bit (NaN equal to NaN). The launches
 run side by side as child processes (:func:`start`), while the driver does other work;
@@ -38,7 +38,7 @@ def draw(points: Sequence, results: Sequence[Mapping[str, Any]], n: int,
     for i, (p, r) in enumerate(zip(points, results)):
         run = (r.get("search") or {}).get("compare_run") or {}
         rows.append({"point": i, "status": r.get("status"),
-                     "trajectory_sha256": run.get("trajectory_sha256"),
+                     "trajectory_digest": run.get("trajectory_digest"),
                      "diverged": bool((run.get("measures") or {}).get("diverged"))})
     return study_spot.draw(rows, n, seed)
 
@@ -111,9 +111,9 @@ def finish(launch: Launch, keep_bag: bool = False) -> list[str]:
     traj = read_trajectory(launch.bag)
     out = []
     digest = trajectory_digest(traj)
-    if digest != launch.reference["trajectory_sha256"]:
-        out.append(f"{name}: the launch's trajectory differs from the reference's (sha256 "
-                   f"{digest[:12]} != {str(launch.reference['trajectory_sha256'])[:12]})")
+    if digest != launch.reference["trajectory_digest"]:
+        out.append(f"{name}: the launch's trajectory differs from the reference's (digest "
+                   f"{digest[:12]} != {str(launch.reference['trajectory_digest'])[:12]})")
     m = measure(traj.table(), p.scenario, p.controller, diverged=False)
     out += differences(name, plain(dataclasses.asdict(m)), launch.reference["measures"])
     if not out and not keep_bag:

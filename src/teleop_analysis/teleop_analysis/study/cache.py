@@ -7,8 +7,10 @@
 - :func:`code_version`: SHA-256 of the source of every package that computes a run (plants,
   control, scenario, channel, the stations, runs; the max-delay criterion, the analyses
   behind the theory's bound and this package's evaluation) and of the versions of Python, numpy and MuJoCo;
-- :func:`trajectory_digest`: SHA-256 of a trajectory's columns, side by side and field by
-  field, as raw float64 bytes: two runs with one digest are equal bit for bit.
+- :func:`trajectory_digest`: XXH3-128 of a trajectory's field names and its (steps ×
+  fields) float64 table, side by side: two runs with one digest are equal bit for bit (a
+  non-cryptographic hash, chosen for speed: 16 MB of a 50 s run in under a millisecond,
+  where SHA-256 took 2 % of the run; nothing adversarial chooses the trajectories).
 
 :class:`ResultCache` keeps one JSON file per computed point under the hash of (scenario,
 code version, what was computed); a file is written whole or not at all (a temporary file
@@ -30,6 +32,7 @@ from typing import Any
 from collections.abc import Mapping
 
 import numpy as np
+import xxhash
 
 # the packages whose source computes a run, and the analysis modules a point's result uses
 RUN_PACKAGES = ("teleop_plants", "teleop_control", "teleop_scenario", "teleop_channel",
@@ -41,7 +44,7 @@ ANALYSIS_MODULES = ("teleop_analysis.compare.maxdelay", "teleop_analysis.compare
                     "teleop_analysis.study.impedance", "teleop_analysis.compare.bode",
                     "teleop_analysis.h1", "teleop_analysis.report.transparency",
                     "teleop_analysis.compare.points")
-LIBRARIES = ("numpy", "mujoco")
+LIBRARIES = ("numpy", "mujoco", "xxhash")
 
 
 def canonical_json(value: Any) -> str:
@@ -93,14 +96,30 @@ def code_version() -> str:
 
 
 def trajectory_digest(trajectory) -> str:
-    """The SHA-256 of a :class:`~teleop_runs.trajectory.Trajectory` (both sides, every
-    field in layout order, float64 bytes)."""
-    h = hashlib.sha256()
+    """The XXH3-128 (hex) of a :class:`~teleop_runs.trajectory.Trajectory`: per side
+    (master, then slave) its name and field names in layout order, then its (steps ×
+    fields) table of float64, row by row."""
+    h = xxhash.xxh3_128()
     for side, cols in (("master", trajectory.master), ("slave", trajectory.slave)):
-        for name, col in cols.items():
-            h.update(f"{side}.{name}\0".encode())
-            h.update(np.ascontiguousarray(col, dtype=np.float64).tobytes())
+        h.update(f"{side}:{','.join(cols)}\0".encode())
+        h.update(side_table(list(cols.values())))
     return h.hexdigest()
+
+
+def side_table(cols: list[np.ndarray]) -> np.ndarray:
+    """The columns as one C-contiguous (steps, fields) float64 array: the array they are
+    views of when they are its first rows' columns in order (a simulated run's, no copy),
+    else a stacked copy."""
+    if not cols:
+        return np.empty((0, 0))
+    base, n = cols[0].base, len(cols[0])
+    if (isinstance(base, np.ndarray) and base.dtype == np.float64 and base.ndim == 2
+            and base.flags.c_contiguous and base.shape[1] == len(cols) and len(base) >= n
+            and all(c.dtype == np.float64 and len(c) == n and c.strides == base.strides[:1]
+                    and c.__array_interface__["data"][0] == base.ctypes.data + 8 * i
+                    for i, c in enumerate(cols))):
+        return base[:n]
+    return np.ascontiguousarray(np.column_stack(cols), dtype=np.float64)
 
 
 def point_key(scenario_h: str, code: str, task: Mapping[str, Any]) -> str:

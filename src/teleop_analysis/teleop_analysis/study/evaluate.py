@@ -81,7 +81,7 @@ def run_point(scenario) -> dict[str, Any]:
                         if kind(scenario) == ONE_DOF else
                         "diverged" if run.diverged else
                         njoint_stability.verdict(metrics, table, scenario)[0]),
-            "trajectory_sha256": trajectory_digest(run.trajectory)}
+            "trajectory_digest": trajectory_digest(run.trajectory)}
 
 
 def search_max_round_trip(data: Mapping[str, Any], controller: str,

@@ -45,7 +45,7 @@ class Curve:
     verdict: list        # the criterion at the scenario's own delays ("" passes)
     tracking: list       # rad, free-motion tracking RMS at the scenario's own delays
     hold: list           # (mean, std) N·m of the held contact force
-    digests: list        # the trajectory's SHA-256 at the own delays
+    digests: list        # the trajectory's digest at the own delays
     reasons: dict        # value -> why its point failed or was refused (none: computed)
     own_rt: float = 0.1  # s, the scenario's own round trip (T1 + T2)
 
@@ -88,7 +88,7 @@ def curves(spec: StudySpec, result: StudyResult) -> tuple[str, list[Curve]]:
             c.tracking.append(r.get("tracking_rms") if ok else None)
             c.hold.append((r.get("hold_force_mean"), r.get("hold_force_std")) if ok
                           else (None, None))
-            c.digests.append(r.get("trajectory_sha256") if ok else None)
+            c.digests.append(r.get("trajectory_digest") if ok else None)
         out.append(c)
     return " = ".join(group), out
 

@@ -35,7 +35,7 @@ LAUNCH_TIMEOUT = 600.0      # s per launch
 def candidates(rows: Sequence[Mapping[str, Any]]) -> list[int]:
     """The points a spot check may draw: computed by a run that did not diverge."""
     return [r["point"] for r in rows
-            if r["status"] == "ok" and r.get("trajectory_sha256") and not r.get("diverged")]
+            if r["status"] == "ok" and r.get("trajectory_digest") and not r.get("diverged")]
 
 
 def draw(rows: Sequence[Mapping[str, Any]], n: int, seed: int | None) -> list[int]:
@@ -74,10 +74,10 @@ def check_point(config: Path, point: Point, row: Mapping[str, Any],
             return [f"point {point.index}: teleop-launch exited {proc.returncode} ({tail})"]
         traj = read_trajectory(bag)
     out = []
-    if trajectory_digest(traj) != row["trajectory_sha256"]:
+    if trajectory_digest(traj) != row["trajectory_digest"]:
         out.append(f"point {point.index}: the launch's trajectory differs from the study's "
-                   f"(sha256 {trajectory_digest(traj)[:12]} != "
-                   f"{str(row['trajectory_sha256'])[:12]})")
+                   f"(digest {trajectory_digest(traj)[:12]} != "
+                   f"{str(row['trajectory_digest'])[:12]})")
     got = scalar_metrics(compute_metrics(traj.table(), scenario))
     for name in metrics:
         mine = got.get(name, math.nan)          # as the study's row has it (table.make_row)

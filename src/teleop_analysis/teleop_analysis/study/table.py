@@ -6,7 +6,7 @@ failed, refused) and ``reason``, the metrics asked for, ``diverged``, ``diverged
 ``failure`` (the max-delay criterion: "" passes), per search its fields
 (``max_round_trip_ok_rt`` ..., ``theory_round_trip_bound_rt``, ``max_wall_stiffness_ok_kw``,
 ``wall_impedance_abs_low`` ...), then the provenance:
-``trajectory_sha256``, ``scenario_hash``, ``code_version``, ``host``, ``wall_s``, ``cpu_s``
+``trajectory_digest``, ``scenario_hash``, ``code_version``, ``host``, ``wall_s``, ``cpu_s``
 (where and how long the point was computed: the whole evaluation), ``compute_s`` (CPU s of
 its run and metrics alone) and ``cached`` (this run took it from the cache).
 """
@@ -25,7 +25,7 @@ from .points import Point
 from .spec import StudySpec
 
 RUN_COLUMNS = ("diverged", "diverged_at", "failure")
-PROVENANCE = ("trajectory_sha256", "scenario_hash", "code_version", "host", "wall_s", "cpu_s",
+PROVENANCE = ("trajectory_digest", "scenario_hash", "code_version", "host", "wall_s", "cpu_s",
               "compute_s", "cached")
 SEARCH_FIELDS = {"max_round_trip": MAX_DELAY_FIELDS, "theory_round_trip": THEORY_FIELDS,
                  "max_wall_stiffness": KW_FIELDS, "free_space_impedance": BODE_FIELDS,
