@@ -28,6 +28,16 @@ The ``in_run_*`` ratios divide all the CPU of a study (driver and cluster) by it
 own compute measured in the same run (``compute_s``: the run and metrics' thread CPU on the
 worker), so the same minute of a loaded machine is on both sides; ``busy_fraction_*`` is
 the share of the workers' wall time spent inside a point (1: no worker ever idle).
+``compute_vs_direct`` closes the chain to the direct calls: each point's ``compute_s``
+against a direct call of the same point right before it (thread CPU, alternated point by
+point in this process; the median ratio), so that ``overhead_one_worker`` =
+``in_run_cpu_ratio_one`` × ``compute_vs_direct`` - 1 is the one-worker study's CPU beyond N
+direct calls with no minute of the shared machine on one side only. The whole-study ratios
+against the direct calls (``cpu_*_ratio``) are kept, but on a shared machine the CPU one
+second of compute costs drifts by 10-40 % from one variant's seconds to the next's (SMT
+siblings, other tenants) and swamps a few % of overhead. ``dask_floor_one_worker``: Dask
+alone on the 1-worker cluster, bare spinning tasks as many and as long as the study's
+batches (:func:`dask_floor`), the part of the overhead no engine code can remove.
 
     .venv/bin/python bench/bench_study.py [--points 8] [--duration 50]
 """
@@ -68,6 +78,54 @@ def direct(spec) -> tuple[float, float, float, float]:
         compute_metrics(run.trajectory.table(), sc, run.diverged)
     wall, cpu = time.perf_counter() - t0, time.process_time() - c0
     return wall, cpu, cpu, wall
+
+
+def spin(seconds: float) -> float:
+    """Pure-Python work for ``seconds`` of this thread's CPU; returns the CPU it took."""
+    t0, x = time.thread_time(), 0
+    while time.thread_time() - t0 < seconds:
+        for i in range(10000):
+            x += i
+    return time.thread_time() - t0
+
+
+def dask_floor(address: str, seconds: float, tasks: int) -> float:
+    """All CPU of the driver and the cluster at ``address`` beyond the tasks' own, for
+    ``tasks`` bare spinning tasks of ``seconds`` each (no engine, no simulator: what Dask
+    alone costs beside a point of that length), as a fraction of the tasks' CPU."""
+    from distributed import Client
+    with Client(address, timeout="10s") as client:
+        client.submit(spin, 0.01, pure=False).result()
+        w0, c0 = _cluster_cpu(address), time.process_time()
+        own = sum(client.gather([client.submit(spin, seconds, pure=False)
+                                 for _ in range(tasks)]))
+        w1, c1 = _cluster_cpu(address), time.process_time()
+    return (w1 - w0 + c1 - c0) / own - 1
+
+
+def compute_vs_direct(spec, repeats: int = 1) -> float:
+    """Median over the points (and ``repeats``) of a point's ``compute_s`` in
+    :func:`~teleop_analysis.study.evaluate.evaluate` against a direct call of the same
+    point just before it (the thread CPU of load, run and metrics), in this process."""
+    from teleop_analysis.study.cache import scenario_hash
+    from teleop_analysis.study.evaluate import evaluate
+    from teleop_analysis.study.points import BaseScenario, combine
+    from teleop_runs.kinds import compute_metrics
+    from teleop_runs.sim import run_reference
+    from teleop_scenario.config import load_scenario
+    base, ratios = BaseScenario(spec.scenario), []
+    for _ in range(repeats):
+        for p in combine(spec):
+            t0 = time.thread_time()
+            sc = load_scenario(spec.scenario, overrides=list(p.overrides))
+            run = run_reference(sc)
+            compute_metrics(run.trajectory.table(), sc, run.diverged)
+            direct_s = time.thread_time() - t0
+            data, resolved = base.resolve(p.overrides)
+            r = evaluate({"data": data, "scenario_hash": scenario_hash(resolved.values),
+                          "run": True, "searches": []})
+            ratios.append(r["compute_s"] / direct_s)
+    return median(ratios)
 
 
 _CLIENTS: dict = {}     # address -> the measuring client, kept open for the cluster's life
@@ -117,7 +175,8 @@ def run(points: int = 8, duration: float = 50.0, repeats: int = 3,
     """Medians over ``repeats``, the variants interleaved (the machine's load is shared);
     ``defaults``: also on clusters with Dask's default settings (``one_default``,
     ``two_default``: what LOCAL_CONFIG changes)."""
-    from teleop_analysis.study.cluster import DaskExecutor, Serial, local_cluster
+    from teleop_analysis.study.cluster import (BATCHES_PER_THREAD, MAX_BATCH, DaskExecutor,
+                                               Serial, local_cluster)
     spec = make_spec(points, duration)
     from teleop_analysis.study.points import combine
     n = len(combine(spec))
@@ -129,26 +188,40 @@ def run(points: int = 8, duration: float = 50.0, repeats: int = 3,
         variants.update(one_default=(1, {}), two_default=(2, {}))
     times: dict[str, list] = {k: [] for k in ("direct", "serial", *variants)}
     fit: dict[int, list[float]] = {}
-    for _ in range(repeats):
-        times["direct"].append(direct(spec))
-        times["serial"].append(study(spec, Serial()))
-        for name, (workers, config) in variants.items():
-            # one cluster at a time, started for this measurement: the scheduler lives in
-            # this process, and another cluster's idle scheduler would count in its CPU
-            t0 = time.perf_counter()
-            with local_cluster(workers, config) as cluster:
-                address = cluster.scheduler_address
-                _cluster_cpu(address)                                 # its client, now
-                study(warm, DaskExecutor(address))                    # workers' imports
-                startup.setdefault(name, []).append(time.perf_counter() - t0)
-                times[name].append(study(spec, DaskExecutor(address)))
-                if name == "one":                 # the engine's own cost: fixed and per point
-                    for m in FIT_POINTS:
-                        fit.setdefault(m, []).append(
-                            study(make_spec(m, FIT_DURATION), DaskExecutor(address))[1])
-                _close_client(address)
+    floor: list[float] = []
+    def on_cluster(name: str, workers: int, config) -> None:
+        # one cluster at a time, started for this measurement: the scheduler lives in
+        # this process, and another cluster's idle scheduler would count in its CPU
+        t0 = time.perf_counter()
+        with local_cluster(workers, config) as cluster:
+            address = cluster.scheduler_address
+            _cluster_cpu(address)                                 # its client, now
+            study(warm, DaskExecutor(address))                    # workers' imports
+            startup.setdefault(name, []).append(time.perf_counter() - t0)
+            times[name].append(study(spec, DaskExecutor(address)))
+            if name == "one":                 # the engine's own cost: fixed and per point
+                for m in FIT_POINTS:
+                    fit.setdefault(m, []).append(
+                        study(make_spec(m, FIT_DURATION), DaskExecutor(address))[1])
+                # Dask's own: bare tasks as many and as long as the study's batches
+                size = max(1, min(MAX_BATCH, n // BATCHES_PER_THREAD))   # one thread
+                batches = -(-n // size)
+                floor.append(dask_floor(address, times["one"][-1][2] / batches, batches))
+            _close_client(address)
+
+    steps = [lambda: times["direct"].append(direct(spec)),
+             lambda: times["serial"].append(study(spec, Serial()))]
+    steps += [lambda name=name, w=w, c=c: on_cluster(name, w, c)
+              for name, (w, c) in variants.items()]
+    for r in range(repeats):
+        # the order rotates from repeat to repeat: no variant always first after a pause
+        for step in steps[r % len(steps):] + steps[:r % len(steps)]:
+            step()
     startup = {k: median(v) for k, v in startup.items()}
     out = summarise(times, n, duration, repeats, startup)
+    out["compute_vs_direct"] = compute_vs_direct(spec)
+    out["dask_floor_one_worker"] = median(floor)
+    out["overhead_one_worker"] = out["in_run_cpu_ratio_one"] * out["compute_vs_direct"] - 1
     # the 1-worker study's CPU against its number of points, at FIT_DURATION (the compute
     # next to nothing): a + b N, a the cost per study, b per point
     (n1, c1), (n2, c2) = ((m, median(v)) for m, v in sorted(fit.items()))
