@@ -120,6 +120,103 @@ def test_sensitivity_points_that_share_a_first_value_are_told_apart(tmp_path):
     assert "| scheme \\ operator.k_h = operator.active.amplitude | 50/0 | 50/1 |" in text
 
 
+NOISE = {"master.sensing.v_std": [0.1, 0.2], "slave.sensing.v_std": [0.1, 0.2]}
+SEEDS = {"master.sensing.seed": [0, 1], "slave.sensing.seed": [0, 1]}
+V_STD = list(NOISE)
+
+
+def noise_spec(axes, zips, pin=()):
+    """smc and impedance over two velocity-noise levels (2 s runs)."""
+    return spec_from_mapping({
+        "scenario": str(CONFIG), "set": [*SHORT, *pin],
+        "axes": {"controller": ["smc", "impedance"], **axes}, "zip": zips,
+        "metrics": ["tracking_rms", "hold_force_mean", "hold_force_std"],
+        "search": {"max_round_trip": {"max": 0.06, "resolution": 0.02}}})
+
+
+@pytest.fixture(scope="module")
+def noise_study(tmp_path_factory):
+    """Two realisations (seeds 0 and 1) per point; the cache's folder."""
+    spec = noise_spec({**NOISE, **SEEDS}, [V_STD, list(SEEDS)])
+    cache = tmp_path_factory.mktemp("noise")
+    return spec, run_study(spec, cache=cache), cache
+
+
+def test_sensitivity_noise_verdict_holds_over_every_realisation(noise_study, tmp_path):
+    spec, res, _ = noise_study
+    assert sensitivity_doc.realisations(spec) == [(0, 0), (1, 1)]
+    by = {(r["controller"], r["master.sensing.v_std"], r["master.sensing.seed"]): r
+          for r in res.rows}
+    assert len(by) == 8 and all(r["status"] == "ok" for r in res.rows)
+    # the case in point: at σ_v = 0.2 smc fails at seed 0 and passes at seed 1
+    assert by[("smc", 0.2, 0)]["failure"] == "contact oscillation"
+    assert by[("smc", 0.2, 1)]["failure"] == ""
+    label, cs = sensitivity_doc.curves(spec, res)
+    assert label == "master.sensing.v_std = slave.sensing.v_std"
+    assert [c.scheme for c in cs] == ["smc", "impedance"] and cs[0].values == ["0.1", "0.2"]
+    assert cs[0].verdict == ["", "contact oscillation (1 of 2 seeds)"]
+    for c in cs:
+        assert c.seeds == 2
+        for i, v in enumerate((0.1, 0.2)):
+            rs = [by[(c.scheme, v, s)] for s in (0, 1)]
+            if c.scheme == "impedance":
+                assert c.verdict[i] == "" and not any(r["failure"] for r in rs)
+            ok = [r["max_round_trip_ok_rt"] or 0.0 for r in rs]
+            assert c.ok_rt[i] == min(ok) and c.rt_span[i][:2] == (min(ok), max(ok))
+            assert c.capped[i] == all(r["max_round_trip_fail_rt"] is None for r in rs)
+            assert c.tracking[i] == max(r["tracking_rms"] for r in rs)
+            assert c.hold[i][1] == max(r["hold_force_std"] for r in rs)
+            assert c.digests[i] == tuple(r["trajectory_digest"] for r in rs)
+    assert all(len(set(d)) == 2 for c in cs for d in c.digests)   # two realisations
+    text = sensitivity_doc.write([spec], [res], tmp_path / "s.png")
+    assert (tmp_path / "s.png").stat().st_size > 0
+    assert "fails at 0.2: contact oscillation (1 of 2 seeds)" in text
+    assert "; contact oscillation (1 of 2 seeds); " in text          # the table's cell
+    assert sensitivity_doc.tolerance(cs).endswith(
+        "limit at every one of the 2 seeds: smc " + ("0.1" if cs[0].capped[0] else "none")
+        + ", impedance " + ("every value" if all(cs[1].capped) else "0.1" if cs[1].capped[0]
+                            else "none") + ".")
+    assert "Per cell, over the 2 seeds:" in text
+
+
+def test_sensitivity_spec_without_realisations_is_one_run_per_point(noise_study, tmp_path):
+    """The same points at seed 1 only, pinned by `set`: one realisation, read as before
+    (and smc passes at σ_v = 0.2, which the two seeds above overturn)."""
+    spec = noise_spec(NOISE, [V_STD], pin=["master.sensing.seed=1", "slave.sensing.seed=1"])
+    assert sensitivity_doc.realisations(spec) == [()]
+    res = run_study(spec, cache=noise_study[2])
+    assert res.computed == 0            # every point is the seeded study's seed 1
+    by = {(r["controller"], r["master.sensing.v_std"]): r for r in res.rows}
+    label, cs = sensitivity_doc.curves(spec, res)
+    text = sensitivity_doc.write([spec], [res], tmp_path / "s.png")
+    assert cs[0].verdict == ["", ""]
+    for c in cs:
+        assert c.seeds == 1 and c.rt_span is None and c.tracking_span is None
+        cells = []
+        for i, v in enumerate((0.1, 0.2)):
+            r = by[(c.scheme, v)]
+            assert c.digests[i] == r["trajectory_digest"]
+            ge = "≥ " if r["max_round_trip_fail_rt"] is None else ""
+            cells.append(f"{ge}{(r['max_round_trip_ok_rt'] or 0.0) * 1e3:.0f} ms; "
+                         f"{r['failure'] or 'ok'}; {r['tracking_rms'] * 1e3:.3g} mrad; "
+                         f"{r['hold_force_mean']:.3g} ± {r['hold_force_std']:.2g} N·m")
+        assert f"| {c.scheme} | " + " | ".join(cells) + " |" in text
+    assert "Per cell: largest stable round trip; verdict at 100 ms; tracking RMS; held " \
+           "force:" in text
+    assert "seeds" not in text and "seed 0: one realisation per point" in text
+    assert sensitivity_doc.tolerance(cs).startswith(
+        "Every value from 0 up to this one passes at 100 ms and holds to the search's limit: ")
+
+
+def test_sensitivity_realisations_are_both_seeds_zipped():
+    spec = noise_spec({**NOISE, **SEEDS}, [V_STD])          # the seeds crossed, not zipped
+    with pytest.raises(ValueError, match="one axis group"):
+        sensitivity_doc.curves(spec, None)
+    spec = noise_spec({**NOISE, "master.sensing.seed": [0, 1]}, [V_STD])
+    with pytest.raises(ValueError, match="both or neither"):
+        sensitivity_doc.realisations(spec)
+
+
 def _curve(scheme, capped, verdict):
     n = len(capped)
     return sensitivity_doc.Curve(scheme, ["0", "0.1", "1"][:n], [1.0 if c else 0.0 for c in capped],
