@@ -215,6 +215,10 @@ def test_sensitivity_realisations_are_both_seeds_zipped():
     spec = noise_spec({**NOISE, "master.sensing.seed": [0, 1]}, [V_STD])
     with pytest.raises(ValueError, match="both or neither"):
         sensitivity_doc.realisations(spec)
+    spec = noise_spec({**NOISE, "master.sensing.seed": [1, 1], "slave.sensing.seed": [1, 1]},
+                      [V_STD, list(SEEDS)])
+    with pytest.raises(ValueError, match="a realisation twice"):
+        sensitivity_doc.realisations(spec)
 
 
 def _curve(scheme, capped, verdict):

@@ -87,7 +87,10 @@ def realisations(spec: StudySpec) -> list[tuple]:
             raise ValueError(f"the realisations are the axes {', '.join(REALISATION)} "
                              f"zipped, both or neither")
         return [()]
-    return list(zip(*(spec.axes[k] for k in REALISATION)))
+    seeds = list(zip(*(spec.axes[k] for k in REALISATION)))
+    if len(set(seeds)) != len(seeds):
+        raise ValueError(f"{' = '.join(REALISATION)}: a realisation twice")
+    return seeds
 
 
 def labels(spec: StudySpec, group: Sequence[str]) -> tuple[list[tuple], list[str]]:
@@ -374,7 +377,7 @@ def _realisation_words(specs: Sequence[StudySpec]) -> str:
     if not seeded:
         return ("(the scenario's seed 0: one realisation per point, so a verdict near its "
                 "threshold may turn with the seed)")
-    studies = " and ".join(f"`{name}` ({len(seeds)} seeds: "
+    studies = " and ".join(f"`{name}` ({len(seeds)} seeds, master/slave: "
                            f"{', '.join('/'.join(f'{v:g}' for v in s) for s in seeds)})"
                            for name, seeds in seeded)
     return (f"(`<side>.sensing.seed`; the two sides' streams differ at the same seed, the "
