@@ -29,7 +29,7 @@ def test_failure_modes():
     t = np.arange(sc.steps) * sc.dt
     x = np.zeros_like(t)
     late = (t >= 28.0) & (t <= 34.0)
-    base = {"t": t, "x_m": x, "x_s": x}
+    base = {"t": t, "x_m": x, "x_s": x, "f_h": x, "f_h_hat": x, "f_e_hat": x}
     steady = np.where(late, 7.0, 0.0)
     assert measures.failure_mode(dict(base, f_e=steady), sc, False) == ""
     assert measures.failure_mode(dict(base, f_e=steady), sc, True) == "diverged"

@@ -123,3 +123,20 @@ def test_a_run_without_contact_says_so(scenario):
     cols["f_e"] = cols["f_e_hat"] = np.zeros(len(T))
     m = compute_metrics(cols, scenario)
     assert not m.contact and "no contact" in m.summary() and "nan" not in m.summary()
+
+
+@pytest.mark.parametrize("first, share, mean, std, word", [
+    (math.nan, math.nan, math.nan, math.nan, "no contact"),   # never touched the wall
+    (1.0, math.nan, math.nan, math.nan, "no contact"),        # no held-contact window
+    (1.0, 0.0, 0.0, 0.0, "contact lost"),                     # touched, then none held
+    (1.0, 0.98, 7.0, 0.1, "contact lost"),                    # just under contact_kept
+    (1.0, 1.0, 7.0, 0.71, "contact oscillation"),             # std > 10 % of the mean
+    (1.0, 1.0, 7.0, 0.69, ""),
+])
+def test_held_contact_failure_words(first, share, mean, std, word):
+    from teleop_runs.criteria import HeldContactWords
+
+    class Held(HeldContactWords):
+        first_contact, hold_contact_fraction = first, share
+        hold_force_mean, hold_force_std = mean, std
+    assert Held().held_contact_failure == word

@@ -245,18 +245,17 @@ def verdict(metrics, cols, scenario) -> tuple[str, str]:
     m = metrics
     if m.diverged:
         return "diverged", "diverged"
-    if not m.contact:
-        return "no contact", "no contact"
-    if not m.sustained_contact:
-        share = m.hold_contact_fraction
-        if share != share:
-            return "no contact", "no held-contact window"
-        return "contact lost", (f"no sustained contact in the held window ({share:.1%} < "
-                                f"{CRITERIA.contact_kept:.0%} of it in contact)")
+    mode = m.held_contact_failure
+    if mode == "no contact":
+        return mode, "no contact" if not m.contact else "no held-contact window"
+    if mode == "contact lost":
+        return mode, (f"no sustained contact in the held window "
+                      f"({m.hold_contact_fraction:.1%} < {CRITERIA.contact_kept:.0%} of it "
+                      f"in contact)")
     note = f", held force {m.hold_force_mean:.3g} ± {m.hold_force_std:.3g} N"
-    if m.contact_oscillation:
-        return "contact oscillation", (f"contact oscillation in the held window (std > "
-                                       f"{CRITERIA.oscillation_cv:.0%} of the mean){note}")
+    if mode:
+        return mode, (f"contact oscillation in the held window (std > "
+                      f"{CRITERIA.oscillation_cv:.0%} of the mean){note}")
     t = cols["t"]
     rest = t >= t[-1] - REST_WINDOW
     speed = 0.0

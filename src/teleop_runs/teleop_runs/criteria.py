@@ -117,6 +117,20 @@ class HeldContactWords:
         held window (no held window counts as oscillation: nothing held)."""
         return not self.hold_force_std <= CRITERIA.oscillation_cv * self.hold_force_mean
 
+    @property
+    def held_contact_failure(self) -> str:
+        """The first failure of the held contact: "no contact" (the slave never touched
+        the wall, or the run has no held-contact window), "contact lost" (not
+        :attr:`sustained_contact`), "contact oscillation" (:attr:`contact_oscillation`);
+        "" when the held contact passes."""
+        if not self.contact or math.isnan(self.hold_contact_fraction):
+            return "no contact"
+        if not self.sustained_contact:
+            return "contact lost"
+        if self.contact_oscillation:
+            return "contact oscillation"
+        return ""
+
 
 def describe(c: Criteria = CRITERIA) -> str:
     """The definitions and thresholds as one Markdown paragraph (what documents print)."""

@@ -171,21 +171,18 @@ SHARED_ALIASES = ("tracking_rms", "onsets", "bounces", "onset_time", "settling_t
                   "f_e_error_onset", "f_e_error_held", "diverged")
 
 
-def failure_mode(cols: Mapping[str, np.ndarray], scenario, diverged: bool) -> str:
-    """The verdict of one run (teleop_runs.criteria): "diverged", "no contact", "contact
-    lost" (not sustained in the held window), "contact oscillation", or "" if it passes."""
+def failure_mode(cols: Mapping[str, np.ndarray], scenario, diverged: bool,
+                 metrics: Metrics | None = None) -> str:
+    """The verdict of one run (teleop_runs.criteria): "diverged" (the watchdog, or a
+    position beyond ``x_bound``), else the metrics' ``held_contact_failure`` ("no
+    contact", "contact lost", "contact oscillation"), "" if it passes. ``metrics``: the
+    run's :func:`teleop_runs.kinds.compute_metrics`, computed here when not given."""
     x = np.concatenate([np.abs(cols["x_m"]), np.abs(cols["x_s"])])
     if diverged or not np.all(np.isfinite(x)) or x.max() > CRITERIA.x_bound:
         return "diverged"
-    w = windows(cols, scenario)
-    f = np.asarray(cols["f_e"])[w.mask("held_contact", cols["t"])]
-    if not f.size or not np.any(f > 0.0):
-        return "no contact"
-    if np.mean(f > 0.0) < CRITERIA.contact_kept:
-        return "contact lost"
-    if np.std(f) > CRITERIA.oscillation_cv * np.mean(f):
-        return "contact oscillation"
-    return ""
+    if metrics is None:
+        metrics = compute_metrics(cols, scenario, diverged=diverged)
+    return metrics.held_contact_failure
 
 
 def measure(cols: Mapping[str, np.ndarray], scenario, controller: str,
@@ -221,4 +218,4 @@ def measure(cols: Mapping[str, np.ndarray], scenario, controller: str,
         pc_energy_held_s=pc.energy_s, pc_active_held_m=pc.active_m,
         pc_active_held_s=pc.active_s, pc_force_held_m=pc.force_m,
         pc_received_held_m=pc.received_m, diverged=diverged,
-        failure=failure_mode(cols, scenario, diverged))
+        failure=failure_mode(cols, scenario, diverged, base))

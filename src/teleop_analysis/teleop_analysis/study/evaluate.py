@@ -77,7 +77,7 @@ def run_point(scenario) -> dict[str, Any]:
     return {"metrics": scalar_metrics(metrics), "diverged": bool(run.diverged),
             "compute_s": compute_s,
             "diverged_at": run.diverged_at,
-            "failure": (failure_mode(table, scenario, run.diverged)
+            "failure": (failure_mode(table, scenario, run.diverged, metrics)
                         if kind(scenario) == ONE_DOF else
                         "diverged" if run.diverged else
                         njoint_stability.verdict(metrics, table, scenario)[0]),
