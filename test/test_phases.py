@@ -140,3 +140,12 @@ def test_held_contact_failure_words(first, share, mean, std, word):
         first_contact, hold_contact_fraction = first, share
         hold_force_mean, hold_force_std = mean, std
     assert Held().held_contact_failure == word
+
+
+@pytest.mark.parametrize("error, held, expected", [
+    (0.5, 2.0, 0.25), (0.0, 7.0, 0.0), (0.7, 0.0, math.nan), (0.7, -1.0, math.nan),
+    (0.7, math.nan, math.nan), (math.nan, 7.0, math.nan)])
+def test_force_error_relative_to_the_held_force(error, held, expected):
+    from teleop_runs.criteria import relative_to_held
+    got = relative_to_held(error, held)
+    assert (math.isnan(got) and math.isnan(expected)) or got == expected

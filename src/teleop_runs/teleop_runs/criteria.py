@@ -95,6 +95,13 @@ class Criteria:
 CRITERIA = Criteria()
 
 
+def relative_to_held(value: float, held_force: float) -> float:
+    """``value`` (a force error) as a fraction of the held contact force ``held_force``
+    (the same unit): what :attr:`Criteria.estimation` and the arms' force limit bound; NaN
+    when there is no held force (NaN, or not > 0)."""
+    return value / held_force if held_force > 0 else math.nan
+
+
 class HeldContactWords:
     """The criteria's words on a run's metrics, for the metrics classes of every robot kind
     (:mod:`teleop_runs.metrics`): they need ``first_contact`` (s, NaN: no contact) and the

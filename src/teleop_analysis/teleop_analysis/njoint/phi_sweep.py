@@ -15,6 +15,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from teleop_runs.criteria import relative_to_held
+
 from teleop_analysis.report.plan import DEFAULT_PHIS
 
 from . import verdict
@@ -79,7 +81,7 @@ def sentence(rows: Sequence[PhiRow], default: float | None, paper: float | None)
     the onset force error is to its limit, and the reason for the default φ."""
     phis = [r.phi for r in rows]
     ok = [r.ok for r in rows]
-    onset = [verdict._ratio(r.metrics.f_e_error_onset, r.metrics.hold_force_mean)
+    onset = [relative_to_held(r.metrics.f_e_error_onset, r.metrics.hold_force_mean)
              for r in rows if r.metrics is not None]
     parts = [f"Over the boundary layer (smc, exact model, reference simulator, "
              f"{len(rows)} runs) the criterion {verdict.holds_for(phis, ok)}."]

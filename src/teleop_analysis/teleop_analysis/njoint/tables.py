@@ -6,6 +6,7 @@ import csv
 from collections.abc import Sequence
 from pathlib import Path
 
+from teleop_runs.criteria import relative_to_held
 from teleop_runs.metrics.arm import COLUMNS, WINDOWS
 
 from . import verdict
@@ -105,8 +106,8 @@ def phi_table(rows: Sequence) -> str:
              "|---|---|---|---|---|---|"]
     for r in rows:
         m = r.metrics
-        onset = verdict._ratio(m.f_e_error_onset, m.hold_force_mean)
-        held = verdict._ratio(m.f_e_error_held, m.hold_force_mean)
+        onset = relative_to_held(m.f_e_error_onset, m.hold_force_mean)
+        held = relative_to_held(m.f_e_error_held, m.hold_force_mean)
         lines.append(f"| {r.phi:g} | {_g(m.task_tracking_rms, 1e3)} | {_f(m.hold_force_mean)} "
                      f"± {_f(m.hold_force_std)} | {_f(m.hold_contact_fraction)} | "
                      f"{_g(onset, 100, 4)} / {_g(held, 100, 4)} | "

@@ -16,12 +16,11 @@ import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
-from teleop_runs.criteria import CRITERIA
+from teleop_runs.criteria import CRITERIA, relative_to_held
 
 FORCE_LIMIT = CRITERIA.estimation          # tip-force RMS error / held normal force
 TRACK_LIMIT = CRITERIA.arm_tracking        # m, free-motion tip tracking RMS
 PENETRATION_LIMIT = CRITERIA.arm_penetration   # m
-NAN = float("nan")
 
 
 @dataclass(frozen=True)
@@ -39,15 +38,11 @@ def pct(x: float) -> str:
     return f"{x * 100:.3g}%"
 
 
-def _ratio(a: float, b: float) -> float:
-    return a / b if b == b and b > 0 else NAN
-
-
 def checks(m, bit_exact: bool | None = None) -> list[Check]:
     """The criterion's items for one run's ArmMetrics ``m`` (``bit_exact`` None: a
     reference-simulator run, the item is left out)."""
-    onset = _ratio(m.f_e_error_onset, m.hold_force_mean)
-    held = _ratio(m.f_e_error_held, m.hold_force_mean)
+    onset = relative_to_held(m.f_e_error_onset, m.hold_force_mean)
+    held = relative_to_held(m.f_e_error_held, m.hold_force_mean)
     share = m.hold_contact_fraction
     why = "no contact" if not m.contact else "no held window"
     out = [Check("bounded", not m.diverged, "diverged" if m.diverged else "bounded"),

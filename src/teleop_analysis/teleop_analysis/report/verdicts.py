@@ -11,7 +11,7 @@ import math
 from dataclasses import dataclass
 from collections.abc import Iterable
 
-from teleop_runs.criteria import CRITERIA
+from teleop_runs.criteria import CRITERIA, relative_to_held
 
 from .results import RunOutcome
 from .text import fmt, ms, pct
@@ -107,7 +107,7 @@ def check_estimation(r: RunOutcome) -> Check:
     held = v("held_force_mean_Nm")
     eh = v("f_h_rel_error")
     onset, hold = v("f_e_error_onset_Nm"), v("f_e_error_held_Nm")
-    ro, rh = (x / held if held > 0 else float("nan") for x in (onset, hold))
+    ro, rh = (relative_to_held(x, held) for x in (onset, hold))
     text = (f"RMS error f_h {fmt(v('f_h_rms_error_Nm'))} N·m ({pct(eh)} of RMS f_h); "
             f"f_e at contact onset {fmt(onset)} N·m ({pct(ro)} of the held force "
             f"{fmt(held)} N·m), in held contact {fmt(hold)} N·m ({pct(rh)})")
