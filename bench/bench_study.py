@@ -7,7 +7,9 @@ direct ``run_reference`` calls (the scenario loaded, the run, its metrics): in p
 ``LocalCluster`` and on a 2-worker one (the clusters started, and their workers' imports
 done, before the clock starts; the start-up is reported apart; one cluster alive at a time,
 started anew for each measurement). Efficiency = T(1 worker) /
-(2 T(2 workers)). CPU seconds too: this process (the driver, which holds the local
+(2 T(2 workers)); ``bare_efficiency_2_vs_1`` is the same of the direct calls on two plain
+processes against one (:func:`bare`: the machine's own scaling, whose two vCPUs may share a
+host core), and ``efficiency_vs_bare`` the clusters' against it, repeat by repeat. CPU seconds too: this process (the driver, which holds the local
 scheduler and, on a LocalCluster, the nannies) plus every worker process (and nanny
 process elsewhere) whole over the study (``Client.run`` of
 ``time.process_time`` before and after: their event loops, heartbeats and result transfers
@@ -29,8 +31,9 @@ own compute measured in the same run (``compute_s``: the run and metrics' thread
 worker), so the same minute of a loaded machine is on both sides; ``busy_fraction_*`` is
 the share of the workers' wall time spent inside a point (1: no worker ever idle).
 ``compute_vs_direct`` closes the chain to the direct calls: each point's ``compute_s``
-against a direct call of the same point right before it (thread CPU, alternated point by
-point in this process; the median ratio), so that ``overhead_one_worker`` =
+against a direct call of the same point right before or after it (thread CPU, in this
+process; the order alternating from pair to pair, 3 pairs per point; the median ratio), so
+that ``overhead_one_worker`` =
 ``in_run_cpu_ratio_one`` × ``compute_vs_direct`` - 1 is the one-worker study's CPU beyond N
 direct calls with no minute of the shared machine on one side only. The whole-study ratios
 against the direct calls (``cpu_*_ratio``) are kept, but on a shared machine the CPU one
@@ -80,6 +83,47 @@ def direct(spec) -> tuple[float, float, float, float]:
     return wall, cpu, cpu, wall
 
 
+def direct_calls(scenario: str, overrides: list[list[str]]) -> float:
+    """The direct calls of the points given by their ``--set`` items (a process pool's
+    task); returns their CPU seconds."""
+    from teleop_runs.kinds import compute_metrics
+    from teleop_runs.sim import run_reference
+    from teleop_scenario.config import load_scenario
+    c0 = time.process_time()
+    for items in overrides:
+        sc = load_scenario(scenario, overrides=items)
+        run = run_reference(sc)
+        compute_metrics(run.trajectory.table(), sc, run.diverged)
+    return time.process_time() - c0
+
+
+def bare(spec, workers: int) -> tuple[float, float, float, float]:
+    """(wall s, CPU s, CPU s, wall s) of the direct calls on ``workers`` plain processes
+    (``concurrent.futures``, spawned and warmed up before the clock starts; point i to
+    process i mod workers): the machine's own scaling, no Dask, the baseline of the
+    clusters' efficiency."""
+    import multiprocessing
+    from concurrent.futures import ProcessPoolExecutor
+    from teleop_analysis.study.points import combine
+    items = [list(p.overrides) for p in combine(spec)]
+    chunks = [items[i::workers] for i in range(workers)]
+    warm = [items[:1] for _ in range(workers)]
+    with ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn")) as ex:
+        list(ex.map(_warm_direct, [str(spec.scenario)] * workers, warm))
+        t0 = time.perf_counter()
+        cpu = sum(ex.map(direct_calls, [str(spec.scenario)] * workers, chunks))
+        wall = time.perf_counter() - t0
+    return wall, cpu, cpu, wall
+
+
+def _warm_direct(scenario: str, overrides: list[list[str]]) -> None:
+    """The imports and one scenario load in a pool's process (a short run)."""
+    from teleop_scenario.config import load_scenario
+    from teleop_runs.sim import run_reference
+    run_reference(load_scenario(scenario, overrides=[*overrides[0], "duration=0.1"]))
+    time.sleep(0.2)           # each process takes one warm-up task
+
+
 def spin(seconds: float) -> float:
     """Pure-Python work for ``seconds`` of this thread's CPU; returns the CPU it took."""
     t0, x = time.thread_time(), 0
@@ -103,10 +147,11 @@ def dask_floor(address: str, seconds: float, tasks: int) -> float:
     return (w1 - w0 + c1 - c0) / own - 1
 
 
-def compute_vs_direct(spec, repeats: int = 1) -> float:
+def compute_vs_direct(spec, repeats: int = 3) -> float:
     """Median over the points (and ``repeats``) of a point's ``compute_s`` in
     :func:`~teleop_analysis.study.evaluate.evaluate` against a direct call of the same
-    point just before it (the thread CPU of load, run and metrics), in this process."""
+    point (the thread CPU of load, run and metrics) right before or after it (the order
+    alternating from pair to pair), in this process."""
     from teleop_analysis.study.cache import scenario_hash
     from teleop_analysis.study.evaluate import evaluate
     from teleop_analysis.study.points import BaseScenario, combine
@@ -114,17 +159,27 @@ def compute_vs_direct(spec, repeats: int = 1) -> float:
     from teleop_runs.sim import run_reference
     from teleop_scenario.config import load_scenario
     base, ratios = BaseScenario(spec.scenario), []
-    for _ in range(repeats):
-        for p in combine(spec):
-            t0 = time.thread_time()
-            sc = load_scenario(spec.scenario, overrides=list(p.overrides))
-            run = run_reference(sc)
-            compute_metrics(run.trajectory.table(), sc, run.diverged)
-            direct_s = time.thread_time() - t0
-            data, resolved = base.resolve(p.overrides)
-            r = evaluate({"data": data, "scenario_hash": scenario_hash(resolved.values),
-                          "run": True, "searches": []})
-            ratios.append(r["compute_s"] / direct_s)
+
+    def one_direct(p) -> float:
+        t0 = time.thread_time()
+        sc = load_scenario(spec.scenario, overrides=list(p.overrides))
+        run = run_reference(sc)
+        compute_metrics(run.trajectory.table(), sc, run.diverged)
+        return time.thread_time() - t0
+
+    def in_engine(p) -> float:
+        data, resolved = base.resolve(p.overrides)
+        return evaluate({"data": data, "scenario_hash": scenario_hash(resolved.values),
+                         "run": True, "searches": []})["compute_s"]
+    pairs = [p for _ in range(repeats) for p in combine(spec)]
+    for i, p in enumerate(pairs):
+        if i % 2:
+            engine_s = in_engine(p)
+            direct_s = one_direct(p)
+        else:
+            direct_s = one_direct(p)
+            engine_s = in_engine(p)
+        ratios.append(engine_s / direct_s)
     return median(ratios)
 
 
@@ -186,7 +241,8 @@ def run(points: int = 8, duration: float = 50.0, repeats: int = 3,
     variants = {"one": (1, None), "two": (2, None)}
     if defaults:
         variants.update(one_default=(1, {}), two_default=(2, {}))
-    times: dict[str, list] = {k: [] for k in ("direct", "serial", *variants)}
+    times: dict[str, list] = {k: [] for k in ("direct", "serial", "bare_one", "bare_two",
+                                              *variants)}
     fit: dict[int, list[float]] = {}
     floor: list[float] = []
     def on_cluster(name: str, workers: int, config) -> None:
@@ -210,7 +266,9 @@ def run(points: int = 8, duration: float = 50.0, repeats: int = 3,
             _close_client(address)
 
     steps = [lambda: times["direct"].append(direct(spec)),
-             lambda: times["serial"].append(study(spec, Serial()))]
+             lambda: times["serial"].append(study(spec, Serial())),
+             lambda: times["bare_one"].append(bare(spec, 1)),
+             lambda: times["bare_two"].append(bare(spec, 2))]
     steps += [lambda name=name, w=w, c=c: on_cluster(name, w, c)
               for name, (w, c) in variants.items()]
     for r in range(repeats):
@@ -259,6 +317,13 @@ def summarise(times: dict, n: int, duration: float, repeats: int, startup: dict)
            "one_worker_s": t["one"], "one_worker_ratio": _paired(times, "one", "direct", 0),
            "two_workers_s": t["two"],
            "efficiency_2_vs_1": _paired(times, "one", "two", 0, 2.0),
+           # the machine's own: two plain processes against one, no Dask
+           "bare_efficiency_2_vs_1": _paired(times, "bare_one", "bare_two", 0, 2.0),
+           # the clusters' efficiency against the machine's, repeat by repeat
+           "efficiency_vs_bare": median([(o[0] / (2 * t[0])) / (bo[0] / (2 * bt[0]))
+                                         for o, t, bo, bt in zip(times["one"], times["two"],
+                                                                 times["bare_one"],
+                                                                 times["bare_two"])]),
            "cpu_efficiency_2_vs_1": _paired(times, "one", "two", 1),
            "startup_1_worker_s": startup["one"], "startup_2_workers_s": startup["two"],
            # in the same run: all CPU (driver and cluster) / the points' own compute
