@@ -9,8 +9,14 @@ done, before the clock starts; the start-up is reported apart; one cluster alive
 started anew for each measurement). Efficiency = T(1 worker) /
 (2 T(2 workers)); ``bare_efficiency_2_vs_1`` is the same of the direct calls on two plain
 processes against one (:func:`bare`: the machine's own scaling, whose two vCPUs may share a
-host core), and ``efficiency_vs_bare`` the clusters' against it, repeat by repeat. CPU seconds too: this process (the driver, which holds the local
-scheduler and, on a LocalCluster, the nannies) plus every worker process (and nanny
+host core), and ``efficiency_vs_bare`` the clusters' against it, repeat by repeat.
+``scaling``: the same three from ``--scaling-rounds`` rounds on clusters and a process pool
+kept alive, the four variants of a round seconds apart (the CPU one second of compute
+costs on this shared machine drifts over tens of seconds, and a round's ratios see the
+same drift on both sides); the scaling figure the documents quote.
+
+CPU seconds too: this process (the driver, which holds the local scheduler and, on a
+LocalCluster, the nannies) plus every worker process (and nanny
 process elsewhere) whole over the study (``Client.run`` of
 ``time.process_time`` before and after: their event loops, heartbeats and result transfers
 count, not only the points' own compute), against the direct calls' CPU. Less sensitive to
@@ -289,6 +295,45 @@ def run(points: int = 8, duration: float = 50.0, repeats: int = 3,
     return out
 
 
+def scaling(spec, rounds: int) -> dict:
+    """2-vs-1 efficiency measured in ``rounds`` rounds, each a 1-worker and a 2-worker
+    study on clusters kept alive and the same direct calls on one and on two plain
+    processes (a pool kept alive), the four in a rotating order: each round's ratios from
+    studies seconds apart, the median over the rounds."""
+    import multiprocessing
+    from concurrent.futures import ProcessPoolExecutor
+    from teleop_analysis.study.cluster import DaskExecutor, local_cluster
+    from teleop_analysis.study.points import combine
+    items = [list(p.overrides) for p in combine(spec)]
+    scenario = str(spec.scenario)
+    warm = make_spec(len(CONTROLLERS), 0.1)
+    wall: dict[str, list[float]] = {"one": [], "two": [], "bare_one": [], "bare_two": []}
+    with local_cluster(1) as c1, local_cluster(2) as c2, ProcessPoolExecutor(
+            2, mp_context=multiprocessing.get_context("spawn")) as pool:
+        for c in (c1, c2):
+            study(warm, DaskExecutor(c.scheduler_address))
+        list(pool.map(_warm_direct, [scenario] * 2, [items[:1]] * 2))
+
+        def on_pool(chunks: list) -> float:
+            t0 = time.perf_counter()
+            list(pool.map(direct_calls, [scenario] * len(chunks), chunks))
+            return time.perf_counter() - t0
+        steps = {"one": lambda: study(spec, DaskExecutor(c1.scheduler_address))[0],
+                 "two": lambda: study(spec, DaskExecutor(c2.scheduler_address))[0],
+                 "bare_one": lambda: on_pool([items]),
+                 "bare_two": lambda: on_pool([items[0::2], items[1::2]])}
+        names = list(steps)
+        for r in range(rounds):
+            for name in names[r % 4:] + names[:r % 4]:
+                wall[name].append(steps[name]())
+    eff = [a / (2 * b) for a, b in zip(wall["one"], wall["two"])]
+    bare_eff = [a / (2 * b) for a, b in zip(wall["bare_one"], wall["bare_two"])]
+    return {"rounds": rounds, "efficiency_2_vs_1": median(eff),
+            "bare_efficiency_2_vs_1": median(bare_eff),
+            "efficiency_vs_bare": median([a / b for a, b in zip(eff, bare_eff)]),
+            "per_round": {"efficiency": eff, "bare_efficiency": bare_eff}, "wall_s": wall}
+
+
 def _paired(times: dict, num: str, den: str, i: int, factor: float = 1.0) -> float:
     """median over the repeats of times[num] / (factor times[den]), entry i (0 wall, 1 CPU)
     of the same repeat: a slow minute of the shared machine slows both alike."""
@@ -348,7 +393,13 @@ if __name__ == "__main__":
     p.add_argument("--points", type=int, default=8)
     p.add_argument("--duration", type=float, default=50.0)
     p.add_argument("--repeats", type=int, default=3)
+    p.add_argument("--scaling-rounds", type=int, default=8,
+                   help="rounds of the 2-vs-1 scaling measure on clusters kept alive "
+                        "(0: leave it out)")
     p.add_argument("--defaults", action="store_true",
                    help="also on clusters with Dask's default settings (before/after)")
     a = p.parse_args()
-    print(json.dumps(run(a.points, a.duration, a.repeats, a.defaults), indent=2))
+    result = run(a.points, a.duration, a.repeats, a.defaults)
+    if a.scaling_rounds:
+        result["scaling"] = scaling(make_spec(a.points, a.duration), a.scaling_rounds)
+    print(json.dumps(result, indent=2))
