@@ -55,7 +55,8 @@ from teleop_scenario import arm as arm_scenario
 
 from teleop_runs.blocks import BlockQueue
 from teleop_runs.criteria import CRITERIA, HeldContactWords
-from teleop_runs.phases import Hold, PathTimes, Windows, contact_spans, phase_windows
+from teleop_runs.metrics.held import held_numbers
+from teleop_runs.phases import Hold, PathTimes, Windows, phase_windows
 from teleop_runs.metrics.residuals import delayed
 from teleop_runs.window_stream import Delay, SumSq, WindowStream, rms
 
@@ -155,31 +156,23 @@ def hand_forces(cols: Mapping[str, np.ndarray], scenario) -> np.ndarray:
 
 def _held(t: np.ndarray, f_n: np.ndarray, err2: np.ndarray, hand: np.ndarray,
           wall_t: np.ndarray, hold: Hold, first: float) -> dict:
-    """The onset and hold numbers from the samples of [first contact, hold end): times,
-    normal force, squared tip-force error, hand force and kf × wall force T2 earlier."""
+    """The onset and hold numbers from the samples of [first contact, hold end) (times,
+    normal force, squared tip-force error, hand force and kf × wall force T2 earlier:
+    :func:`teleop_runs.metrics.held.held_numbers`) and each window's contact share and
+    mean force."""
     held = t >= hold.held_start
     onset = ~held
-    any_held = bool(held.any())
-    f_ht, f_et = hand[held], wall_t[held]
 
     def share(m):
         return float(np.mean(f_n[m] > 0.0)) if m.any() else NAN
 
     def mean(x):
         return float(np.mean(x)) if len(x) else NAN
-    return {
-        "settling_time": hold.settled_at - first, "bounces": hold.bounces,
-        "contact_onsets": len(contact_spans(f_n)),
-        "hold_force_mean": mean(f_n[held]),
-        "hold_force_std": float(np.std(f_n[held])) if any_held else NAN,
-        "hold_contact_fraction": share(held),
-        "force_ratio": (float(np.mean(f_ht) / np.mean(f_et))
-                        if any_held and np.mean(f_et) > 0.0 else NAN),
-        "force_rms": rms(f_ht - f_et),
-        "f_e_error_onset": float(np.sqrt(np.mean(err2[onset]))) if onset.any() else NAN,
-        "f_e_error_held": float(np.sqrt(np.mean(err2[held]))) if any_held else NAN,
-        "phase": {"contact_onset": {"contact_share": share(onset), "force_mean": mean(f_n[onset])},
-                  "held_contact": {"contact_share": share(held), "force_mean": mean(f_n[held])}}}
+    return {**held_numbers(t, f_n, err2, hand, wall_t, hold, first),
+            "phase": {"contact_onset": {"contact_share": share(onset),
+                                        "force_mean": mean(f_n[onset])},
+                      "held_contact": {"contact_share": share(held),
+                                       "force_mean": mean(f_n[held])}}}
 
 
 def _phases(w: Windows, h: dict, task_free: float) -> dict:

@@ -39,8 +39,9 @@ from teleop_scenario.config import Scenario
 
 from teleop_runs.blocks import BlockQueue
 from teleop_runs.criteria import CRITERIA, HeldContactWords
-from teleop_runs.phases import Hold, PathTimes, contact_spans
-from teleop_runs.window_stream import Delay, SumSq, WindowStream, rms
+from teleop_runs.metrics.held import held_numbers
+from teleop_runs.phases import Hold, PathTimes
+from teleop_runs.window_stream import Delay, SumSq, WindowStream
 
 NAN = float("nan")
 
@@ -123,21 +124,8 @@ SEGMENT = ("f_h", "f_e_hat", "f_e_T")    # kept over [first contact, t_fall), wi
 
 def _summarise(seg: dict[str, np.ndarray], hold: Hold, first: float) -> dict:
     """The onset and hold numbers from the contact segment (``f``: f_e)."""
-    t, f_e = seg["t"], seg["f"]
-    held = t >= hold.held_start
-    onset = ~held
-    f_ht, f_et = seg["f_h"][held], seg["f_e_T"][held]
-    return {
-        "settling_time": hold.settled_at - first, "bounces": hold.bounces,
-        "contact_onsets": len(contact_spans(f_e)),
-        "hold_force_mean": float(np.mean(f_e[held])) if held.any() else NAN,
-        "hold_force_std": float(np.std(f_e[held])) if held.any() else NAN,
-        "hold_contact_fraction": float(np.mean(f_e[held] > 0.0)) if held.any() else NAN,
-        "force_ratio": (float(np.mean(f_ht) / np.mean(f_et))
-                        if held.any() and np.mean(f_et) > 0.0 else NAN),
-        "force_rms": rms(f_ht - f_et),
-        "f_e_error_onset": rms((f_e - seg["f_e_hat"])[onset]),
-        "f_e_error_held": rms((f_e - seg["f_e_hat"])[held])}
+    return held_numbers(seg["t"], seg["f"], np.square(seg["f"] - seg["f_e_hat"]), seg["f_h"],
+                        seg["f_e_T"], hold, first)
 
 
 class MetricsAccumulator:
