@@ -74,17 +74,23 @@ def make_spec(points: int, duration: float):
                               "axes": {"controller": CONTROLLERS, "round_trip": rts}})
 
 
-def direct(spec) -> tuple[float, float, float, float]:
-    """(wall s, CPU s, CPU s, wall s) of the points as direct calls (the study's shape)."""
-    from teleop_analysis.study.points import combine
+def direct_call(scenario, items) -> None:
+    """One point as a direct call: the scenario file loaded with its ``--set`` items, the
+    reference run, its metrics."""
     from teleop_runs.kinds import compute_metrics
     from teleop_runs.sim import run_reference
     from teleop_scenario.config import load_scenario
+    sc = load_scenario(scenario, overrides=list(items))
+    run = run_reference(sc)
+    compute_metrics(run.trajectory.table(), sc, run.diverged)
+
+
+def direct(spec) -> tuple[float, float, float, float]:
+    """(wall s, CPU s, CPU s, wall s) of the points as direct calls (the study's shape)."""
+    from teleop_analysis.study.points import combine
     t0, c0 = time.perf_counter(), time.process_time()
     for p in combine(spec):
-        sc = load_scenario(spec.scenario, overrides=list(p.overrides))
-        run = run_reference(sc)
-        compute_metrics(run.trajectory.table(), sc, run.diverged)
+        direct_call(spec.scenario, p.overrides)
     wall, cpu = time.perf_counter() - t0, time.process_time() - c0
     return wall, cpu, cpu, wall
 
@@ -92,14 +98,9 @@ def direct(spec) -> tuple[float, float, float, float]:
 def direct_calls(scenario: str, overrides: list[list[str]]) -> float:
     """The direct calls of the points given by their ``--set`` items (a process pool's
     task); returns their CPU seconds."""
-    from teleop_runs.kinds import compute_metrics
-    from teleop_runs.sim import run_reference
-    from teleop_scenario.config import load_scenario
     c0 = time.process_time()
     for items in overrides:
-        sc = load_scenario(scenario, overrides=items)
-        run = run_reference(sc)
-        compute_metrics(run.trajectory.table(), sc, run.diverged)
+        direct_call(scenario, items)
     return time.process_time() - c0
 
 
@@ -161,16 +162,11 @@ def compute_vs_direct(spec, repeats: int = 3) -> float:
     from teleop_analysis.study.cache import scenario_hash
     from teleop_analysis.study.evaluate import evaluate
     from teleop_analysis.study.points import BaseScenario, combine
-    from teleop_runs.kinds import compute_metrics
-    from teleop_runs.sim import run_reference
-    from teleop_scenario.config import load_scenario
     base, ratios = BaseScenario(spec.scenario), []
 
     def one_direct(p) -> float:
         t0 = time.thread_time()
-        sc = load_scenario(spec.scenario, overrides=list(p.overrides))
-        run = run_reference(sc)
-        compute_metrics(run.trajectory.table(), sc, run.diverged)
+        direct_call(spec.scenario, p.overrides)
         return time.thread_time() - t0
 
     def in_engine(p) -> float:

@@ -253,7 +253,7 @@ def verdict(metrics, cols, scenario) -> tuple[str, str]:
                       f"({m.hold_contact_fraction:.1%} < {CRITERIA.contact_kept:.0%} of it "
                       f"in contact)")
     note = f", held force {m.hold_force_mean:.3g} ± {m.hold_force_std:.3g} N"
-    if mode:
+    if mode == "contact oscillation":
         return mode, (f"contact oscillation in the held window (std > "
                       f"{CRITERIA.oscillation_cv:.0%} of the mean){note}")
     t = cols["t"]

@@ -6,7 +6,8 @@
   code);
 - :func:`code_version`: SHA-256 of the source of every package that computes a run (plants,
   control, scenario, channel, the stations, runs; the max-delay criterion, the analyses
-  behind the theory's bound and this package's evaluation) and of the versions of Python, numpy and MuJoCo;
+  behind the theory's bound and this package's evaluation) and of the versions of Python,
+  numpy, MuJoCo and xxhash;
 - :func:`trajectory_digest`: XXH3-128 of a trajectory's field names and its (steps ×
   fields) float64 table, side by side: two runs with one digest are equal bit for bit (a
   non-cryptographic hash, chosen for speed: 16 MB of a 50 s run in under a millisecond,

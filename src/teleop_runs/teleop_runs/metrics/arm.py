@@ -160,19 +160,13 @@ def _held(t: np.ndarray, f_n: np.ndarray, err2: np.ndarray, hand: np.ndarray,
     normal force, squared tip-force error, hand force and kf × wall force T2 earlier:
     :func:`teleop_runs.metrics.held.held_numbers`) and each window's contact share and
     mean force."""
-    held = t >= hold.held_start
-    onset = ~held
-
-    def share(m):
-        return float(np.mean(f_n[m] > 0.0)) if m.any() else NAN
-
-    def mean(x):
-        return float(np.mean(x)) if len(x) else NAN
-    return {**held_numbers(t, f_n, err2, hand, wall_t, hold, first),
-            "phase": {"contact_onset": {"contact_share": share(onset),
-                                        "force_mean": mean(f_n[onset])},
-                      "held_contact": {"contact_share": share(held),
-                                       "force_mean": mean(f_n[held])}}}
+    h = held_numbers(t, f_n, err2, hand, wall_t, hold, first)
+    onset = f_n[t < hold.held_start]
+    return {**h, "phase": {
+        "contact_onset": {"contact_share": float(np.mean(onset > 0.0)) if len(onset) else NAN,
+                          "force_mean": float(np.mean(onset)) if len(onset) else NAN},
+        "held_contact": {"contact_share": h["hold_contact_fraction"],
+                         "force_mean": h["hold_force_mean"]}}}
 
 
 def _phases(w: Windows, h: dict, task_free: float) -> dict:
